@@ -1,0 +1,1 @@
+//! lifelong: lifelong learning of recurrent neural network plant models.
