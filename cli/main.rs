@@ -1,1 +1,45 @@
-fn main() {}
+//! `lifelong`: the offline command-line tool (simulate the plant, make datasets, train and
+//! evaluate models, solve window problems, run the paper's experiments).
+
+mod dataset;
+mod files;
+mod schemas;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Lifelong learning of recurrent neural network plant models: the reactor-2 benchmark, its
+/// datasets, and the tools around the moving-horizon weight update.
+#[derive(Debug, Parser)]
+#[command(name = "lifelong", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate reactor 2 on an input file (or a scenario's excitation) and write its outputs.
+    Simulate(simulate::SimulateArgs),
+    /// Generate the paper's train / test / drift data sets.
+    Dataset(dataset::DatasetArgs),
+    /// Write the JSON Schemas of every file format.
+    Schemas(schemas::SchemasArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate(args) => simulate::run(args),
+        Command::Dataset(args) => dataset::run(args),
+        Command::Schemas(args) => schemas::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

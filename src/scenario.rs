@@ -1,0 +1,206 @@
+//! Scenarios: a plant run described in one TOML file (plant parameters, initial state, drift,
+//! measurement noise, excitation, duration and seed), so that a simulator, a test and a
+//! benchmark all run the same experiment from the same file.
+//!
+//! ```toml
+//! name = "paper"
+//! duration_s = 300.0
+//! seed = 7
+//! [parameters]            # overrides of Table I, optional
+//! kB = 0.089
+//! [noise]                 # measurement noise standard deviation, physical units, optional
+//! T2 = 0.05
+//! [[drift]]
+//! parameter = "kA"
+//! shape = "ramp"
+//! t_start = 100.0
+//! t_end = 200.0
+//! to = 0.326
+//! ```
+
+use crate::data::Excitation;
+use crate::plant::{
+    Change, DriftError, DriftSchedule, ParameterName, Parameters, Plant, State, DEFAULT_INITIAL_STATE,
+    N_OUTPUTS,
+};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Standard deviation of the measurement noise of each output, physical units; absent = 0.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseLevels {
+    /// Level of reactor 2.
+    #[serde(rename = "H2", default)]
+    pub h2: f64,
+    /// Mass fraction of A.
+    #[serde(rename = "xA2", default)]
+    pub xa2: f64,
+    /// Mass fraction of B.
+    #[serde(rename = "xB2", default)]
+    pub xb2: f64,
+    /// Temperature.
+    #[serde(rename = "T2", default)]
+    pub t2: f64,
+}
+
+impl NoiseLevels {
+    /// The levels in output order.
+    pub fn as_array(&self) -> [f64; N_OUTPUTS] {
+        [self.h2, self.xa2, self.xb2, self.t2]
+    }
+
+    /// From levels in output order.
+    pub fn from_array(a: [f64; N_OUTPUTS]) -> Self {
+        Self { h2: a[0], xa2: a[1], xb2: a[2], t2: a[3] }
+    }
+
+    /// True when every level is zero.
+    pub fn is_zero(&self) -> bool {
+        self.as_array().iter().all(|&s| s == 0.0)
+    }
+}
+
+/// A whole plant run, as written in a scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A name for logs and reports.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Simulated duration [s].
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    /// Seed of the excitation and of the noise.
+    #[serde(default)]
+    pub seed: u64,
+    /// Table I parameters that differ from their nominal values.
+    #[serde(default)]
+    pub parameters: BTreeMap<ParameterName, f64>,
+    /// State at t = 0, [H2, xA2, xB2, T2]; default [35, 0.55, 0.38, 400].
+    #[serde(default = "default_initial_state")]
+    pub initial_state: State,
+    /// Measurement noise.
+    #[serde(default)]
+    pub noise: NoiseLevels,
+    /// The excitation protocol of the inputs; default the paper's.
+    #[serde(default)]
+    pub excitation: Excitation,
+    /// Parameter changes over time.
+    #[serde(default)]
+    pub drift: Vec<Change>,
+}
+
+fn default_name() -> String {
+    "unnamed".into()
+}
+
+fn default_duration() -> f64 {
+    300.0
+}
+
+fn default_initial_state() -> State {
+    DEFAULT_INITIAL_STATE
+}
+
+/// Why a scenario was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// The drift schedule is inconsistent.
+    #[error("drift: {0}")]
+    Drift(#[from] DriftError),
+    /// A number is out of its domain.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+impl Scenario {
+    /// The paper's experiment: 300 s, kA 0.336 -> 0.326 over [100, 200] s, no noise.
+    pub fn paper() -> Self {
+        Self {
+            name: "paper".into(),
+            duration_s: 300.0,
+            seed: 7,
+            parameters: BTreeMap::new(),
+            initial_state: DEFAULT_INITIAL_STATE,
+            noise: NoiseLevels::default(),
+            excitation: Excitation::paper(),
+            drift: DriftSchedule::paper().drift,
+        }
+    }
+
+    /// Checks every field; call once after reading a file.
+    pub fn validate(self) -> Result<Self, ScenarioError> {
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
+            return Err(ScenarioError::Invalid(format!(
+                "duration_s must be positive, got {}",
+                self.duration_s
+            )));
+        }
+        if let Some((name, v)) = self.parameters.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(ScenarioError::Invalid(format!("parameter {name} must be finite, got {v}")));
+        }
+        if self.initial_state.iter().any(|v| !v.is_finite()) || self.initial_state[0] <= 0.0 {
+            return Err(ScenarioError::Invalid("initial_state must be finite with H2 > 0".into()));
+        }
+        if self.noise.as_array().iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(ScenarioError::Invalid("noise levels must be finite and >= 0".into()));
+        }
+        let e = &self.excitation;
+        if e.hold_min == 0
+            || e.hold_max < e.hold_min
+            || e.input_min
+                .iter()
+                .zip(&e.input_max)
+                .any(|(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo <= hi))
+        {
+            return Err(ScenarioError::Invalid(
+                "excitation needs 1 <= hold_min <= hold_max and input_min <= input_max".into(),
+            ));
+        }
+        DriftSchedule { drift: self.drift.clone() }.validate()?;
+        Ok(self)
+    }
+
+    /// The plant this scenario runs.
+    pub fn plant(&self) -> Plant {
+        let mut base = Parameters::NOMINAL;
+        for (&name, &value) in &self.parameters {
+            base.set(name, value);
+        }
+        Plant { base, drift: DriftSchedule { drift: self.drift.clone() } }
+    }
+
+    /// Number of samples in `duration_s`.
+    pub fn samples(&self) -> usize {
+        (self.duration_s * f64::from(crate::plant::SAMPLES_PER_SECOND)).round() as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_paper_scenario_is_the_paper() {
+        let text = include_str!("../scenarios/paper.toml");
+        let s: Scenario = toml::from_str(text).unwrap();
+        assert_eq!(s.validate().unwrap(), Scenario::paper());
+    }
+
+    #[test]
+    fn overrides_and_bad_values() {
+        let s: Scenario =
+            toml::from_str("duration_s = 10\n[parameters]\nkB = 0.1\n[noise]\nT2 = 0.5\n").unwrap();
+        let s = s.validate().unwrap();
+        assert_eq!(s.plant().base.kb, 0.1);
+        assert_eq!(s.samples(), 100);
+        assert_eq!(s.noise.as_array(), [0.0, 0.0, 0.0, 0.5]);
+        assert!(toml::from_str::<Scenario>("[parameters]\nkZ = 1\n").is_err());
+        assert!(toml::from_str::<Scenario>("speed = 1\n").is_err());
+        let neg: Scenario = toml::from_str("duration_s = -1\n").unwrap();
+        assert!(neg.validate().is_err());
+    }
+}

@@ -1,0 +1,221 @@
+//! The `lifelong` command as a user runs it: simulate against the reference vectors, datasets,
+//! and refusal of bad input with the file, line and column named and no output left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lifelong(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lifelong")).args(args).output().expect("lifelong runs")
+}
+
+fn reference(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference").join(name)
+}
+
+fn read_rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect()
+}
+
+fn max_relative_output_error(a: &Path, b: &Path) -> f64 {
+    let (ra, rb) = (read_rows(a), read_rows(b));
+    assert_eq!(ra.len(), rb.len());
+    ra.iter()
+        .zip(&rb)
+        .flat_map(|(x, y)| (7..11).map(move |i| (x[i] - y[i]).abs() / y[i].abs()))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn simulate_reproduces_both_reference_vectors() {
+    let dir = tempfile::tempdir().unwrap();
+    for (file, drift) in [("plant_nominal_seed7.csv", None), ("plant_drift_seed7.csv", Some("paper"))] {
+        let (input, out) = (reference(file), dir.path().join(file));
+        let mut args = vec!["simulate", "--inputs", input.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        if let Some(d) = drift {
+            args.extend(["--drift", d]);
+        }
+        let run = lifelong(&args);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        let err = max_relative_output_error(&out, &reference(file));
+        assert!(err < 1e-6, "{file}: {err:e}");
+    }
+    // Without the drift the drift vector is not reproduced: the comparison can fail.
+    let out = dir.path().join("undrifted.csv");
+    let run = lifelong(&[
+        "simulate",
+        "--inputs",
+        reference("plant_drift_seed7.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success());
+    assert!(max_relative_output_error(&out, &reference("plant_drift_seed7.csv")) > 1e-4);
+}
+
+#[test]
+fn simulate_adds_seeded_noise_and_accepts_input_only_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in.csv");
+    let text: String = std::fs::read_to_string(reference("plant_nominal_seed7.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.split(',').take(7).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    std::fs::write(&inputs, text).unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["simulate", "--inputs", inputs.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        assert!(lifelong(&args).status.success());
+        out
+    };
+    // Input-only: the documented default initial state is the reference's, so outputs match.
+    let clean = run("clean.csv", &[]);
+    assert!(max_relative_output_error(&clean, &reference("plant_nominal_seed7.csv")) < 1e-6);
+    let a = run("a.csv", &["--noise", "0.1,0.001,0.001,0.5", "--seed", "3"]);
+    let b = run("b.csv", &["--noise", "0.1,0.001,0.001,0.5", "--seed", "3"]);
+    let c = run("c.csv", &["--noise", "0.1,0.001,0.001,0.5", "--seed", "4"]);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert_ne!(std::fs::read(&a).unwrap(), std::fs::read(&c).unwrap());
+    let (noisy, clean) = (read_rows(&a), read_rows(&clean));
+    let sd_t2 = (noisy.iter().zip(&clean).map(|(n, c)| (n[10] - c[10]).powi(2)).sum::<f64>()
+        / noisy.len() as f64)
+        .sqrt();
+    assert!((sd_t2 - 0.5).abs() < 0.05, "{sd_t2}");
+}
+
+/// Runs simulate on `csv` and checks the refusal: non-zero exit, every `expected` fragment in
+/// the message, and no output file.
+fn assert_refused(csv: &str, extra: &[&str], expected: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("bad.csv");
+    std::fs::write(&input, csv).unwrap();
+    let out = dir.path().join("out.csv");
+    let mut args = vec!["simulate", "--inputs", input.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend(extra);
+    let run = lifelong(&args);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "accepted: {csv}");
+    for e in expected {
+        assert!(stderr.contains(e), "'{e}' not in: {stderr}");
+    }
+    assert!(!out.exists(), "output left behind");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1 + extra.iter().filter(|a| a.ends_with(".toml")).count()
+    );
+}
+
+const HEADER: &str = "t,H1,xA1,xB1,T1,F20,Q2,H2,xA2,xB2,T2\n";
+const ROW0: &str = "0,25,0.6,0.35,420,5,0,35,0.55,0.38,400\n";
+
+#[test]
+fn bad_sequence_files_are_refused_with_line_and_column() {
+    let ok1 = "0.1,25,0.6,0.35,420,5,0,35,0.55,0.38,400\n";
+    assert_refused(
+        &format!("{HEADER}{ROW0}0.1,25,0.6,0.35,420,5,0,35,0.55,0.38\n"),
+        &[],
+        &["bad.csv", "line 3", "missing columns"],
+    );
+    assert_refused(
+        &format!("{HEADER}{ROW0}{}", ok1.replace("400\n", "400,1\n")),
+        &[],
+        &["bad.csv", "line 3", "extra columns"],
+    );
+    assert_refused(
+        &format!("{HEADER}{ROW0}{}", ok1.replace(",420,", ",4x0,")),
+        &[],
+        &["bad.csv", "line 3", "column 5 (T1)", "not a number"],
+    );
+    assert_refused(
+        &format!("{HEADER}{ROW0}{}", ok1.replace(",5,", ",inf,")),
+        &[],
+        &["line 3", "column 6 (F20)", "not a finite"],
+    );
+    assert_refused(
+        &format!("{HEADER}{ROW0}{}", ok1.replace(",0.55,", ",NaN,")),
+        &[],
+        &["line 3", "column 9 (xA2)", "not a finite"],
+    );
+    assert_refused(
+        &format!("{HEADER}{ROW0}{}", ok1.replace("0.1,", "0.15,")),
+        &[],
+        &["line 3", "column 1 (t)", "wrong time step"],
+    );
+    assert_refused(&HEADER.replace("xB1", "xC1"), &[], &["line 1", "column 4 (xB1)"]);
+}
+
+#[test]
+fn unknown_drift_parameters_are_refused_with_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let drift = dir.path().join("drift.toml");
+    std::fs::write(&drift, "[[drift]]\nparameter = \"kZ\"\nshape = \"step\"\nt = 1.0\nto = 0.3\n").unwrap();
+    let text = format!("{HEADER}{ROW0}");
+    // The drift file lives in its own directory; assert_refused counts only its own.
+    let run_dir = tempfile::tempdir().unwrap();
+    let input = run_dir.path().join("in.csv");
+    std::fs::write(&input, text).unwrap();
+    let out = run_dir.path().join("out.csv");
+    let run = lifelong(&[
+        "simulate",
+        "--inputs",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--drift",
+        drift.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    for e in ["drift.toml", "line 2", "column", "kZ"] {
+        assert!(stderr.contains(e), "'{e}' not in: {stderr}");
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn dataset_is_byte_identical_for_a_seed_and_refuses_to_overwrite() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for d in [&a, &b] {
+        let run = lifelong(&["dataset", "--out", d.to_str().unwrap(), "--seed", "5"]);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("dataset.json")).unwrap()).unwrap();
+    let mut files = vec!["dataset.json".to_string()];
+    for (split, count) in [("train", 100), ("test", 36), ("drift", 35)] {
+        let entry = manifest["splits"].as_array().unwrap().iter().find(|s| s["split"] == split).unwrap();
+        let listed: Vec<String> =
+            entry["files"].as_array().unwrap().iter().map(|f| f.as_str().unwrap().to_string()).collect();
+        assert_eq!(listed.len(), count);
+        assert_eq!(std::fs::read_dir(a.join(split)).unwrap().count(), count);
+        files.extend(listed);
+    }
+    for f in &files {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs");
+    }
+    assert_eq!(read_rows(&a.join("drift/drift_000.csv")).len(), 1000);
+    let again = lifelong(&["dataset", "--out", a.to_str().unwrap(), "--seed", "6"]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    assert!(lifelong(&["dataset", "--out", a.to_str().unwrap(), "--seed", "6", "--force"]).status.success());
+    assert_ne!(
+        std::fs::read(a.join("train/train_000.csv")).unwrap(),
+        std::fs::read(b.join("train/train_000.csv")).unwrap()
+    );
+}
+
+#[test]
+fn every_subcommand_has_help() {
+    for sub in ["simulate", "dataset", "schemas"] {
+        let run = lifelong(&[sub, "--help"]);
+        assert!(run.status.success());
+        assert!(String::from_utf8_lossy(&run.stdout).contains("Usage: lifelong"));
+    }
+}
