@@ -1,1 +1,3 @@
 //! lifelong: lifelong learning of recurrent neural network plant models.
+
+pub mod models;

@@ -1,0 +1,116 @@
+//! Small dense kernels on row-major slices, shared by the model families.
+//!
+//! The models keep their weights in one flat parameter vector (that is what
+//! the solvers update), so the hot loops work on sub-slices of it directly
+//! rather than copying blocks into `nalgebra` matrices at every step.
+//! `nalgebra` is still used where a factorisation or a norm is needed.
+
+use nalgebra::DMatrix;
+
+/// Logistic sigmoid.
+#[inline]
+pub(crate) fn sigmoid(a: f64) -> f64 {
+    1.0 / (1.0 + (-a).exp())
+}
+
+/// `y += A x` with `A` of shape `rows x x.len()`, row-major.
+#[inline]
+pub(crate) fn gemv_acc(a: &[f64], x: &[f64], y: &mut [f64]) {
+    let cols = x.len();
+    for (row, yi) in a.chunks_exact(cols).zip(y.iter_mut()) {
+        *yi += dot(row, x);
+    }
+}
+
+/// `y += Aᵀ x` with `A` of shape `x.len() x y.len()`, row-major.
+#[inline]
+pub(crate) fn gemv_t_acc(a: &[f64], x: &[f64], y: &mut [f64]) {
+    let cols = y.len();
+    for (row, &xi) in a.chunks_exact(cols).zip(x.iter()) {
+        axpy(xi, row, y);
+    }
+}
+
+/// `A += x yᵀ` with `A` of shape `x.len() x y.len()`, row-major.
+#[inline]
+pub(crate) fn ger_acc(a: &mut [f64], x: &[f64], y: &[f64]) {
+    let cols = y.len();
+    for (row, &xi) in a.chunks_exact_mut(cols).zip(x.iter()) {
+        axpy(xi, y, row);
+    }
+}
+
+/// Dot product.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| p * q).sum()
+}
+
+/// `y += alpha x`.
+#[inline]
+pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// Row-major slice as an `nalgebra` matrix.
+pub(crate) fn to_matrix(a: &[f64], rows: usize, cols: usize) -> DMatrix<f64> {
+    DMatrix::from_row_slice(rows, cols, a)
+}
+
+/// Largest singular value ‖A‖₂ of a row-major matrix.
+pub(crate) fn spectral_norm(a: &[f64], rows: usize, cols: usize) -> f64 {
+    if rows == 0 || cols == 0 {
+        return 0.0;
+    }
+    to_matrix(a, rows, cols)
+        .singular_values()
+        .iter()
+        .fold(0.0, |m: f64, &s| m.max(s))
+}
+
+/// Induced ∞-norm (largest absolute row sum) of a row-major matrix.
+pub(crate) fn inf_norm(a: &[f64], cols: usize) -> f64 {
+    if cols == 0 {
+        return 0.0;
+    }
+    a.chunks_exact(cols)
+        .map(|row| row.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// ‖[W U b]‖∞ for one gate: the largest absolute row sum of the stacked
+/// input weights, recurrent weights and bias. With ‖u‖∞ ≤ 1 and ‖x‖∞ ≤ 1 it
+/// bounds the gate pre-activation, which is what the δISS bounds need.
+pub(crate) fn gate_row_bound(w: &[f64], nu: usize, u: &[f64], nx: usize, b: &[f64]) -> f64 {
+    let mut best: f64 = 0.0;
+    for (i, bi) in b.iter().enumerate() {
+        let sw: f64 = w[i * nu..(i + 1) * nu].iter().map(|v| v.abs()).sum();
+        let su: f64 = u[i * nx..(i + 1) * nx].iter().map(|v| v.abs()).sum();
+        best = best.max(sw + su + bi.abs());
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernels_match_nalgebra() {
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2x3
+        let x = [1.0, -1.0, 2.0];
+        let mut y = [0.5, 0.0];
+        gemv_acc(&a, &x, &mut y);
+        assert_eq!(y, [0.5 + 5.0, 11.0]);
+        let mut z = [0.0; 3];
+        gemv_t_acc(&a, &[1.0, 2.0], &mut z);
+        assert_eq!(z, [9.0, 12.0, 15.0]);
+        let mut m = [0.0; 6];
+        ger_acc(&mut m, &[1.0, 2.0], &[1.0, 0.0, -1.0]);
+        assert_eq!(m, [1.0, 0.0, -1.0, 2.0, 0.0, -2.0]);
+        assert!((spectral_norm(&[3.0, 0.0, 0.0, -4.0], 2, 2) - 4.0).abs() < 1e-12);
+        assert!((inf_norm(&a, 3) - 15.0).abs() < 1e-12);
+    }
+}

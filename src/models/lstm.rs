@@ -1,0 +1,353 @@
+//! Single-layer LSTM with a linear readout (Terzi et al. 2021 state-space form).
+//!
+//! The state is `χ = [c; h]`:
+//! `c⁺ = f∘c + i∘tanh(W_c u + U_c h + b_c)`, `h⁺ = o∘tanh(c⁺)`,
+//! `g = σ(W_g u + U_g h + b_g)` for the gates `g ∈ {f, i, o}`, and
+//! `y = U_y h + b_y`. One bias per gate keeps the weight count at the paper's
+//! 724 for 10 units, 6 inputs and 4 outputs, and is what the δISS bounds use.
+//!
+//! # Parameter layout
+//! For each gate in the order `f, i, o, c`: `W` (`hidden x n_inputs`,
+//! row-major), `U` (`hidden x hidden`, row-major), `b` (`hidden`); then `U_y`
+//! (`n_outputs x hidden`, row-major) and `b_y` (`n_outputs`).
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::backprop;
+use super::error::{check_finite_len, ModelError};
+use super::init::{fan_in_scale, SplitMix64};
+use super::linalg::{dot, gate_row_bound, sigmoid, spectral_norm};
+use super::traits::{
+    Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
+};
+
+/// Index of the forget gate in the parameter layout.
+pub(crate) const F: usize = 0;
+/// Index of the input gate.
+pub(crate) const I: usize = 1;
+/// Index of the output gate.
+pub(crate) const O: usize = 2;
+/// Index of the candidate (cell input).
+pub(crate) const C: usize = 3;
+
+/// Size of an LSTM.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LstmConfig {
+    /// Number of units (the paper uses 10).
+    pub hidden: usize,
+}
+
+impl Default for LstmConfig {
+    fn default() -> Self {
+        Self { hidden: 10 }
+    }
+}
+
+/// An LSTM plant model; see the module documentation for the equations and
+/// the parameter layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lstm {
+    config: LstmConfig,
+    n_inputs: usize,
+    n_outputs: usize,
+    theta: Vec<f64>,
+}
+
+impl Lstm {
+    /// Number of parameters for the given sizes.
+    pub fn param_count(config: &LstmConfig, n_inputs: usize, n_outputs: usize) -> usize {
+        let h = config.hidden;
+        4 * (h * n_inputs + h * h + h) + n_outputs * h + n_outputs
+    }
+
+    /// A randomly initialised LSTM: weights uniform in `±1/sqrt(fan_in)`,
+    /// biases zero except the forget gate's `+1`, which makes the cell
+    /// remember by default and helps early training.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] if a size is zero.
+    pub fn new(
+        config: LstmConfig,
+        n_inputs: usize,
+        n_outputs: usize,
+        seed: u64,
+    ) -> Result<Self, ModelError> {
+        check_sizes(&config, n_inputs, n_outputs)?;
+        let mut model = Self {
+            config,
+            n_inputs,
+            n_outputs,
+            theta: vec![0.0; Self::param_count(&config, n_inputs, n_outputs)],
+        };
+        let mut rng = SplitMix64::new(seed);
+        let h = config.hidden;
+        let gate_scale = fan_in_scale(n_inputs + h);
+        for gate in [F, I, O, C] {
+            let w = model.w(gate);
+            rng.fill_symmetric(&mut model.theta[w..w + h * n_inputs], gate_scale);
+            let u = model.u(gate);
+            rng.fill_symmetric(&mut model.theta[u..u + h * h], gate_scale);
+        }
+        let bf = model.b(F);
+        model.theta[bf..bf + h].fill(1.0);
+        let uy = model.uy();
+        rng.fill_symmetric(&mut model.theta[uy..uy + n_outputs * h], fan_in_scale(h));
+        Ok(model)
+    }
+
+    /// An LSTM with the given parameters.
+    ///
+    /// # Errors
+    /// [`ModelError`] if a size is zero or `theta` has the wrong length or
+    /// non-finite entries.
+    pub fn from_params(
+        config: LstmConfig,
+        n_inputs: usize,
+        n_outputs: usize,
+        theta: &[f64],
+    ) -> Result<Self, ModelError> {
+        check_sizes(&config, n_inputs, n_outputs)?;
+        check_finite_len(
+            "parameters",
+            theta,
+            Self::param_count(&config, n_inputs, n_outputs),
+        )?;
+        Ok(Self {
+            config,
+            n_inputs,
+            n_outputs,
+            theta: theta.to_vec(),
+        })
+    }
+
+    /// The model's size.
+    pub fn config(&self) -> &LstmConfig {
+        &self.config
+    }
+
+    /// Number of units.
+    pub fn hidden(&self) -> usize {
+        self.config.hidden
+    }
+
+    fn gate_len(&self) -> usize {
+        let h = self.config.hidden;
+        h * self.n_inputs + h * h + h
+    }
+    /// Offset of `W_gate` in Θ.
+    pub(crate) fn w(&self, gate: usize) -> usize {
+        gate * self.gate_len()
+    }
+    /// Offset of `U_gate` in Θ.
+    pub(crate) fn u(&self, gate: usize) -> usize {
+        self.w(gate) + self.config.hidden * self.n_inputs
+    }
+    /// Offset of `b_gate` in Θ.
+    pub(crate) fn b(&self, gate: usize) -> usize {
+        self.u(gate) + self.config.hidden * self.config.hidden
+    }
+    /// Offset of `U_y` in Θ.
+    pub(crate) fn uy(&self) -> usize {
+        4 * self.gate_len()
+    }
+    /// Offset of `b_y` in Θ.
+    pub(crate) fn by(&self) -> usize {
+        self.uy() + self.n_outputs * self.config.hidden
+    }
+
+    /// Pre-activation of unit `i` of `gate`.
+    #[inline]
+    pub(crate) fn pre(&self, gate: usize, i: usize, u: &[f64], h: &[f64]) -> f64 {
+        let (nu, nh) = (self.n_inputs, self.config.hidden);
+        let w = self.w(gate) + i * nu;
+        let r = self.u(gate) + i * nh;
+        self.theta[self.b(gate) + i]
+            + dot(&self.theta[w..w + nu], u)
+            + dot(&self.theta[r..r + nh], h)
+    }
+
+    /// One step; with `cache`, stores `[f, i, o, c̃, tanh(c⁺)]` (5 x hidden).
+    pub(crate) fn forward(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+        mut cache: Option<&mut [f64]>,
+    ) {
+        let nh = self.config.hidden;
+        let (c, h) = x[..2 * nh].split_at(nh);
+        let u = &u[..self.n_inputs];
+        for i in 0..nh {
+            let f = sigmoid(self.pre(F, i, u, h));
+            let ig = sigmoid(self.pre(I, i, u, h));
+            let o = sigmoid(self.pre(O, i, u, h));
+            let ct = self.pre(C, i, u, h).tanh();
+            let cn = f * c[i] + ig * ct;
+            let tc = cn.tanh();
+            x_next[i] = cn;
+            x_next[nh + i] = o * tc;
+            if let Some(cache) = cache.as_deref_mut() {
+                cache[i] = f;
+                cache[nh + i] = ig;
+                cache[2 * nh + i] = o;
+                cache[3 * nh + i] = ct;
+                cache[4 * nh + i] = tc;
+            }
+        }
+    }
+
+    /// Readout `y = U_y h + b_y`.
+    pub(crate) fn readout(&self, x: &[f64], y: &mut [f64]) {
+        let nh = self.config.hidden;
+        let h = &x[nh..2 * nh];
+        let (uy, by) = (self.uy(), self.by());
+        for (j, yj) in y[..self.n_outputs].iter_mut().enumerate() {
+            *yj = self.theta[by + j] + dot(&self.theta[uy + j * nh..uy + (j + 1) * nh], h);
+        }
+    }
+
+    /// δISS residual of Terzi et al. 2021: `ρ(A_δ) < 1` written as
+    /// `−1 + σ̄_f + σ̄_o α + ¼ φ̄ ‖U_o‖₂ (1 − σ̄_f)` (negative = holds).
+    fn delta_iss_residual(&self) -> f64 {
+        let (nu, nh) = (self.n_inputs, self.config.hidden);
+        let t = &self.theta;
+        let bound = |g: usize| {
+            gate_row_bound(
+                &t[self.w(g)..self.u(g)],
+                nu,
+                &t[self.u(g)..self.b(g)],
+                nh,
+                &t[self.b(g)..self.b(g) + nh],
+            )
+        };
+        let norm_u = |g: usize| spectral_norm(&t[self.u(g)..self.b(g)], nh, nh);
+        let sf = sigmoid(bound(F));
+        let si = sigmoid(bound(I));
+        let so = sigmoid(bound(O));
+        let phi_c = bound(C).tanh();
+        let phi = (si * phi_c / (1.0 - sf)).tanh();
+        let alpha =
+            0.25 * norm_u(F) * si * phi_c / (1.0 - sf) + si * norm_u(C) + 0.25 * norm_u(I) * phi_c;
+        let uo = norm_u(O);
+        -1.0 + sf + so * alpha + 0.25 * phi * uo - 0.25 * sf * phi * uo
+    }
+}
+
+fn check_sizes(config: &LstmConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
+    if config.hidden == 0 || n_inputs == 0 || n_outputs == 0 {
+        return Err(ModelError::InvalidConfig(format!(
+            "lstm needs hidden, n_inputs and n_outputs > 0 (got {}, {n_inputs}, {n_outputs})",
+            config.hidden
+        )));
+    }
+    Ok(())
+}
+
+impl RecurrentModel for Lstm {
+    fn family(&self) -> Family {
+        Family::Lstm
+    }
+    fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+    fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+    fn n_states(&self) -> usize {
+        2 * self.config.hidden
+    }
+    fn params(&self) -> &[f64] {
+        &self.theta
+    }
+    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
+        check_finite_len("parameters", theta, self.theta.len())?;
+        self.theta.copy_from_slice(theta);
+        Ok(())
+    }
+    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+        self.forward(x, u, x_next, None);
+    }
+    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
+        self.readout(x, y);
+    }
+    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
+        backprop::simulate(self, x0, inputs)
+    }
+
+    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
+        let (nu, nh, ny) = (self.n_inputs, self.config.hidden, self.n_outputs);
+        check_finite_len("state", x, 2 * nh)?;
+        check_finite_len("input", u, nu)?;
+        let mut cache = vec![0.0; 5 * nh];
+        let mut x_next = vec![0.0; 2 * nh];
+        self.forward(x, u, &mut x_next, Some(&mut cache));
+        let c = &x[..nh];
+        let t = &self.theta;
+        let mut a = DMatrix::zeros(2 * nh, 2 * nh);
+        let mut b = DMatrix::zeros(2 * nh, nu);
+        for i in 0..nh {
+            let (f, ig, o) = (cache[i], cache[nh + i], cache[2 * nh + i]);
+            let (ct, tc) = (cache[3 * nh + i], cache[4 * nh + i]);
+            // Sensitivities of c⁺_i to each gate pre-activation.
+            let kf = c[i] * f * (1.0 - f);
+            let ki = ct * ig * (1.0 - ig);
+            let kc = ig * (1.0 - ct * ct);
+            let ko = tc * o * (1.0 - o);
+            let dh_dc = o * (1.0 - tc * tc);
+            let blocks = [(F, kf), (I, ki), (C, kc)];
+            for j in 0..nh {
+                let dc: f64 = blocks
+                    .iter()
+                    .map(|&(g, k)| k * t[self.u(g) + i * nh + j])
+                    .sum();
+                a[(i, nh + j)] = dc;
+                a[(nh + i, nh + j)] = ko * t[self.u(O) + i * nh + j] + dh_dc * dc;
+            }
+            for j in 0..nu {
+                let dc: f64 = blocks
+                    .iter()
+                    .map(|&(g, k)| k * t[self.w(g) + i * nu + j])
+                    .sum();
+                b[(i, j)] = dc;
+                b[(nh + i, j)] = ko * t[self.w(O) + i * nu + j] + dh_dc * dc;
+            }
+            a[(i, i)] = f;
+            a[(nh + i, i)] = dh_dc * f;
+        }
+        let mut cm = DMatrix::zeros(ny, 2 * nh);
+        for j in 0..ny {
+            for i in 0..nh {
+                cm[(j, nh + i)] = t[self.uy() + j * nh + i];
+            }
+        }
+        Ok(StateJacobians { a, b, c: cm })
+    }
+
+    fn loss_and_gradient_in(
+        &self,
+        workspace: &mut Workspace,
+        x0: &[f64],
+        inputs: &[f64],
+        targets: &[f64],
+        washout: usize,
+        grad: &mut [f64],
+    ) -> Result<f64, ModelError> {
+        backprop::loss_and_gradient(self, workspace, x0, inputs, targets, washout, grad)
+    }
+
+    fn window_jacobian_in(
+        &self,
+        workspace: &mut Workspace,
+        x0: &[f64],
+        inputs: &[f64],
+        jacobian: &mut WindowJacobian,
+    ) -> Result<(), ModelError> {
+        backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
+    }
+
+    fn stability_residual(&self) -> Option<f64> {
+        Some(self.delta_iss_residual())
+    }
+}

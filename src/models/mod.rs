@@ -1,0 +1,34 @@
+//! Recurrent plant models: LSTM, GRU, NNARX and ESN behind one trait.
+//!
+//! The lifelong-learning loop treats every family the same way: simulate,
+//! differentiate a window of outputs with respect to the weights Θ (and the
+//! initial state), update Θ, check the stability certificate. This module
+//! provides exactly that surface, [`RecurrentModel`], with exact derivatives
+//! so the offline trainer and the moving-horizon solver need no automatic
+//! differentiation framework.
+//!
+//! # Layout
+//! * `traits`: the [`RecurrentModel`] trait and its result types.
+//! * `backprop`: reverse-mode sweeps shared by all families.
+//! * `lstm`, `lstm_grad`: [`Lstm`] and its step adjoint.
+//! * `init`: the seeded generator used for initial weights.
+//! * `linalg`: small row-major kernels and norms.
+//! * `error`: [`ModelError`].
+
+mod backprop;
+mod error;
+mod init;
+mod linalg;
+mod lstm;
+mod lstm_grad;
+mod traits;
+
+#[cfg(test)]
+mod testing;
+#[cfg(test)]
+mod tests;
+
+pub use error::ModelError;
+pub use init::SplitMix64;
+pub use lstm::{Lstm, LstmConfig};
+pub use traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
