@@ -54,6 +54,18 @@ pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// Runs `f` on a zeroed scratch buffer of length `n`, on the stack when it is
+/// small, so single-step calls of small models do not touch the allocator.
+pub(crate) fn with_scratch<R>(n: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    const STACK: usize = 256;
+    if n <= STACK {
+        let mut buf = [0.0; STACK];
+        f(&mut buf[..n])
+    } else {
+        f(&mut vec![0.0; n])
+    }
+}
+
 /// Row-major slice as an `nalgebra` matrix.
 pub(crate) fn to_matrix(a: &[f64], rows: usize, cols: usize) -> DMatrix<f64> {
     DMatrix::from_row_slice(rows, cols, a)

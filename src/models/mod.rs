@@ -11,16 +11,22 @@
 //! * `traits`: the [`RecurrentModel`] trait and its result types.
 //! * `backprop`: reverse-mode sweeps shared by all families.
 //! * `lstm`, `lstm_grad`: [`Lstm`] and its step adjoint.
+//! * `gru`, `gru_grad`: [`Gru`] and its step adjoint.
+//! * `nnarx`, `nnarx_grad`: [`Nnarx`] and its step adjoint.
 //! * `init`: the seeded generator used for initial weights.
 //! * `linalg`: small row-major kernels and norms.
 //! * `error`: [`ModelError`].
 
 mod backprop;
 mod error;
+mod gru;
+mod gru_grad;
 mod init;
 mod linalg;
 mod lstm;
 mod lstm_grad;
+mod nnarx;
+mod nnarx_grad;
 mod traits;
 
 #[cfg(test)]
@@ -29,6 +35,8 @@ mod testing;
 mod tests;
 
 pub use error::ModelError;
+pub use gru::{Gru, GruConfig};
 pub use init::SplitMix64;
 pub use lstm::{Lstm, LstmConfig};
+pub use nnarx::{Nnarx, NnarxConfig};
 pub use traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};

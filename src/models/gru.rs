@@ -1,0 +1,322 @@
+//! GRU with a linear readout, in the form of Bonassi, Farina, Scattolini 2021.
+//!
+//! `x⁺ = z∘x + (1 − z)∘tanh(W_r u + U_r (f∘x) + b_r)`,
+//! `z = σ(W_z u + U_z x + b_z)`, `f = σ(W_f u + U_f x + b_f)`, `y = U_y x + b_y`.
+//! This is the variant whose δISS condition is known in closed form (the
+//! reset gate multiplies the state before `U_r`), which is why it is used
+//! here instead of the cuDNN/PyTorch GRU.
+//!
+//! # Parameter layout
+//! For each gate in the order `z, f, r`: `W` (`hidden x n_inputs`,
+//! row-major), `U` (`hidden x hidden`, row-major), `b` (`hidden`); then `U_y`
+//! (`n_outputs x hidden`, row-major) and `b_y` (`n_outputs`).
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::backprop;
+use super::error::{check_finite_len, ModelError};
+use super::init::{fan_in_scale, SplitMix64};
+use super::linalg::{dot, gate_row_bound, inf_norm, sigmoid, to_matrix, with_scratch};
+use super::traits::{
+    Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
+};
+
+/// Index of the update gate `z`.
+pub(crate) const Z: usize = 0;
+/// Index of the reset (forget) gate `f`.
+pub(crate) const FG: usize = 1;
+/// Index of the candidate `r`.
+pub(crate) const R: usize = 2;
+
+/// Size of a GRU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GruConfig {
+    /// Number of units.
+    pub hidden: usize,
+}
+
+impl Default for GruConfig {
+    fn default() -> Self {
+        Self { hidden: 10 }
+    }
+}
+
+/// A GRU plant model; see the module documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gru {
+    config: GruConfig,
+    n_inputs: usize,
+    n_outputs: usize,
+    theta: Vec<f64>,
+}
+
+impl Gru {
+    /// Number of parameters for the given sizes.
+    pub fn param_count(config: &GruConfig, n_inputs: usize, n_outputs: usize) -> usize {
+        let h = config.hidden;
+        3 * (h * n_inputs + h * h + h) + n_outputs * h + n_outputs
+    }
+
+    /// A randomly initialised GRU: weights uniform in `±1/sqrt(fan_in)`,
+    /// biases zero.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] if a size is zero.
+    pub fn new(
+        config: GruConfig,
+        n_inputs: usize,
+        n_outputs: usize,
+        seed: u64,
+    ) -> Result<Self, ModelError> {
+        check_sizes(&config, n_inputs, n_outputs)?;
+        let mut model = Self {
+            config,
+            n_inputs,
+            n_outputs,
+            theta: vec![0.0; Self::param_count(&config, n_inputs, n_outputs)],
+        };
+        let mut rng = SplitMix64::new(seed);
+        let h = config.hidden;
+        let scale = fan_in_scale(n_inputs + h);
+        for gate in [Z, FG, R] {
+            let (w, b) = (model.w(gate), model.b(gate));
+            rng.fill_symmetric(&mut model.theta[w..b], scale);
+        }
+        let uy = model.uy();
+        rng.fill_symmetric(&mut model.theta[uy..uy + n_outputs * h], fan_in_scale(h));
+        Ok(model)
+    }
+
+    /// A GRU with the given parameters.
+    ///
+    /// # Errors
+    /// [`ModelError`] if a size is zero or `theta` has the wrong length or
+    /// non-finite entries.
+    pub fn from_params(
+        config: GruConfig,
+        n_inputs: usize,
+        n_outputs: usize,
+        theta: &[f64],
+    ) -> Result<Self, ModelError> {
+        check_sizes(&config, n_inputs, n_outputs)?;
+        check_finite_len(
+            "parameters",
+            theta,
+            Self::param_count(&config, n_inputs, n_outputs),
+        )?;
+        Ok(Self {
+            config,
+            n_inputs,
+            n_outputs,
+            theta: theta.to_vec(),
+        })
+    }
+
+    /// The model's size.
+    pub fn config(&self) -> &GruConfig {
+        &self.config
+    }
+
+    /// Number of units.
+    pub fn hidden(&self) -> usize {
+        self.config.hidden
+    }
+
+    fn gate_len(&self) -> usize {
+        let h = self.config.hidden;
+        h * self.n_inputs + h * h + h
+    }
+    /// Offset of `W_gate` in Θ.
+    pub(crate) fn w(&self, gate: usize) -> usize {
+        gate * self.gate_len()
+    }
+    /// Offset of `U_gate` in Θ.
+    pub(crate) fn u(&self, gate: usize) -> usize {
+        self.w(gate) + self.config.hidden * self.n_inputs
+    }
+    /// Offset of `b_gate` in Θ.
+    pub(crate) fn b(&self, gate: usize) -> usize {
+        self.u(gate) + self.config.hidden * self.config.hidden
+    }
+    /// Offset of `U_y` in Θ.
+    pub(crate) fn uy(&self) -> usize {
+        3 * self.gate_len()
+    }
+    /// Offset of `b_y` in Θ.
+    pub(crate) fn by(&self) -> usize {
+        self.uy() + self.n_outputs * self.config.hidden
+    }
+
+    /// Pre-activation of unit `i` of `gate` with recurrent argument `s`.
+    #[inline]
+    fn pre(&self, gate: usize, i: usize, u: &[f64], s: &[f64]) -> f64 {
+        let (nu, nh) = (self.n_inputs, self.config.hidden);
+        let w = self.w(gate) + i * nu;
+        let r = self.u(gate) + i * nh;
+        self.theta[self.b(gate) + i]
+            + dot(&self.theta[w..w + nu], u)
+            + dot(&self.theta[r..r + nh], s)
+    }
+
+    /// One step; stores `[z, f, r, f∘x]` (4 x hidden) in `cache`.
+    pub(crate) fn forward(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
+        let nh = self.config.hidden;
+        let x = &x[..nh];
+        let u = &u[..self.n_inputs];
+        let (zf, rest) = cache[..4 * nh].split_at_mut(2 * nh);
+        let (r, fx) = rest.split_at_mut(nh);
+        for i in 0..nh {
+            zf[i] = sigmoid(self.pre(Z, i, u, x));
+            let f = sigmoid(self.pre(FG, i, u, x));
+            zf[nh + i] = f;
+            fx[i] = f * x[i];
+        }
+        for i in 0..nh {
+            r[i] = self.pre(R, i, u, fx).tanh();
+            x_next[i] = zf[i] * x[i] + (1.0 - zf[i]) * r[i];
+        }
+    }
+
+    /// Readout `y = U_y x + b_y`.
+    pub(crate) fn readout(&self, x: &[f64], y: &mut [f64]) {
+        let nh = self.config.hidden;
+        let (uy, by) = (self.uy(), self.by());
+        for (j, yj) in y[..self.n_outputs].iter_mut().enumerate() {
+            *yj = self.theta[by + j] + dot(&self.theta[uy + j * nh..uy + (j + 1) * nh], &x[..nh]);
+        }
+    }
+
+    /// δISS residual (Bonassi, Farina, Scattolini 2021), ∞-norms:
+    /// `‖U_r‖ (¼‖U_f‖ + σ̄_f) + ¼ (1 + φ̄_r) / (1 − σ̄_z) ‖U_z‖ − 1`.
+    fn delta_iss_residual(&self) -> f64 {
+        let (nu, nh) = (self.n_inputs, self.config.hidden);
+        let t = &self.theta;
+        let bound = |g: usize| {
+            gate_row_bound(
+                &t[self.w(g)..self.u(g)],
+                nu,
+                &t[self.u(g)..self.b(g)],
+                nh,
+                &t[self.b(g)..self.b(g) + nh],
+            )
+        };
+        let norm_u = |g: usize| inf_norm(&t[self.u(g)..self.b(g)], nh);
+        let sz = sigmoid(bound(Z));
+        let sf = sigmoid(bound(FG));
+        let phi_r = bound(R).tanh();
+        norm_u(R) * (0.25 * norm_u(FG) + sf) + 0.25 * (1.0 + phi_r) / (1.0 - sz) * norm_u(Z) - 1.0
+    }
+}
+
+fn check_sizes(config: &GruConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
+    if config.hidden == 0 || n_inputs == 0 || n_outputs == 0 {
+        return Err(ModelError::InvalidConfig(format!(
+            "gru needs hidden, n_inputs and n_outputs > 0 (got {}, {n_inputs}, {n_outputs})",
+            config.hidden
+        )));
+    }
+    Ok(())
+}
+
+impl RecurrentModel for Gru {
+    fn family(&self) -> Family {
+        Family::Gru
+    }
+    fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+    fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+    fn n_states(&self) -> usize {
+        self.config.hidden
+    }
+    fn params(&self) -> &[f64] {
+        &self.theta
+    }
+    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
+        check_finite_len("parameters", theta, self.theta.len())?;
+        self.theta.copy_from_slice(theta);
+        Ok(())
+    }
+    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+        with_scratch(4 * self.config.hidden, |cache| {
+            self.forward(x, u, x_next, cache)
+        });
+    }
+    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
+        self.readout(x, y);
+    }
+    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
+        backprop::simulate(self, x0, inputs)
+    }
+
+    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
+        let (nu, nh, ny) = (self.n_inputs, self.config.hidden, self.n_outputs);
+        check_finite_len("state", x, nh)?;
+        check_finite_len("input", u, nu)?;
+        let mut cache = vec![0.0; 4 * nh];
+        let mut x_next = vec![0.0; nh];
+        self.forward(x, u, &mut x_next, &mut cache);
+        let t = &self.theta;
+        let block = |off: usize, cols: usize| to_matrix(&t[off..off + nh * cols], nh, cols);
+        let (z, f, r) = (&cache[..nh], &cache[nh..2 * nh], &cache[2 * nh..3 * nh]);
+        // d(f∘x)/dx = diag(f) + diag(x∘f') U_f, d(f∘x)/du = diag(x∘f') W_f.
+        let xfp = DMatrix::from_fn(nh, 1, |l, _| x[l] * f[l] * (1.0 - f[l]));
+        let mut dfx_dx = block(self.u(FG), nh);
+        let mut dfx_du = block(self.w(FG), nu);
+        for l in 0..nh {
+            dfx_dx.row_mut(l).scale_mut(xfp[l]);
+            dfx_du.row_mut(l).scale_mut(xfp[l]);
+            dfx_dx[(l, l)] += f[l];
+        }
+        let ur = block(self.u(R), nh);
+        let mut a = block(self.u(Z), nh);
+        let mut b = block(self.w(Z), nu);
+        let mut ra = &ur * dfx_dx;
+        let mut rb = block(self.w(R), nu) + &ur * dfx_du;
+        for i in 0..nh {
+            let kz = (x[i] - r[i]) * z[i] * (1.0 - z[i]);
+            let kr = (1.0 - z[i]) * (1.0 - r[i] * r[i]);
+            a.row_mut(i).scale_mut(kz);
+            b.row_mut(i).scale_mut(kz);
+            ra.row_mut(i).scale_mut(kr);
+            rb.row_mut(i).scale_mut(kr);
+            a[(i, i)] += z[i];
+        }
+        let cm = to_matrix(&t[self.uy()..self.uy() + ny * nh], ny, nh);
+        Ok(StateJacobians {
+            a: a + ra,
+            b: b + rb,
+            c: cm,
+        })
+    }
+
+    fn loss_and_gradient_in(
+        &self,
+        workspace: &mut Workspace,
+        x0: &[f64],
+        inputs: &[f64],
+        targets: &[f64],
+        washout: usize,
+        grad: &mut [f64],
+    ) -> Result<f64, ModelError> {
+        backprop::loss_and_gradient(self, workspace, x0, inputs, targets, washout, grad)
+    }
+
+    fn window_jacobian_in(
+        &self,
+        workspace: &mut Workspace,
+        x0: &[f64],
+        inputs: &[f64],
+        jacobian: &mut WindowJacobian,
+    ) -> Result<(), ModelError> {
+        backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
+    }
+
+    fn stability_residual(&self) -> Option<f64> {
+        Some(self.delta_iss_residual())
+    }
+}
