@@ -11,6 +11,7 @@
 //! * `traits`: the [`RecurrentModel`] trait and its result types.
 //! * `backprop`: reverse-mode sweeps shared by all families.
 //! * `lstm`, `lstm_grad`: [`Lstm`] and its step adjoint.
+//! * `esn`: [`Esn`], its reservoir, step adjoint and ridge readout fit.
 //! * `gru`, `gru_grad`: [`Gru`] and its step adjoint.
 //! * `nnarx`, `nnarx_grad`: [`Nnarx`] and its step adjoint.
 //! * `init`: the seeded generator used for initial weights.
@@ -19,6 +20,7 @@
 
 mod backprop;
 mod error;
+mod esn;
 mod gru;
 mod gru_grad;
 mod init;
@@ -35,8 +37,11 @@ mod testing;
 mod tests;
 
 pub use error::ModelError;
+pub use esn::{Esn, EsnConfig, Reservoir};
 pub use gru::{Gru, GruConfig};
 pub use init::SplitMix64;
 pub use lstm::{Lstm, LstmConfig};
 pub use nnarx::{Nnarx, NnarxConfig};
-pub use traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
+pub use traits::{
+    Family, RecurrentModel, SequenceData, Simulation, StateJacobians, WindowJacobian, Workspace,
+};

@@ -97,3 +97,67 @@ fn nnarx_state_from_history_matches_simulation() {
         .state_from_history(&sim.outputs[..2], &inputs[14..20])
         .is_err());
 }
+
+#[test]
+fn esn_derivatives_small_random() {
+    for seed in 0..3 {
+        let config = EsnConfig {
+            units: 6,
+            density: 0.5,
+            ..EsnConfig::default()
+        };
+        let mut model = Esn::new(config, 2, 2, seed).expect("esn");
+        randomise(&mut model, seed + 10, 0.9);
+        check_all_derivatives(&model, seed + 20);
+    }
+}
+
+#[test]
+fn esn_derivatives_default_size() {
+    let mut model = Esn::new(EsnConfig::default(), 6, 4, 5).expect("esn");
+    assert_eq!(model.n_params(), 404);
+    randomise(&mut model, 7, 0.3);
+    check_all_derivatives(&model, 6);
+}
+
+#[test]
+fn esn_reservoir_is_scaled_and_ridge_recovers_readout() {
+    let config = EsnConfig {
+        units: 20,
+        ..EsnConfig::default()
+    };
+    let mut truth = Esn::new(config, 2, 2, 3).expect("esn");
+    let residual = truth.stability_residual().expect("residual");
+    assert!((residual - (0.9 - 1.0)).abs() < 1e-9);
+    randomise(&mut truth, 4, 0.5);
+    let mut rng = SplitMix64::new(5);
+    let x0 = truth.initial_state();
+    let data: Vec<(Vec<f64>, Vec<f64>)> = (0..3)
+        .map(|_| {
+            let inputs = random_vec(&mut rng, 200 * 2, 1.0);
+            let targets = truth.simulate(&x0, &inputs).expect("simulate").outputs;
+            (inputs, targets)
+        })
+        .collect();
+    let sequences: Vec<SequenceData<'_>> = data
+        .iter()
+        .map(|(inputs, targets)| SequenceData {
+            x0: &x0,
+            inputs,
+            targets,
+        })
+        .collect();
+    let mut fitted = Esn::new(config, 2, 2, 3).expect("esn");
+    fitted
+        .fit_readout_ridge(&sequences, 10, 1e-10)
+        .expect("ridge fit");
+    let err = fitted
+        .params()
+        .iter()
+        .zip(truth.params())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(err < 1e-4, "readout error {err}");
+    assert!(fitted.fit_readout_ridge(&sequences, 10, -1.0).is_err());
+    assert!(fitted.fit_readout_ridge(&sequences, 200, 1.0).is_err());
+}

@@ -53,6 +53,17 @@ pub struct Simulation {
     pub final_state: Vec<f64>,
 }
 
+/// One recorded sequence: initial state, inputs and measured outputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SequenceData<'a> {
+    /// Initial state `x_0`, length `n_states`.
+    pub x0: &'a [f64],
+    /// Inputs, row-major, length `T * n_inputs`.
+    pub inputs: &'a [f64],
+    /// Measured outputs, row-major, length `T * n_outputs`.
+    pub targets: &'a [f64],
+}
+
 /// Linearisation of one step around `(x, u)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateJacobians {

@@ -1,0 +1,417 @@
+//! Echo state network: a fixed random reservoir and a trained linear readout.
+//!
+//! `x⁺ = tanh(W_x x + W_u u + b)`, `y = W_out [x; 1]`. Only `W_out` is
+//! trained, so Θ (what [`RecurrentModel::params`] exposes and the solvers
+//! update) is the readout alone, and the reservoir is separate fixed data,
+//! [`Reservoir`], serialised next to it. `W_x` is scaled to a spectral norm
+//! below one, the sufficient condition for the echo-state property, so the
+//! state forgets its initial condition.
+//!
+//! # Parameter layout
+//! `W_out`, `n_outputs x (units + 1)`, row-major; the last column is the bias.
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use super::backprop::{self, StepAdjoint, StepData};
+use super::error::{check_finite, check_finite_len, ModelError};
+use super::init::SplitMix64;
+use super::linalg::{axpy, dot, gemv_acc, gemv_t_acc, spectral_norm};
+use super::traits::{
+    validate_sequence, validate_targets, Family, RecurrentModel, SequenceData, Simulation,
+    StateJacobians, WindowJacobian, Workspace,
+};
+
+fn default_units() -> usize {
+    100
+}
+fn default_density() -> f64 {
+    0.1
+}
+fn default_spectral_norm() -> f64 {
+    0.9
+}
+fn default_input_scale() -> f64 {
+    1.0
+}
+fn default_bias_scale() -> f64 {
+    0.2
+}
+
+/// How a reservoir is drawn.
+///
+/// Defaults: 100 units, 10 % non-zero recurrent weights, `‖W_x‖₂ = 0.9`,
+/// input weights uniform in `±1`, biases uniform in `±0.2`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EsnConfig {
+    /// Number of reservoir units.
+    #[serde(default = "default_units")]
+    pub units: usize,
+    /// Fraction of non-zero entries of `W_x`, in `(0, 1]`.
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// Target `‖W_x‖₂`; below 1 guarantees the echo-state property.
+    #[serde(default = "default_spectral_norm")]
+    pub spectral_norm: f64,
+    /// Half-width of the uniform input weights.
+    #[serde(default = "default_input_scale")]
+    pub input_scale: f64,
+    /// Half-width of the uniform biases.
+    #[serde(default = "default_bias_scale")]
+    pub bias_scale: f64,
+}
+
+impl Default for EsnConfig {
+    fn default() -> Self {
+        Self {
+            units: default_units(),
+            density: default_density(),
+            spectral_norm: default_spectral_norm(),
+            input_scale: default_input_scale(),
+            bias_scale: default_bias_scale(),
+        }
+    }
+}
+
+/// The fixed, untrained part of an ESN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reservoir {
+    /// Recurrent weights, `units x units`, row-major.
+    pub w_x: Vec<f64>,
+    /// Input weights, `units x n_inputs`, row-major.
+    pub w_u: Vec<f64>,
+    /// Biases, `units`.
+    pub bias: Vec<f64>,
+}
+
+/// An echo state network plant model; see the module documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Esn {
+    config: EsnConfig,
+    n_inputs: usize,
+    n_outputs: usize,
+    reservoir: Reservoir,
+    theta: Vec<f64>,
+}
+
+impl Esn {
+    /// Number of trained parameters for the given sizes.
+    pub fn param_count(config: &EsnConfig, n_outputs: usize) -> usize {
+        n_outputs * (config.units + 1)
+    }
+
+    /// Draws a reservoir from `seed` and sets the readout to zero (it is meant
+    /// to be fitted, see [`fit_readout_ridge`](Self::fit_readout_ridge)).
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] for zero sizes or out-of-range scales.
+    pub fn new(
+        config: EsnConfig,
+        n_inputs: usize,
+        n_outputs: usize,
+        seed: u64,
+    ) -> Result<Self, ModelError> {
+        check_config(&config, n_inputs, n_outputs)?;
+        let n = config.units;
+        let mut rng = SplitMix64::new(seed);
+        let mut w_x = vec![0.0; n * n];
+        for w in w_x.iter_mut() {
+            // Draw both numbers for every entry so the stream does not depend
+            // on the density.
+            let keep = rng.next_f64() < config.density;
+            let value = rng.symmetric(1.0);
+            if keep {
+                *w = value;
+            }
+        }
+        let norm = spectral_norm(&w_x, n, n);
+        if norm > 0.0 {
+            let s = config.spectral_norm / norm;
+            w_x.iter_mut().for_each(|w| *w *= s);
+        }
+        let mut w_u = vec![0.0; n * n_inputs];
+        rng.fill_symmetric(&mut w_u, config.input_scale);
+        let mut bias = vec![0.0; n];
+        rng.fill_symmetric(&mut bias, config.bias_scale);
+        Ok(Self {
+            config,
+            n_inputs,
+            n_outputs,
+            reservoir: Reservoir { w_x, w_u, bias },
+            theta: vec![0.0; Self::param_count(&config, n_outputs)],
+        })
+    }
+
+    /// An ESN from a given reservoir and readout.
+    ///
+    /// # Errors
+    /// [`ModelError`] on sizes that do not match `config`, or non-finite values.
+    pub fn from_parts(
+        config: EsnConfig,
+        n_inputs: usize,
+        n_outputs: usize,
+        reservoir: Reservoir,
+        theta: &[f64],
+    ) -> Result<Self, ModelError> {
+        check_config(&config, n_inputs, n_outputs)?;
+        let n = config.units;
+        check_finite_len("reservoir w_x", &reservoir.w_x, n * n)?;
+        check_finite_len("reservoir w_u", &reservoir.w_u, n * n_inputs)?;
+        check_finite_len("reservoir bias", &reservoir.bias, n)?;
+        check_finite_len("parameters", theta, Self::param_count(&config, n_outputs))?;
+        Ok(Self {
+            config,
+            n_inputs,
+            n_outputs,
+            reservoir,
+            theta: theta.to_vec(),
+        })
+    }
+
+    /// How the reservoir was drawn.
+    pub fn config(&self) -> &EsnConfig {
+        &self.config
+    }
+
+    /// The fixed reservoir.
+    pub fn reservoir(&self) -> &Reservoir {
+        &self.reservoir
+    }
+
+    fn units(&self) -> usize {
+        self.config.units
+    }
+
+    /// Fits `W_out` in closed form: collects `φ_k = [x_k; 1]` for samples
+    /// `k ≥ washout` of every sequence and solves
+    /// `(Σ φ φᵀ + λ I') W = Σ φ yᵀ` by Cholesky, where `I'` leaves the bias
+    /// column unpenalised.
+    ///
+    /// # Errors
+    /// [`ModelError`] on bad sequences, a negative or non-finite `ridge`, or
+    /// a system that is not positive definite (for example `ridge = 0` with
+    /// too few samples).
+    pub fn fit_readout_ridge(
+        &mut self,
+        sequences: &[SequenceData<'_>],
+        washout: usize,
+        ridge: f64,
+    ) -> Result<(), ModelError> {
+        if !(ridge.is_finite() && ridge >= 0.0) {
+            return Err(ModelError::InvalidConfig(format!(
+                "ridge must be finite and >= 0, got {ridge}"
+            )));
+        }
+        let (n, nu, ny) = (self.units(), self.n_inputs, self.n_outputs);
+        let mut gram = DMatrix::<f64>::zeros(n + 1, n + 1);
+        let mut cross = DMatrix::<f64>::zeros(n + 1, ny);
+        for seq in sequences {
+            let samples = validate_sequence(self, seq.x0, seq.inputs)?;
+            validate_targets(ny, samples, seq.targets, washout)?;
+            let used = samples - washout;
+            let mut features = DMatrix::<f64>::zeros(used, n + 1);
+            let mut x = seq.x0.to_vec();
+            let mut x_next = vec![0.0; n];
+            for (k, u) in seq.inputs.chunks_exact(nu).enumerate() {
+                if k >= washout {
+                    for (i, xi) in x.iter().enumerate() {
+                        features[(k - washout, i)] = *xi;
+                    }
+                    features[(k - washout, n)] = 1.0;
+                }
+                self.step(&x, u, &mut x_next);
+                std::mem::swap(&mut x, &mut x_next);
+            }
+            let targets = DMatrix::from_row_slice(used, ny, &seq.targets[washout * ny..]);
+            gram += features.tr_mul(&features);
+            cross += features.tr_mul(&targets);
+        }
+        for i in 0..n {
+            gram[(i, i)] += ridge;
+        }
+        let chol = gram
+            .cholesky()
+            .ok_or_else(|| ModelError::Numerical("ridge system is not positive definite".into()))?;
+        let w = chol.solve(&cross);
+        // `w` is W_outᵀ, (n+1) x ny, stored by columns: that storage is
+        // W_out row-major.
+        let theta: Vec<f64> = w.as_slice().to_vec();
+        check_finite("fitted readout", &theta)?;
+        self.theta = theta;
+        Ok(())
+    }
+
+    fn reservoir_step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+        let n = self.units();
+        let r = &self.reservoir;
+        let x_next = &mut x_next[..n];
+        x_next.copy_from_slice(&r.bias);
+        gemv_acc(&r.w_x, &x[..n], x_next);
+        gemv_acc(&r.w_u, &u[..self.n_inputs], x_next);
+        for v in x_next.iter_mut() {
+            *v = v.tanh();
+        }
+    }
+
+    fn readout(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.units();
+        for (row, yj) in self.theta.chunks_exact(n + 1).zip(y.iter_mut()) {
+            *yj = dot(&row[..n], &x[..n]) + row[n];
+        }
+    }
+}
+
+fn check_config(config: &EsnConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
+    let scales_ok = [config.spectral_norm, config.input_scale, config.bias_scale]
+        .iter()
+        .all(|s| s.is_finite() && *s >= 0.0);
+    if config.units == 0
+        || n_inputs == 0
+        || n_outputs == 0
+        || !(config.density > 0.0 && config.density <= 1.0)
+        || !scales_ok
+    {
+        return Err(ModelError::InvalidConfig(format!(
+            "esn needs units, n_inputs, n_outputs > 0, density in (0, 1] and finite scales >= 0 (got {config:?}, {n_inputs}, {n_outputs})"
+        )));
+    }
+    Ok(())
+}
+
+impl RecurrentModel for Esn {
+    fn family(&self) -> Family {
+        Family::Esn
+    }
+    fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+    fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+    fn n_states(&self) -> usize {
+        self.units()
+    }
+    fn params(&self) -> &[f64] {
+        &self.theta
+    }
+    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
+        check_finite_len("parameters", theta, self.theta.len())?;
+        self.theta.copy_from_slice(theta);
+        Ok(())
+    }
+    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+        self.reservoir_step(x, u, x_next);
+    }
+    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
+        self.readout(x, y);
+    }
+    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
+        backprop::simulate(self, x0, inputs)
+    }
+
+    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
+        let (n, nu, ny) = (self.units(), self.n_inputs, self.n_outputs);
+        check_finite_len("state", x, n)?;
+        check_finite_len("input", u, nu)?;
+        let mut x_next = vec![0.0; n];
+        self.reservoir_step(x, u, &mut x_next);
+        let d = DVector::from_iterator(n, x_next.iter().map(|v| 1.0 - v * v));
+        let r = &self.reservoir;
+        let a = DMatrix::from_diagonal(&d) * DMatrix::from_row_slice(n, n, &r.w_x);
+        let b = DMatrix::from_diagonal(&d) * DMatrix::from_row_slice(n, nu, &r.w_u);
+        let c = DMatrix::from_fn(ny, n, |j, i| self.theta[j * (n + 1) + i]);
+        Ok(StateJacobians { a, b, c })
+    }
+
+    fn loss_and_gradient_in(
+        &self,
+        workspace: &mut Workspace,
+        x0: &[f64],
+        inputs: &[f64],
+        targets: &[f64],
+        washout: usize,
+        grad: &mut [f64],
+    ) -> Result<f64, ModelError> {
+        backprop::loss_and_gradient(self, workspace, x0, inputs, targets, washout, grad)
+    }
+
+    fn window_jacobian_in(
+        &self,
+        workspace: &mut Workspace,
+        x0: &[f64],
+        inputs: &[f64],
+        jacobian: &mut WindowJacobian,
+    ) -> Result<(), ModelError> {
+        backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
+    }
+
+    /// `‖W_x‖₂ − 1`: the echo-state property's sufficient condition.
+    fn stability_residual(&self) -> Option<f64> {
+        let n = self.units();
+        Some(spectral_norm(&self.reservoir.w_x, n, n) - 1.0)
+    }
+}
+
+impl StepAdjoint for Esn {
+    fn cache_len(&self) -> usize {
+        0
+    }
+
+    fn scratch_len(&self) -> usize {
+        self.units()
+    }
+
+    fn params_affect_dynamics(&self) -> bool {
+        false
+    }
+
+    fn forward_cached(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+        y: &mut [f64],
+        _cache: &mut [f64],
+    ) {
+        self.readout(x, y);
+        self.reservoir_step(x, u, x_next);
+    }
+
+    fn backward_step(
+        &self,
+        step: StepData<'_>,
+        lam_next: Option<&[f64]>,
+        dy: Option<&[f64]>,
+        mut lam: Option<&mut [f64]>,
+        grad: &mut [f64],
+        scratch: &mut [f64],
+    ) {
+        let n = self.units();
+        let x = &step.x[..n];
+        if let Some(lam) = lam.as_deref_mut() {
+            lam.fill(0.0);
+            if let Some(ln) = lam_next {
+                let d = &mut scratch[..n];
+                for ((di, li), xn) in d.iter_mut().zip(ln).zip(step.x_next) {
+                    *di = li * (1.0 - xn * xn);
+                }
+                gemv_t_acc(&self.reservoir.w_x, d, lam);
+            }
+        }
+        if let Some(dy) = dy {
+            for ((g, row), &dyj) in grad
+                .chunks_exact_mut(n + 1)
+                .zip(self.theta.chunks_exact(n + 1))
+                .zip(dy)
+            {
+                axpy(dyj, x, &mut g[..n]);
+                g[n] += dyj;
+                if let Some(lam) = lam.as_deref_mut() {
+                    axpy(dyj, &row[..n], lam);
+                }
+            }
+        }
+    }
+}
