@@ -8,6 +8,7 @@
 //! differentiation framework.
 //!
 //! # Layout
+//! * `any`: [`AnyModel`], [`ModelConfig`] and the serialized form.
 //! * `traits`: the [`RecurrentModel`] trait and its result types.
 //! * `backprop`: reverse-mode sweeps shared by all families.
 //! * `lstm`, `lstm_grad`: [`Lstm`] and its step adjoint.
@@ -18,6 +19,7 @@
 //! * `linalg`: small row-major kernels and norms.
 //! * `error`: [`ModelError`].
 
+mod any;
 mod backprop;
 mod error;
 mod esn;
@@ -36,6 +38,7 @@ mod testing;
 #[cfg(test)]
 mod tests;
 
+pub use any::{AnyModel, ModelConfig, SerializedModel};
 pub use error::ModelError;
 pub use esn::{Esn, EsnConfig, Reservoir};
 pub use gru::{Gru, GruConfig};

@@ -161,3 +161,132 @@ fn esn_reservoir_is_scaled_and_ridge_recovers_readout() {
     assert!(fitted.fit_readout_ridge(&sequences, 10, -1.0).is_err());
     assert!(fitted.fit_readout_ridge(&sequences, 200, 1.0).is_err());
 }
+
+fn all_default_models(seed: u64) -> Vec<AnyModel> {
+    [Family::Lstm, Family::Gru, Family::Nnarx, Family::Esn]
+        .into_iter()
+        .map(|f| AnyModel::new(ModelConfig::default_for(f), 6, 4, seed).expect("model"))
+        .collect()
+}
+
+#[test]
+fn default_parameter_counts() {
+    let counts: Vec<(Family, usize, usize)> = all_default_models(1)
+        .iter()
+        .map(|m| (m.family(), m.n_params(), m.n_states()))
+        .collect();
+    assert_eq!(
+        counts,
+        vec![
+            (Family::Lstm, 724, 20),
+            (Family::Gru, 554, 10),
+            (Family::Nnarx, 1124, 30),
+            (Family::Esn, 404, 100),
+        ]
+    );
+}
+
+#[test]
+fn seeded_construction_is_deterministic() {
+    assert_eq!(all_default_models(42), all_default_models(42));
+    assert_ne!(all_default_models(42), all_default_models(43));
+}
+
+#[test]
+fn set_params_round_trip_and_rejection() {
+    for mut model in all_default_models(2) {
+        let mut rng = SplitMix64::new(3);
+        let theta = random_vec(&mut rng, model.n_params(), 0.5);
+        model.set_params(&theta).expect("set params");
+        assert_eq!(model.params(), &theta[..]);
+        let before = model.clone();
+        assert!(matches!(
+            model.set_params(&theta[1..]),
+            Err(ModelError::DimensionMismatch { .. })
+        ));
+        let mut bad = theta.clone();
+        bad[5] = f64::NAN;
+        assert!(matches!(
+            model.set_params(&bad),
+            Err(ModelError::NonFinite { index: 5, .. })
+        ));
+        assert_eq!(
+            model, before,
+            "refused update must leave the model unchanged"
+        );
+    }
+}
+
+#[test]
+fn serde_round_trip_is_exact() {
+    for mut model in all_default_models(4) {
+        let mut rng = SplitMix64::new(5);
+        let theta = random_vec(&mut rng, model.n_params(), 0.5);
+        model.set_params(&theta).expect("set params");
+        let text = model.to_json().expect("to json");
+        let value: serde_json::Value = serde_json::from_str(&text).expect("json");
+        assert_eq!(value["family"], model.family().name());
+        assert_eq!(value.get("fixed").is_some(), model.family() == Family::Esn);
+        let back = AnyModel::from_json(&text).expect("from json");
+        assert_eq!(back, model);
+    }
+}
+
+#[test]
+fn corrupted_models_are_rejected() {
+    let mut models = all_default_models(6);
+    let esn = models.pop().expect("esn");
+    let lstm = models.remove(0);
+    let lstm_value: serde_json::Value =
+        serde_json::from_str(&lstm.to_json().expect("json")).expect("value");
+    let esn_value: serde_json::Value =
+        serde_json::from_str(&esn.to_json().expect("json")).expect("value");
+    let corrupt = |base: &serde_json::Value, f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = base.clone();
+        f(&mut v);
+        AnyModel::from_json(&v.to_string())
+    };
+    let cases: Vec<Result<AnyModel, ModelError>> = vec![
+        corrupt(&lstm_value, &|v| {
+            v["theta"].as_array_mut().expect("array").pop();
+        }),
+        corrupt(&lstm_value, &|v| v["theta"][3] = serde_json::Value::Null),
+        corrupt(&lstm_value, &|v| v["theta"][3] = "x".into()),
+        corrupt(&lstm_value, &|v| v["config"]["hidden"] = 11.into()),
+        corrupt(&lstm_value, &|v| v["config"]["hidden"] = 0.into()),
+        corrupt(&lstm_value, &|v| v["config"]["hidden"] = (-1).into()),
+        corrupt(&lstm_value, &|v| v["config"]["units"] = 3.into()),
+        corrupt(&lstm_value, &|v| v["family"] = "transformer".into()),
+        corrupt(&lstm_value, &|v| v["n_inputs"] = 7.into()),
+        corrupt(&lstm_value, &|v| v["fixed"] = esn_value["fixed"].clone()),
+        corrupt(&esn_value, &|v| {
+            v.as_object_mut().expect("object").remove("fixed");
+        }),
+        corrupt(&esn_value, &|v| {
+            v["fixed"]["w_x"].as_array_mut().expect("array").pop();
+        }),
+        AnyModel::from_json(
+            &esn_value
+                .to_string()
+                .replacen("\"bias\":[", "\"bias\":[1e999,", 1),
+        ),
+        corrupt(&esn_value, &|v| v["config"]["density"] = 0.0.into()),
+        AnyModel::from_json("{\"family\": \"lstm\""),
+        AnyModel::from_json(""),
+    ];
+    for (i, case) in cases.into_iter().enumerate() {
+        assert!(
+            matches!(case, Err(ModelError::InvalidFormat(_))),
+            "case {i} accepted: {case:?}"
+        );
+    }
+    // Values that JSON cannot carry are still refused on the typed path.
+    let mut raw = SerializedModel::from(esn);
+    if let Some(fixed) = raw.fixed.as_mut() {
+        fixed.bias[0] = f64::INFINITY;
+    }
+    assert!(matches!(
+        AnyModel::try_from(raw),
+        Err(ModelError::NonFinite { .. })
+    ));
+}
