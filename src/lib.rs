@@ -10,6 +10,7 @@
 //! networks belong to the binaries.
 
 pub mod data;
+pub mod models;
 pub mod plant;
 pub mod rng;
 pub mod scenario;
