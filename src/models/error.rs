@@ -48,6 +48,16 @@ pub enum ModelError {
     Numerical(String),
 }
 
+/// Largest accepted size (units, inputs, outputs, lag, layer width). Far
+/// beyond any plant model, and small enough that parameter counts computed
+/// from sizes read from a file cannot overflow.
+pub const MAX_DIMENSION: usize = 1 << 20;
+
+/// `true` if every size is in `1..=MAX_DIMENSION`.
+pub(crate) fn sizes_ok(sizes: &[usize]) -> bool {
+    sizes.iter().all(|&s| (1..=MAX_DIMENSION).contains(&s))
+}
+
 /// Checks that `values` has `expected` entries, all finite.
 pub(crate) fn check_finite_len(
     what: &'static str,

@@ -14,9 +14,9 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::backprop::{self, StepAdjoint, StepData};
-use super::error::{check_finite, check_finite_len, ModelError};
+use super::error::{check_finite, check_finite_len, sizes_ok, ModelError};
 use super::init::SplitMix64;
-use super::linalg::{axpy, dot, gemv_acc, gemv_t_acc, spectral_norm};
+use super::linalg::{axpy, dot, gemv_acc, gemv_t_acc, spectral_norm, tanh};
 use super::traits::{
     validate_sequence, validate_targets, Family, RecurrentModel, SequenceData, Simulation,
     StateJacobians, WindowJacobian, Workspace,
@@ -251,7 +251,7 @@ impl Esn {
         gemv_acc(&r.w_x, &x[..n], x_next);
         gemv_acc(&r.w_u, &u[..self.n_inputs], x_next);
         for v in x_next.iter_mut() {
-            *v = v.tanh();
+            *v = tanh(*v);
         }
     }
 
@@ -267,14 +267,12 @@ fn check_config(config: &EsnConfig, n_inputs: usize, n_outputs: usize) -> Result
     let scales_ok = [config.spectral_norm, config.input_scale, config.bias_scale]
         .iter()
         .all(|s| s.is_finite() && *s >= 0.0);
-    if config.units == 0
-        || n_inputs == 0
-        || n_outputs == 0
+    if !sizes_ok(&[config.units, n_inputs, n_outputs])
         || !(config.density > 0.0 && config.density <= 1.0)
         || !scales_ok
     {
         return Err(ModelError::InvalidConfig(format!(
-            "esn needs units, n_inputs, n_outputs > 0, density in (0, 1] and finite scales >= 0 (got {config:?}, {n_inputs}, {n_outputs})"
+            "esn needs units, n_inputs, n_outputs in 1..=MAX_DIMENSION, density in (0, 1] and finite scales >= 0 (got {config:?}, {n_inputs}, {n_outputs})"
         )));
     }
     Ok(())

@@ -15,9 +15,9 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::backprop;
-use super::error::{check_finite_len, ModelError};
+use super::error::{check_finite_len, sizes_ok, ModelError};
 use super::init::{fan_in_scale, SplitMix64};
-use super::linalg::{dot, gate_row_bound, inf_norm, sigmoid, to_matrix, with_scratch};
+use super::linalg::{dot, gate_row_bound, inf_norm, sigmoid, tanh, to_matrix, with_scratch};
 use super::traits::{
     Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
 };
@@ -174,7 +174,7 @@ impl Gru {
             fx[i] = f * x[i];
         }
         for i in 0..nh {
-            r[i] = self.pre(R, i, u, fx).tanh();
+            r[i] = tanh(self.pre(R, i, u, fx));
             x_next[i] = zf[i] * x[i] + (1.0 - zf[i]) * r[i];
         }
     }
@@ -211,9 +211,9 @@ impl Gru {
 }
 
 fn check_sizes(config: &GruConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
-    if config.hidden == 0 || n_inputs == 0 || n_outputs == 0 {
+    if !sizes_ok(&[config.hidden, n_inputs, n_outputs]) {
         return Err(ModelError::InvalidConfig(format!(
-            "gru needs hidden, n_inputs and n_outputs > 0 (got {}, {n_inputs}, {n_outputs})",
+            "gru needs hidden, n_inputs and n_outputs in 1..=MAX_DIMENSION (got {}, {n_inputs}, {n_outputs})",
             config.hidden
         )));
     }

@@ -87,7 +87,7 @@ impl StepAdjoint for Gru {
             let (uy, by) = (self.uy(), self.by());
             ger_acc(&mut grad[uy..uy + ny * nh], dy, &x[..nh]);
             axpy(1.0, dy, &mut grad[by..by + ny]);
-            if let Some(lam) = lam.as_deref_mut() {
+            if let Some(lam) = lam {
                 gemv_t_acc(&theta[uy..uy + ny * nh], dy, lam);
             }
         }

@@ -13,6 +13,23 @@ pub(crate) fn sigmoid(a: f64) -> f64 {
     1.0 / (1.0 + (-a).exp())
 }
 
+/// Hyperbolic tangent through one `exp`.
+///
+/// glibc's `tanh` goes through `expm1` and costs several times an `exp`;
+/// it was half of the LSTM step time. `(1 − e)/(1 + e)` with
+/// `e = exp(−2|a|)` has an absolute error of a few ulps of 1, and near zero,
+/// where that formula cancels, the odd Taylor series takes over.
+#[inline]
+pub(crate) fn tanh(a: f64) -> f64 {
+    let m = a.abs();
+    if m < 1e-3 {
+        let a2 = a * a;
+        return a * (1.0 - a2 * (1.0 / 3.0 - a2 * (2.0 / 15.0)));
+    }
+    let e = (-2.0 * m).exp();
+    ((1.0 - e) / (1.0 + e)).copysign(a)
+}
+
 /// `y += A x` with `A` of shape `rows x x.len()`, row-major.
 #[inline]
 pub(crate) fn gemv_acc(a: &[f64], x: &[f64], y: &mut [f64]) {
@@ -40,10 +57,26 @@ pub(crate) fn ger_acc(a: &mut [f64], x: &[f64], y: &[f64]) {
     }
 }
 
-/// Dot product.
+/// Dot product over the common length.
+///
+/// Four independent partial sums: a single running sum makes every
+/// multiply-add wait for the previous one, and for the short rows of these
+/// models that latency chain, not arithmetic, dominates a step.
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| p * q).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (p, q) in ca.zip(cb) {
+        acc[0] += p[0] * q[0];
+        acc[1] += p[1] * q[1];
+        acc[2] += p[2] * q[2];
+        acc[3] += p[3] * q[3];
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(p, q)| p * q).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// `y += alpha x`.
@@ -124,5 +157,12 @@ mod tests {
         assert_eq!(m, [1.0, 0.0, -1.0, 2.0, 0.0, -2.0]);
         assert!((spectral_norm(&[3.0, 0.0, 0.0, -4.0], 2, 2) - 4.0).abs() < 1e-12);
         assert!((inf_norm(&a, 3) - 15.0).abs() < 1e-12);
+        for i in -4000..4000 {
+            let x = f64::from(i) * 5e-3 + 1e-7;
+            assert!((tanh(x) - x.tanh()).abs() <= 1e-15, "tanh({x})");
+        }
+        assert!((tanh(0.0009) - 0.0009f64.tanh()).abs() <= 1e-18);
+        assert_eq!(tanh(800.0), 1.0);
+        assert_eq!(tanh(-800.0), -1.0);
     }
 }

@@ -15,9 +15,9 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::backprop;
-use super::error::{check_finite_len, ModelError};
+use super::error::{check_finite_len, sizes_ok, ModelError};
 use super::init::{fan_in_scale, SplitMix64};
-use super::linalg::{dot, gate_row_bound, sigmoid, spectral_norm};
+use super::linalg::{dot, gate_row_bound, gemv_acc, sigmoid, spectral_norm, tanh, with_scratch};
 use super::traits::{
     Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
 };
@@ -157,44 +157,40 @@ impl Lstm {
         self.uy() + self.n_outputs * self.config.hidden
     }
 
-    /// Pre-activation of unit `i` of `gate`.
-    #[inline]
-    pub(crate) fn pre(&self, gate: usize, i: usize, u: &[f64], h: &[f64]) -> f64 {
-        let (nu, nh) = (self.n_inputs, self.config.hidden);
-        let w = self.w(gate) + i * nu;
-        let r = self.u(gate) + i * nh;
-        self.theta[self.b(gate) + i]
-            + dot(&self.theta[w..w + nu], u)
-            + dot(&self.theta[r..r + nh], h)
-    }
-
-    /// One step; with `cache`, stores `[f, i, o, c̃, tanh(c⁺)]` (5 x hidden).
-    pub(crate) fn forward(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        x_next: &mut [f64],
-        mut cache: Option<&mut [f64]>,
-    ) {
+    /// One step; stores `[f, i, o, c̃, tanh(c⁺)]` (5 x hidden) in `cache`.
+    pub(crate) fn forward(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
         let nh = self.config.hidden;
         let (c, h) = x[..2 * nh].split_at(nh);
         let u = &u[..self.n_inputs];
+        let t = &self.theta;
+        let cache = &mut cache[..5 * nh];
+        for gate in [F, I, O, C] {
+            let a = &mut cache[gate * nh..(gate + 1) * nh];
+            let (w, r, b) = (self.w(gate), self.u(gate), self.b(gate));
+            a.copy_from_slice(&t[b..b + nh]);
+            gemv_acc(&t[w..r], u, a);
+            gemv_acc(&t[r..b], h, a);
+        }
+        let (gates, tc) = cache.split_at_mut(4 * nh);
+        for v in &mut gates[..3 * nh] {
+            *v = sigmoid(*v);
+        }
+        for v in &mut gates[3 * nh..] {
+            *v = tanh(*v);
+        }
+        let (x_c, x_h) = x_next[..2 * nh].split_at_mut(nh);
         for i in 0..nh {
-            let f = sigmoid(self.pre(F, i, u, h));
-            let ig = sigmoid(self.pre(I, i, u, h));
-            let o = sigmoid(self.pre(O, i, u, h));
-            let ct = self.pre(C, i, u, h).tanh();
+            let (f, ig, o, ct) = (
+                gates[i],
+                gates[nh + i],
+                gates[2 * nh + i],
+                gates[3 * nh + i],
+            );
             let cn = f * c[i] + ig * ct;
-            let tc = cn.tanh();
-            x_next[i] = cn;
-            x_next[nh + i] = o * tc;
-            if let Some(cache) = cache.as_deref_mut() {
-                cache[i] = f;
-                cache[nh + i] = ig;
-                cache[2 * nh + i] = o;
-                cache[3 * nh + i] = ct;
-                cache[4 * nh + i] = tc;
-            }
+            let t = tanh(cn);
+            x_c[i] = cn;
+            x_h[i] = o * t;
+            tc[i] = t;
         }
     }
 
@@ -236,9 +232,9 @@ impl Lstm {
 }
 
 fn check_sizes(config: &LstmConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
-    if config.hidden == 0 || n_inputs == 0 || n_outputs == 0 {
+    if !sizes_ok(&[config.hidden, n_inputs, n_outputs]) {
         return Err(ModelError::InvalidConfig(format!(
-            "lstm needs hidden, n_inputs and n_outputs > 0 (got {}, {n_inputs}, {n_outputs})",
+            "lstm needs hidden, n_inputs and n_outputs in 1..=MAX_DIMENSION (got {}, {n_inputs}, {n_outputs})",
             config.hidden
         )));
     }
@@ -267,7 +263,9 @@ impl RecurrentModel for Lstm {
         Ok(())
     }
     fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        self.forward(x, u, x_next, None);
+        with_scratch(5 * self.config.hidden, |cache| {
+            self.forward(x, u, x_next, cache)
+        });
     }
     fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
         self.readout(x, y);
@@ -282,7 +280,7 @@ impl RecurrentModel for Lstm {
         check_finite_len("input", u, nu)?;
         let mut cache = vec![0.0; 5 * nh];
         let mut x_next = vec![0.0; 2 * nh];
-        self.forward(x, u, &mut x_next, Some(&mut cache));
+        self.forward(x, u, &mut x_next, &mut cache);
         let c = &x[..nh];
         let t = &self.theta;
         let mut a = DMatrix::zeros(2 * nh, 2 * nh);

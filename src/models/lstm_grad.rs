@@ -28,7 +28,7 @@ impl StepAdjoint for Lstm {
         cache: &mut [f64],
     ) {
         self.readout(x, y);
-        self.forward(x, u, x_next, Some(cache));
+        self.forward(x, u, x_next, cache);
     }
 
     fn backward_step(
@@ -78,7 +78,7 @@ impl StepAdjoint for Lstm {
             let (uy, by) = (self.uy(), self.by());
             ger_acc(&mut grad[uy..uy + ny * nh], dy, h);
             axpy(1.0, dy, &mut grad[by..by + ny]);
-            if let Some(lam) = lam.as_deref_mut() {
+            if let Some(lam) = lam {
                 gemv_t_acc(&theta[uy..uy + ny * nh], dy, &mut lam[nh..]);
             }
         }

@@ -39,7 +39,7 @@ mod testing;
 mod tests;
 
 pub use any::{AnyModel, ModelConfig, SerializedModel};
-pub use error::ModelError;
+pub use error::{ModelError, MAX_DIMENSION};
 pub use esn::{Esn, EsnConfig, Reservoir};
 pub use gru::{Gru, GruConfig};
 pub use init::SplitMix64;

@@ -21,9 +21,9 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::backprop;
-use super::error::{check_finite_len, check_len, ModelError};
+use super::error::{check_finite_len, check_len, sizes_ok, ModelError};
 use super::init::{fan_in_scale, SplitMix64};
-use super::linalg::{gemv_acc, spectral_norm, to_matrix, with_scratch};
+use super::linalg::{gemv_acc, spectral_norm, tanh, to_matrix, with_scratch};
 use super::traits::{
     Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
 };
@@ -221,7 +221,7 @@ impl Nnarx {
             a.copy_from_slice(&self.theta[layer.b..layer.b + layer.rows]);
             gemv_acc(&self.theta[layer.w..layer.b], input, a);
             for v in a.iter_mut() {
-                *v = v.tanh();
+                *v = tanh(*v);
             }
             off += layer.rows;
         }
@@ -258,9 +258,9 @@ impl Nnarx {
 }
 
 fn check_sizes(config: &NnarxConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
-    if config.lag == 0 || n_inputs == 0 || n_outputs == 0 || config.hidden.contains(&0) {
+    if !sizes_ok(&[config.lag, n_inputs, n_outputs]) || !sizes_ok(&config.hidden) {
         return Err(ModelError::InvalidConfig(format!(
-            "nnarx needs lag, widths, n_inputs and n_outputs > 0 (got lag {}, widths {:?}, {n_inputs}, {n_outputs})",
+            "nnarx needs lag, widths, n_inputs and n_outputs in 1..=MAX_DIMENSION (got lag {}, widths {:?}, {n_inputs}, {n_outputs})",
             config.lag, config.hidden
         )));
     }

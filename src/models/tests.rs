@@ -255,6 +255,9 @@ fn corrupted_models_are_rejected() {
         corrupt(&lstm_value, &|v| v["config"]["hidden"] = 11.into()),
         corrupt(&lstm_value, &|v| v["config"]["hidden"] = 0.into()),
         corrupt(&lstm_value, &|v| v["config"]["hidden"] = (-1).into()),
+        corrupt(&lstm_value, &|v| {
+            v["config"]["hidden"] = (1u64 << 40).into()
+        }),
         corrupt(&lstm_value, &|v| v["config"]["units"] = 3.into()),
         corrupt(&lstm_value, &|v| v["family"] = "transformer".into()),
         corrupt(&lstm_value, &|v| v["n_inputs"] = 7.into()),
@@ -289,4 +292,50 @@ fn corrupted_models_are_rejected() {
         AnyModel::try_from(raw),
         Err(ModelError::NonFinite { .. })
     ));
+}
+
+#[test]
+#[ignore = "timing report, run with --ignored --nocapture"]
+fn lstm_timings() {
+    use std::time::Instant;
+    let model = Lstm::new(LstmConfig::default(), 6, 4, 1).expect("lstm");
+    let mut rng = SplitMix64::new(2);
+    let inputs = random_vec(&mut rng, 1000 * 6, 1.0);
+    let targets = random_vec(&mut rng, 1000 * 4, 1.0);
+    let x0 = model.initial_state();
+    let mut ws = Workspace::new();
+    let mut grad = vec![0.0; model.n_params()];
+    let reps = 200;
+    let t = Instant::now();
+    for _ in 0..reps {
+        model
+            .loss_and_gradient_in(&mut ws, &x0, &inputs, &targets, 50, &mut grad)
+            .expect("loss");
+    }
+    let per = t.elapsed().as_secs_f64() / reps as f64;
+    println!("loss_and_gradient T=1000: {:.1} us", per * 1e6);
+    let t = Instant::now();
+    for _ in 0..reps {
+        model.simulate(&x0, &inputs).expect("sim");
+    }
+    let per = t.elapsed().as_secs_f64() / reps as f64;
+    println!("simulate T=1000: {:.1} us", per * 1e6);
+    let mut jac = WindowJacobian::empty();
+    let reps = 5000;
+    for window in [6, 11, 21] {
+        let t = Instant::now();
+        for _ in 0..reps {
+            model
+                .window_jacobian_in(&mut ws, &x0, &inputs[..window * 6], &mut jac)
+                .expect("jac");
+        }
+        let per = t.elapsed().as_secs_f64() / reps as f64;
+        println!("window_jacobian T={window}: {:.1} us", per * 1e6);
+    }
+    let t = Instant::now();
+    for _ in 0..reps {
+        model.window_jacobian(&x0, &inputs[..11 * 6]).expect("jac");
+    }
+    let per = t.elapsed().as_secs_f64() / reps as f64;
+    println!("window_jacobian (allocating) T=11: {:.1} us", per * 1e6);
 }

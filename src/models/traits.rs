@@ -280,7 +280,7 @@ pub(crate) fn validate_sequence<M: RecurrentModel + ?Sized>(
 ) -> Result<usize, ModelError> {
     check_finite_len("initial state", x0, model.n_states())?;
     let nu = model.n_inputs();
-    let samples = if nu == 0 { 0 } else { inputs.len() / nu };
+    let samples = inputs.len().checked_div(nu).unwrap_or(0);
     check_len("inputs", inputs.len(), samples * nu)?;
     if samples == 0 {
         return Err(ModelError::SequenceTooShort {
