@@ -267,10 +267,9 @@ fn check_config(config: &EsnConfig, n_inputs: usize, n_outputs: usize) -> Result
     let scales_ok = [config.spectral_norm, config.input_scale, config.bias_scale]
         .iter()
         .all(|s| s.is_finite() && *s >= 0.0);
-    if !sizes_ok(&[config.units, n_inputs, n_outputs])
-        || !(config.density > 0.0 && config.density <= 1.0)
-        || !scales_ok
-    {
+    let density_ok = config.density > 0.0 && config.density <= 1.0;
+    let valid = sizes_ok(&[config.units, n_inputs, n_outputs]) && density_ok && scales_ok;
+    if !valid {
         return Err(ModelError::InvalidConfig(format!(
             "esn needs units, n_inputs, n_outputs in 1..=MAX_DIMENSION, density in (0, 1] and finite scales >= 0 (got {config:?}, {n_inputs}, {n_outputs})"
         )));
