@@ -87,8 +87,28 @@ pub(crate) fn simulate<M: StepAdjoint>(
     })
 }
 
+/// Matrices for families that batch the window Jacobian's reverse sweeps
+/// over all output rows (see `lstm_window`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct BatchBuffers {
+    pub p: DMatrix<f64>,
+    pub lam_a: DMatrix<f64>,
+    pub lam_b: DMatrix<f64>,
+    pub weights: DMatrix<f64>,
+    pub z: DMatrix<f64>,
+    pub o: DMatrix<f64>,
+}
+
+/// Resizes `m` to `rows x cols` only if its shape differs, so buffers kept in
+/// a workspace are reused between calls. Contents are unspecified.
+pub(crate) fn ensure_shape(m: &mut DMatrix<f64>, rows: usize, cols: usize) {
+    if m.shape() != (rows, cols) {
+        *m = DMatrix::zeros(rows, cols);
+    }
+}
+
 /// Runs and stores the forward pass in the workspace; returns `T`.
-fn forward_pass<M: StepAdjoint>(
+pub(crate) fn forward_pass<M: StepAdjoint>(
     model: &M,
     ws: &mut Workspace,
     x0: &[f64],
@@ -219,12 +239,8 @@ pub(crate) fn window_jacobian<M: StepAdjoint>(
     let (nx, ny, np) = (model.n_states(), model.n_outputs(), model.n_params());
     let dims = (nx, model.n_inputs(), model.cache_len());
     let rows = samples * ny;
-    if jac.d_theta.shape() != (rows, np) {
-        jac.d_theta = DMatrix::zeros(rows, np);
-    }
-    if jac.d_x0.shape() != (rows, nx) {
-        jac.d_x0 = DMatrix::zeros(rows, nx);
-    }
+    ensure_shape(&mut jac.d_theta, rows, np);
+    ensure_shape(&mut jac.d_x0, rows, nx);
     jac.outputs.clear();
     jac.outputs.extend_from_slice(&ws.outputs);
 

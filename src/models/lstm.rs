@@ -342,7 +342,7 @@ impl RecurrentModel for Lstm {
         inputs: &[f64],
         jacobian: &mut WindowJacobian,
     ) -> Result<(), ModelError> {
-        backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
+        self.window_jacobian_batched(workspace, x0, inputs, jacobian)
     }
 
     fn stability_residual(&self) -> Option<f64> {

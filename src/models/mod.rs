@@ -11,7 +11,8 @@
 //! * `any`: [`AnyModel`], [`ModelConfig`] and the serialized form.
 //! * `traits`: the [`RecurrentModel`] trait and its result types.
 //! * `backprop`: reverse-mode sweeps shared by all families.
-//! * `lstm`, `lstm_grad`: [`Lstm`] and its step adjoint.
+//! * `lstm`, `lstm_grad`, `lstm_window`: [`Lstm`], its step adjoint and its
+//!   batched window Jacobian.
 //! * `esn`: [`Esn`], its reservoir, step adjoint and ridge readout fit.
 //! * `gru`, `gru_grad`: [`Gru`] and its step adjoint.
 //! * `nnarx`, `nnarx_grad`: [`Nnarx`] and its step adjoint.
@@ -29,6 +30,7 @@ mod init;
 mod linalg;
 mod lstm;
 mod lstm_grad;
+mod lstm_window;
 mod nnarx;
 mod nnarx_grad;
 mod traits;

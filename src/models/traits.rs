@@ -121,6 +121,7 @@ pub struct Workspace {
     pub(crate) dy: Vec<f64>,
     pub(crate) scratch: Vec<f64>,
     pub(crate) rows: Vec<f64>,
+    pub(crate) batch: super::backprop::BatchBuffers,
 }
 
 impl Workspace {
