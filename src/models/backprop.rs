@@ -97,6 +97,12 @@ pub(crate) struct BatchBuffers {
     pub weights: DMatrix<f64>,
     pub z: DMatrix<f64>,
     pub o: DMatrix<f64>,
+    pub w_in: DMatrix<f64>,
+    pub pre: DMatrix<f64>,
+    pub dy: DMatrix<f64>,
+    pub g_in: DMatrix<f64>,
+    pub g_rec: DMatrix<f64>,
+    pub g_out: DMatrix<f64>,
 }
 
 /// Resizes `m` to `rows x cols` only if its shape differs, so buffers kept in

@@ -171,7 +171,15 @@ impl Lstm {
             gemv_acc(&t[w..r], u, a);
             gemv_acc(&t[r..b], h, a);
         }
-        let (gates, tc) = cache.split_at_mut(4 * nh);
+        self.activate(c, cache, x_next);
+    }
+
+    /// Second half of a step: `cache[..4 hidden]` holds the gate
+    /// pre-activations on entry; applies the nonlinearities in place, writes
+    /// `tanh(c⁺)` behind them and the new state into `x_next`.
+    pub(crate) fn activate(&self, c: &[f64], cache: &mut [f64], x_next: &mut [f64]) {
+        let nh = self.config.hidden;
+        let (gates, tc) = cache[..5 * nh].split_at_mut(4 * nh);
         for v in &mut gates[..3 * nh] {
             *v = sigmoid(*v);
         }
@@ -332,7 +340,7 @@ impl RecurrentModel for Lstm {
         washout: usize,
         grad: &mut [f64],
     ) -> Result<f64, ModelError> {
-        backprop::loss_and_gradient(self, workspace, x0, inputs, targets, washout, grad)
+        self.loss_and_gradient_batched(workspace, x0, inputs, targets, washout, grad)
     }
 
     fn window_jacobian_in(

@@ -56,6 +56,7 @@ impl Lstm {
             weights,
             z,
             o,
+            ..
         } = batch;
         ensure_shape(p, g * rows, samples);
         ensure_shape(lc, rows, nh);

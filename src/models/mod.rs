@@ -11,14 +11,16 @@
 //! * `any`: [`AnyModel`], [`ModelConfig`] and the serialized form.
 //! * `traits`: the [`RecurrentModel`] trait and its result types.
 //! * `backprop`: reverse-mode sweeps shared by all families.
-//! * `lstm`, `lstm_grad`, `lstm_window`: [`Lstm`], its step adjoint and its
-//!   batched window Jacobian.
+//! * `lstm`, `lstm_grad`, `lstm_loss`, `lstm_window`: [`Lstm`], its step
+//!   adjoint, and its batched loss gradient and window Jacobian.
 //! * `esn`: [`Esn`], its reservoir, step adjoint and ridge readout fit.
 //! * `gru`, `gru_grad`: [`Gru`] and its step adjoint.
 //! * `nnarx`, `nnarx_grad`: [`Nnarx`] and its step adjoint.
 //! * `init`: the seeded generator used for initial weights.
 //! * `linalg`: small row-major kernels and norms.
 //! * `error`: [`ModelError`].
+
+#![warn(missing_docs)]
 
 mod any;
 mod backprop;
@@ -30,6 +32,7 @@ mod init;
 mod linalg;
 mod lstm;
 mod lstm_grad;
+mod lstm_loss;
 mod lstm_window;
 mod nnarx;
 mod nnarx_grad;
