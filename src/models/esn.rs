@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use super::backprop::{self, StepAdjoint, StepData};
 use super::error::{check_finite, check_finite_len, sizes_ok, ModelError};
 use super::init::SplitMix64;
-use super::linalg::{axpy, dot, gemv_acc, gemv_t_acc, spectral_norm, tanh};
+use super::linalg::{axpy, dot, gemv_acc, spectral_norm, tanh};
 use super::traits::{
     validate_sequence, validate_targets, Family, RecurrentModel, SequenceData, Simulation,
     StateJacobians, WindowJacobian, Workspace,
@@ -86,6 +86,55 @@ pub struct Reservoir {
     pub bias: Vec<f64>,
 }
 
+/// The non-zero entries of `W_x` by rows. Reservoirs are sparse on purpose
+/// (10 % by default), and the dense product was nearly all of an ESN step.
+#[derive(Debug, Clone, PartialEq)]
+struct SparseRows {
+    starts: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+}
+
+impl SparseRows {
+    fn new(dense: &[f64], n: usize) -> Self {
+        let mut starts = Vec::with_capacity(n + 1);
+        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        starts.push(0);
+        for row in dense.chunks_exact(n) {
+            for (j, v) in row.iter().enumerate() {
+                if *v != 0.0 {
+                    cols.push(j);
+                    vals.push(*v);
+                }
+            }
+            starts.push(cols.len());
+        }
+        Self { starts, cols, vals }
+    }
+
+    /// `y += W x`.
+    fn mul_acc(&self, x: &[f64], y: &mut [f64]) {
+        for (i, yi) in y.iter_mut().enumerate() {
+            let range = self.starts[i]..self.starts[i + 1];
+            *yi += self.cols[range.clone()]
+                .iter()
+                .zip(&self.vals[range])
+                .map(|(j, v)| v * x[*j])
+                .sum::<f64>();
+        }
+    }
+
+    /// `y += Wᵀ x`.
+    fn mul_t_acc(&self, x: &[f64], y: &mut [f64]) {
+        for (i, xi) in x.iter().enumerate() {
+            let range = self.starts[i]..self.starts[i + 1];
+            for (j, v) in self.cols[range.clone()].iter().zip(&self.vals[range]) {
+                y[*j] += v * xi;
+            }
+        }
+    }
+}
+
 /// An echo state network plant model; see the module documentation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Esn {
@@ -93,6 +142,8 @@ pub struct Esn {
     n_inputs: usize,
     n_outputs: usize,
     reservoir: Reservoir,
+    /// `reservoir.w_x` in sparse form, derived from it.
+    sparse: SparseRows,
     theta: Vec<f64>,
 }
 
@@ -139,6 +190,7 @@ impl Esn {
             config,
             n_inputs,
             n_outputs,
+            sparse: SparseRows::new(&w_x, n),
             reservoir: Reservoir { w_x, w_u, bias },
             theta: vec![0.0; Self::param_count(&config, n_outputs)],
         })
@@ -165,6 +217,7 @@ impl Esn {
             config,
             n_inputs,
             n_outputs,
+            sparse: SparseRows::new(&reservoir.w_x, n),
             reservoir,
             theta: theta.to_vec(),
         })
@@ -248,7 +301,7 @@ impl Esn {
         let r = &self.reservoir;
         let x_next = &mut x_next[..n];
         x_next.copy_from_slice(&r.bias);
-        gemv_acc(&r.w_x, &x[..n], x_next);
+        self.sparse.mul_acc(&x[..n], x_next);
         gemv_acc(&r.w_u, &u[..self.n_inputs], x_next);
         for v in x_next.iter_mut() {
             *v = tanh(*v);
@@ -394,7 +447,7 @@ impl StepAdjoint for Esn {
                 for ((di, li), xn) in d.iter_mut().zip(ln).zip(step.x_next) {
                     *di = li * (1.0 - xn * xn);
                 }
-                gemv_t_acc(&self.reservoir.w_x, d, lam);
+                self.sparse.mul_t_acc(d, lam);
             }
         }
         if let Some(dy) = dy {
