@@ -339,3 +339,72 @@ fn lstm_timings() {
     let per = t.elapsed().as_secs_f64() / reps as f64;
     println!("window_jacobian (allocating) T=11: {:.1} us", per * 1e6);
 }
+
+#[test]
+fn models_work_as_trait_objects() {
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<AnyModel>();
+    assert_send_sync::<Workspace>();
+    let models: Vec<Box<dyn RecurrentModel>> = all_default_models(8)
+        .into_iter()
+        .map(|m| Box::new(m) as Box<dyn RecurrentModel>)
+        .collect();
+    let mut rng = SplitMix64::new(9);
+    let inputs = random_vec(&mut rng, 5 * 6, 1.0);
+    for m in &models {
+        let sim = m.simulate(&m.initial_state(), &inputs).expect("simulate");
+        assert_eq!(sim.outputs.len(), 5 * 4);
+        assert_eq!(sim.final_state.len(), m.n_states());
+        assert!(sim.outputs.iter().all(|v| v.is_finite()));
+    }
+}
+
+#[test]
+fn bad_sequences_are_errors() {
+    for model in all_default_models(10) {
+        let x0 = model.initial_state();
+        let inputs = vec![0.1; 8 * 6];
+        let targets = vec![0.0; 8 * 4];
+        assert!(model.simulate(&x0[1..], &inputs).is_err());
+        assert!(model.simulate(&x0, &inputs[1..]).is_err());
+        assert!(model.simulate(&x0, &[]).is_err());
+        let mut nan_inputs = inputs.clone();
+        nan_inputs[3] = f64::NAN;
+        assert!(model.simulate(&x0, &nan_inputs).is_err());
+        assert!(model
+            .loss_and_gradient(&x0, &inputs, &targets[1..], 0)
+            .is_err());
+        assert!(matches!(
+            model.loss_and_gradient(&x0, &inputs, &targets, 8),
+            Err(ModelError::SequenceTooShort { .. })
+        ));
+        let mut grad = vec![0.0; model.n_params() - 1];
+        assert!(model
+            .loss_and_gradient_in(&mut Workspace::new(), &x0, &inputs, &targets, 0, &mut grad)
+            .is_err());
+        assert!(model.window_jacobian(&x0, &inputs[..5]).is_err());
+        assert!(model.state_jacobians(&x0, &inputs[..5]).is_err());
+    }
+}
+
+#[test]
+fn stability_residuals_at_zero_weights() {
+    let expected = [
+        (Family::Lstm, -0.5),
+        (Family::Gru, -1.0),
+        (Family::Nnarx, -1.0 / 3f64.sqrt()),
+    ];
+    for (family, value) in expected {
+        let mut model = AnyModel::new(ModelConfig::default_for(family), 6, 4, 1).expect("model");
+        model
+            .set_params(&vec![0.0; model.n_params()])
+            .expect("zeros");
+        let r = model.stability_residual().expect("residual");
+        assert!((r - value).abs() < 1e-12, "{family}: {r}");
+        // Large weights break the sufficient conditions.
+        model
+            .set_params(&vec![3.0; model.n_params()])
+            .expect("large");
+        assert!(model.stability_residual().expect("residual") > 0.0);
+    }
+}
