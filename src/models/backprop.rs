@@ -91,17 +91,29 @@ pub(crate) fn simulate<M: StepAdjoint>(
 /// over all output rows (see `lstm_window`).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct BatchBuffers {
+    /// Gate adjoints `δa` of every step (and, for the window, every row).
     pub p: DMatrix<f64>,
+    /// Cell-state adjoints of all rows (window Jacobian).
     pub lam_a: DMatrix<f64>,
+    /// Hidden-state adjoints of all rows (window Jacobian).
     pub lam_b: DMatrix<f64>,
+    /// Stacked recurrent gate weights `[U_f; U_i; U_o; U_c]`.
     pub weights: DMatrix<f64>,
+    /// Per-step regressors `[u_k; h_k; 1]` (window Jacobian).
     pub z: DMatrix<f64>,
+    /// Gate-weight gradients of all rows before scattering (window Jacobian).
     pub o: DMatrix<f64>,
+    /// Stacked input gate weights `[W_f; W_i; W_o; W_c]`.
     pub w_in: DMatrix<f64>,
+    /// Input pre-activations `W u_k` of all steps.
     pub pre: DMatrix<f64>,
+    /// Output adjoints `δy_k` of all steps.
     pub dy: DMatrix<f64>,
+    /// Gradient of the stacked input weights.
     pub g_in: DMatrix<f64>,
+    /// Gradient of the stacked recurrent weights.
     pub g_rec: DMatrix<f64>,
+    /// Gradient of the readout weights.
     pub g_out: DMatrix<f64>,
 }
 
