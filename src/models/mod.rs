@@ -11,13 +11,16 @@
 //! * `any`: [`AnyModel`], [`ModelConfig`] and the serialized form.
 //! * `traits`: the [`RecurrentModel`] trait and its result types.
 //! * `backprop`: reverse-mode sweeps shared by all families.
-//! * `lstm`, `lstm_grad`: [`Lstm`] and its step adjoint.
+//! * `lstm`, `lstm_grad`, `lstm_loss`, `lstm_window`: [`Lstm`], its step
+//!   adjoint, and its batched loss gradient and window Jacobian.
 //! * `esn`: [`Esn`], its reservoir, step adjoint and ridge readout fit.
 //! * `gru`, `gru_grad`: [`Gru`] and its step adjoint.
 //! * `nnarx`, `nnarx_grad`: [`Nnarx`] and its step adjoint.
 //! * `init`: the seeded generator used for initial weights.
 //! * `linalg`: small row-major kernels and norms.
 //! * `error`: [`ModelError`].
+
+#![warn(missing_docs)]
 
 mod any;
 mod backprop;
@@ -29,6 +32,8 @@ mod init;
 mod linalg;
 mod lstm;
 mod lstm_grad;
+mod lstm_loss;
+mod lstm_window;
 mod nnarx;
 mod nnarx_grad;
 mod traits;
@@ -39,7 +44,7 @@ mod testing;
 mod tests;
 
 pub use any::{AnyModel, ModelConfig, SerializedModel};
-pub use error::ModelError;
+pub use error::{ModelError, MAX_DIMENSION};
 pub use esn::{Esn, EsnConfig, Reservoir};
 pub use gru::{Gru, GruConfig};
 pub use init::SplitMix64;
