@@ -1,10 +1,13 @@
-//! `lifelong dataset`: generates the paper's data sets into a directory.
+//! `lifelong dataset`: generates the paper's data sets into a directory; and reading them back.
 
-use crate::files::{create_dir_atomic, write_atomic};
-use anyhow::{Context, Result};
+use crate::files::{create_dir_atomic, read_text, write_atomic};
+use crate::simulate::read_sequence;
+use anyhow::{bail, Context, Result};
 use clap::Args;
-use lifelong::data::{generate_dataset, write_sequence, DatasetConfig, Split};
-use std::path::PathBuf;
+use lifelong::data::{
+    generate_dataset, write_sequence, DatasetConfig, DatasetManifest, Sequence, Split, DATASET_FORMAT_VERSION,
+};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Generate the paper's data sets: 100 training and 36 test sequences of the nominal plant and
@@ -52,4 +55,54 @@ pub fn run(args: DatasetArgs) -> Result<()> {
         generated.as_secs_f64()
     );
     Ok(())
+}
+
+/// A dataset read back from its directory.
+pub struct LoadedDataset {
+    /// Its manifest.
+    pub manifest: DatasetManifest,
+    /// Where it is.
+    pub dir: PathBuf,
+}
+
+impl LoadedDataset {
+    /// Reads and checks `DIR/dataset.json`.
+    pub fn open(dir: &Path) -> Result<Self> {
+        let path = dir.join("dataset.json");
+        let text = read_text(&path)?;
+        let manifest: DatasetManifest = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a dataset manifest", path.display()))?;
+        if manifest.format_version != DATASET_FORMAT_VERSION {
+            bail!(
+                "{}: format_version {} is not supported (expected {DATASET_FORMAT_VERSION})",
+                path.display(),
+                manifest.format_version
+            );
+        }
+        Ok(Self { manifest, dir: dir.to_path_buf() })
+    }
+
+    /// Reads every sequence of a split, checking that each has outputs and the manifest's length.
+    pub fn sequences(&self, split: Split) -> Result<Vec<Sequence>> {
+        let entry = self
+            .manifest
+            .split(split)
+            .with_context(|| format!("{}: no {} split", self.dir.display(), split.name()))?;
+        entry
+            .files
+            .iter()
+            .map(|file| {
+                let path = self.dir.join(file);
+                let sequence = read_sequence(&path)?;
+                if !sequence.has_outputs() || sequence.len() != self.manifest.samples_per_sequence {
+                    bail!(
+                        "{}: expected {} samples with outputs",
+                        path.display(),
+                        self.manifest.samples_per_sequence
+                    );
+                }
+                Ok(sequence)
+            })
+            .collect()
+    }
 }

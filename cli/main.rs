@@ -1,10 +1,15 @@
 //! `lifelong`: the offline command-line tool (simulate the plant, make datasets, train and
 //! evaluate models, solve window problems, run the paper's experiments).
 
+mod compare;
 mod dataset;
+mod eval;
+mod figures;
 mod files;
+mod plot;
 mod schemas;
 mod simulate;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,6 +29,14 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Generate the paper's train / test / drift data sets.
     Dataset(dataset::DatasetArgs),
+    /// Train a model (LSTM, GRU, NNARX, ESN) on a dataset's training split.
+    Train(train::TrainArgs),
+    /// Evaluate a model on a split of a dataset (the table error measure).
+    Eval(eval::EvalArgs),
+    /// Table II: several models before and after the drift, unadapted.
+    Compare(compare::CompareArgs),
+    /// Plot a model's open-loop prediction against the ground truth (Figures 3 and 4).
+    Figures(figures::FiguresArgs),
     /// Write the JSON Schemas of every file format.
     Schemas(schemas::SchemasArgs),
 }
@@ -33,6 +46,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Dataset(args) => dataset::run(args),
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Compare(args) => compare::run(args),
+        Command::Figures(args) => figures::run(args),
         Command::Schemas(args) => schemas::run(args),
     };
     match result {

@@ -5,13 +5,22 @@
 //! * [`rng`]: the seeded random generator behind every random choice, stable across versions.
 //! * [`data`]: the excitation protocol, sequence files, datasets, normalisation and the error
 //!   measure every table uses.
+//! * [`models`]: the recurrent model families behind one trait, with exact derivatives.
+//! * [`training`]: offline training (Adam on subsequences, early stopping, L-BFGS polish).
+//! * [`model_file`]: the trained-model file format.
+//! * [`evaluation`]: open-loop prediction and the table error measure.
+//! * [`scenario`]: plant runs described in TOML.
+//! * [`schemas`]: the JSON Schemas of the file formats.
 //!
 //! The library does no I/O: it parses and writes text it is handed. Files, processes and
 //! networks belong to the binaries.
 
 pub mod data;
+pub mod evaluation;
+pub mod model_file;
 pub mod models;
 pub mod plant;
 pub mod rng;
 pub mod scenario;
 pub mod schemas;
+pub mod training;

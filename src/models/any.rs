@@ -19,9 +19,7 @@ use super::esn::{Esn, EsnConfig, Reservoir};
 use super::gru::{Gru, GruConfig};
 use super::lstm::{Lstm, LstmConfig};
 use super::nnarx::{Nnarx, NnarxConfig};
-use super::traits::{
-    Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
-};
+use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
 
 /// A family together with its size configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -174,17 +172,15 @@ impl TryFrom<SerializedModel> for AnyModel {
             (ModelConfig::Esn(c), Some(reservoir)) => {
                 Ok(Self::Esn(Esn::from_parts(c, nu, ny, reservoir, &s.theta)?))
             }
-            (ModelConfig::Esn(_), None) => Err(ModelError::InvalidFormat(
-                "esn model without its fixed reservoir".into(),
-            )),
-            (_, Some(_)) => Err(ModelError::InvalidFormat(format!(
-                "{family} model must not carry fixed data"
-            ))),
+            (ModelConfig::Esn(_), None) => {
+                Err(ModelError::InvalidFormat("esn model without its fixed reservoir".into()))
+            }
+            (_, Some(_)) => {
+                Err(ModelError::InvalidFormat(format!("{family} model must not carry fixed data")))
+            }
             (ModelConfig::Lstm(c), None) => Ok(Self::Lstm(Lstm::from_params(c, nu, ny, &s.theta)?)),
             (ModelConfig::Gru(c), None) => Ok(Self::Gru(Gru::from_params(c, nu, ny, &s.theta)?)),
-            (ModelConfig::Nnarx(c), None) => {
-                Ok(Self::Nnarx(Nnarx::from_params(c, nu, ny, &s.theta)?))
-            }
+            (ModelConfig::Nnarx(c), None) => Ok(Self::Nnarx(Nnarx::from_params(c, nu, ny, &s.theta)?)),
         }
     }
 }

@@ -42,14 +42,7 @@ pub(crate) trait StepAdjoint: RecurrentModel {
         true
     }
     /// `y = g(x, u)`, `x_next = f(x, u)`, and whatever the backward step needs.
-    fn forward_cached(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        x_next: &mut [f64],
-        y: &mut [f64],
-        cache: &mut [f64],
-    );
+    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]);
     /// Given the adjoint `lam_next` of `x_{k+1}` and `dy` of `y_k` (`None`
     /// meaning zero), adds this step's contribution to `grad` and, if `lam` is
     /// given, overwrites it with the adjoint of `x_k`.
@@ -81,10 +74,7 @@ pub(crate) fn simulate<M: StepAdjoint>(
         model.forward_cached(&x, u, &mut x_next, y, &mut cache);
         std::mem::swap(&mut x, &mut x_next);
     }
-    Ok(Simulation {
-        outputs,
-        final_state: x,
-    })
+    Ok(Simulation { outputs, final_state: x })
 }
 
 /// Matrices for families that batch the window Jacobian's reverse sweeps
@@ -133,12 +123,7 @@ pub(crate) fn forward_pass<M: StepAdjoint>(
     inputs: &[f64],
 ) -> Result<usize, ModelError> {
     let samples = validate_sequence(model, x0, inputs)?;
-    let (nx, nu, ny, nc) = (
-        model.n_states(),
-        model.n_inputs(),
-        model.n_outputs(),
-        model.cache_len(),
-    );
+    let (nx, nu, ny, nc) = (model.n_states(), model.n_inputs(), model.n_outputs(), model.cache_len());
     ws.states.resize((samples + 1) * nx, 0.0);
     ws.outputs.resize(samples * ny, 0.0);
     ws.cache.resize(samples * nc, 0.0);
@@ -202,23 +187,12 @@ pub(crate) fn loss_and_gradient<M: StepAdjoint>(
     let scale = 2.0 / count;
     grad.fill(0.0);
     let need_lam = model.params_affect_dynamics();
-    let Workspace {
-        states,
-        outputs,
-        cache,
-        lam,
-        lam_next,
-        dy,
-        scratch,
-        ..
-    } = ws;
+    let Workspace { states, outputs, cache, lam, lam_next, dy, scratch, .. } = ws;
     let first = if need_lam { 0 } else { washout };
     for k in (first..samples).rev() {
         let dy_k = if k >= washout {
-            for ((d, p), t) in dy
-                .iter_mut()
-                .zip(&outputs[k * ny..(k + 1) * ny])
-                .zip(&targets[k * ny..(k + 1) * ny])
+            for ((d, p), t) in
+                dy.iter_mut().zip(&outputs[k * ny..(k + 1) * ny]).zip(&targets[k * ny..(k + 1) * ny])
             {
                 *d = scale * (p - t);
             }
@@ -226,20 +200,9 @@ pub(crate) fn loss_and_gradient<M: StepAdjoint>(
         } else {
             None
         };
-        let lam_in = if need_lam && k + 1 < samples {
-            Some(&lam_next[..])
-        } else {
-            None
-        };
+        let lam_in = if need_lam && k + 1 < samples { Some(&lam_next[..]) } else { None };
         let lam_out = if need_lam { Some(&mut lam[..]) } else { None };
-        model.backward_step(
-            step_data(states, inputs, cache, k, dims),
-            lam_in,
-            dy_k,
-            lam_out,
-            grad,
-            scratch,
-        );
+        model.backward_step(step_data(states, inputs, cache, k, dims), lam_in, dy_k, lam_out, grad, scratch);
         std::mem::swap(lam, lam_next);
     }
     Ok(loss)
@@ -262,16 +225,7 @@ pub(crate) fn window_jacobian<M: StepAdjoint>(
     jac.outputs.clear();
     jac.outputs.extend_from_slice(&ws.outputs);
 
-    let Workspace {
-        states,
-        cache,
-        lam,
-        lam_next,
-        dy,
-        scratch,
-        rows: theta_rows,
-        ..
-    } = ws;
+    let Workspace { states, cache, lam, lam_next, dy, scratch, rows: theta_rows, .. } = ws;
     // Rows are accumulated contiguously (row-major) and transposed into the
     // column-major matrix once at the end.
     theta_rows.clear();

@@ -69,19 +69,11 @@ pub(crate) fn check_finite_len(
 }
 
 /// Checks a length.
-pub(crate) fn check_len(
-    what: &'static str,
-    actual: usize,
-    expected: usize,
-) -> Result<(), ModelError> {
+pub(crate) fn check_len(what: &'static str, actual: usize, expected: usize) -> Result<(), ModelError> {
     if actual == expected {
         Ok(())
     } else {
-        Err(ModelError::DimensionMismatch {
-            what,
-            expected,
-            actual,
-        })
+        Err(ModelError::DimensionMismatch { what, expected, actual })
     }
 }
 

@@ -18,8 +18,8 @@ use super::error::{check_finite, check_finite_len, sizes_ok, ModelError};
 use super::init::SplitMix64;
 use super::linalg::{axpy, dot, gemv_acc, spectral_norm, tanh};
 use super::traits::{
-    validate_sequence, validate_targets, Family, RecurrentModel, SequenceData, Simulation,
-    StateJacobians, WindowJacobian, Workspace,
+    validate_sequence, validate_targets, Family, RecurrentModel, SequenceData, Simulation, StateJacobians,
+    WindowJacobian, Workspace,
 };
 
 fn default_units() -> usize {
@@ -116,11 +116,8 @@ impl SparseRows {
     fn mul_acc(&self, x: &[f64], y: &mut [f64]) {
         for (i, yi) in y.iter_mut().enumerate() {
             let range = self.starts[i]..self.starts[i + 1];
-            *yi += self.cols[range.clone()]
-                .iter()
-                .zip(&self.vals[range])
-                .map(|(j, v)| v * x[*j])
-                .sum::<f64>();
+            *yi +=
+                self.cols[range.clone()].iter().zip(&self.vals[range]).map(|(j, v)| v * x[*j]).sum::<f64>();
         }
     }
 
@@ -158,12 +155,7 @@ impl Esn {
     ///
     /// # Errors
     /// [`ModelError::InvalidConfig`] for zero sizes or out-of-range scales.
-    pub fn new(
-        config: EsnConfig,
-        n_inputs: usize,
-        n_outputs: usize,
-        seed: u64,
-    ) -> Result<Self, ModelError> {
+    pub fn new(config: EsnConfig, n_inputs: usize, n_outputs: usize, seed: u64) -> Result<Self, ModelError> {
         check_config(&config, n_inputs, n_outputs)?;
         let n = config.units;
         let mut rng = SplitMix64::new(seed);
@@ -253,9 +245,7 @@ impl Esn {
         ridge: f64,
     ) -> Result<(), ModelError> {
         if !(ridge.is_finite() && ridge >= 0.0) {
-            return Err(ModelError::InvalidConfig(format!(
-                "ridge must be finite and >= 0, got {ridge}"
-            )));
+            return Err(ModelError::InvalidConfig(format!("ridge must be finite and >= 0, got {ridge}")));
         }
         let (n, nu, ny) = (self.units(), self.n_inputs, self.n_outputs);
         let mut gram = DMatrix::<f64>::zeros(n + 1, n + 1);
@@ -417,14 +407,7 @@ impl StepAdjoint for Esn {
         false
     }
 
-    fn forward_cached(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        x_next: &mut [f64],
-        y: &mut [f64],
-        _cache: &mut [f64],
-    ) {
+    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], _cache: &mut [f64]) {
         self.readout(x, y);
         self.reservoir_step(x, u, x_next);
     }
@@ -451,11 +434,7 @@ impl StepAdjoint for Esn {
             }
         }
         if let Some(dy) = dy {
-            for ((g, row), &dyj) in grad
-                .chunks_exact_mut(n + 1)
-                .zip(self.theta.chunks_exact(n + 1))
-                .zip(dy)
-            {
+            for ((g, row), &dyj) in grad.chunks_exact_mut(n + 1).zip(self.theta.chunks_exact(n + 1)).zip(dy) {
                 axpy(dyj, x, &mut g[..n]);
                 g[n] += dyj;
                 if let Some(lam) = lam.as_deref_mut() {

@@ -18,9 +18,7 @@ use super::backprop;
 use super::error::{check_finite_len, sizes_ok, ModelError};
 use super::init::{fan_in_scale, SplitMix64};
 use super::linalg::{dot, gate_row_bound, inf_norm, sigmoid, tanh, to_matrix, with_scratch};
-use super::traits::{
-    Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
-};
+use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
 
 /// Index of the update gate `z`.
 pub(crate) const Z: usize = 0;
@@ -64,12 +62,7 @@ impl Gru {
     ///
     /// # Errors
     /// [`ModelError::InvalidConfig`] if a size is zero.
-    pub fn new(
-        config: GruConfig,
-        n_inputs: usize,
-        n_outputs: usize,
-        seed: u64,
-    ) -> Result<Self, ModelError> {
+    pub fn new(config: GruConfig, n_inputs: usize, n_outputs: usize, seed: u64) -> Result<Self, ModelError> {
         check_sizes(&config, n_inputs, n_outputs)?;
         let mut model = Self {
             config,
@@ -101,17 +94,8 @@ impl Gru {
         theta: &[f64],
     ) -> Result<Self, ModelError> {
         check_sizes(&config, n_inputs, n_outputs)?;
-        check_finite_len(
-            "parameters",
-            theta,
-            Self::param_count(&config, n_inputs, n_outputs),
-        )?;
-        Ok(Self {
-            config,
-            n_inputs,
-            n_outputs,
-            theta: theta.to_vec(),
-        })
+        check_finite_len("parameters", theta, Self::param_count(&config, n_inputs, n_outputs))?;
+        Ok(Self { config, n_inputs, n_outputs, theta: theta.to_vec() })
     }
 
     /// The model's size.
@@ -155,9 +139,7 @@ impl Gru {
         let (nu, nh) = (self.n_inputs, self.config.hidden);
         let w = self.w(gate) + i * nu;
         let r = self.u(gate) + i * nh;
-        self.theta[self.b(gate) + i]
-            + dot(&self.theta[w..w + nu], u)
-            + dot(&self.theta[r..r + nh], s)
+        self.theta[self.b(gate) + i] + dot(&self.theta[w..w + nu], u) + dot(&self.theta[r..r + nh], s)
     }
 
     /// One step; stores `[z, f, r, f∘x]` (4 x hidden) in `cache`.
@@ -242,9 +224,7 @@ impl RecurrentModel for Gru {
         Ok(())
     }
     fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        with_scratch(4 * self.config.hidden, |cache| {
-            self.forward(x, u, x_next, cache)
-        });
+        with_scratch(4 * self.config.hidden, |cache| self.forward(x, u, x_next, cache));
     }
     fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
         self.readout(x, y);
@@ -287,11 +267,7 @@ impl RecurrentModel for Gru {
             a[(i, i)] += z[i];
         }
         let cm = to_matrix(&t[self.uy()..self.uy() + ny * nh], ny, nh);
-        Ok(StateJacobians {
-            a: a + ra,
-            b: b + rb,
-            c: cm,
-        })
+        Ok(StateJacobians { a: a + ra, b: b + rb, c: cm })
     }
 
     fn loss_and_gradient_in(

@@ -18,14 +18,7 @@ impl StepAdjoint for Gru {
         4 * self.hidden()
     }
 
-    fn forward_cached(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        x_next: &mut [f64],
-        y: &mut [f64],
-        cache: &mut [f64],
-    ) {
+    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]) {
         self.readout(x, y);
         self.forward(x, u, x_next, cache);
     }
@@ -47,12 +40,8 @@ impl StepAdjoint for Gru {
         }
         if let Some(ln) = lam_next {
             let cache = step.cache;
-            let (z, f, r, fx) = (
-                &cache[..nh],
-                &cache[nh..2 * nh],
-                &cache[2 * nh..3 * nh],
-                &cache[3 * nh..4 * nh],
-            );
+            let (z, f, r, fx) =
+                (&cache[..nh], &cache[nh..2 * nh], &cache[2 * nh..3 * nh], &cache[3 * nh..4 * nh]);
             let (da, dfx) = scratch[..4 * nh].split_at_mut(3 * nh);
             for i in 0..nh {
                 da[Z * nh + i] = ln[i] * (x[i] - r[i]) * z[i] * (1.0 - z[i]);

@@ -109,10 +109,7 @@ pub(crate) fn spectral_norm(a: &[f64], rows: usize, cols: usize) -> f64 {
     if rows == 0 || cols == 0 {
         return 0.0;
     }
-    to_matrix(a, rows, cols)
-        .singular_values()
-        .iter()
-        .fold(0.0, |m: f64, &s| m.max(s))
+    to_matrix(a, rows, cols).singular_values().iter().fold(0.0, |m: f64, &s| m.max(s))
 }
 
 /// Induced ∞-norm (largest absolute row sum) of a row-major matrix.
@@ -120,9 +117,7 @@ pub(crate) fn inf_norm(a: &[f64], cols: usize) -> f64 {
     if cols == 0 {
         return 0.0;
     }
-    a.chunks_exact(cols)
-        .map(|row| row.iter().map(|v| v.abs()).sum::<f64>())
-        .fold(0.0, f64::max)
+    a.chunks_exact(cols).map(|row| row.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
 /// ‖[W U b]‖∞ for one gate: the largest absolute row sum of the stacked

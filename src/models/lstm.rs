@@ -18,9 +18,7 @@ use super::backprop;
 use super::error::{check_finite_len, sizes_ok, ModelError};
 use super::init::{fan_in_scale, SplitMix64};
 use super::linalg::{dot, gate_row_bound, gemv_acc, sigmoid, spectral_norm, tanh, with_scratch};
-use super::traits::{
-    Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
-};
+use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
 
 /// Index of the forget gate in the parameter layout.
 pub(crate) const F: usize = 0;
@@ -68,12 +66,7 @@ impl Lstm {
     ///
     /// # Errors
     /// [`ModelError::InvalidConfig`] if a size is zero.
-    pub fn new(
-        config: LstmConfig,
-        n_inputs: usize,
-        n_outputs: usize,
-        seed: u64,
-    ) -> Result<Self, ModelError> {
+    pub fn new(config: LstmConfig, n_inputs: usize, n_outputs: usize, seed: u64) -> Result<Self, ModelError> {
         check_sizes(&config, n_inputs, n_outputs)?;
         let mut model = Self {
             config,
@@ -109,17 +102,8 @@ impl Lstm {
         theta: &[f64],
     ) -> Result<Self, ModelError> {
         check_sizes(&config, n_inputs, n_outputs)?;
-        check_finite_len(
-            "parameters",
-            theta,
-            Self::param_count(&config, n_inputs, n_outputs),
-        )?;
-        Ok(Self {
-            config,
-            n_inputs,
-            n_outputs,
-            theta: theta.to_vec(),
-        })
+        check_finite_len("parameters", theta, Self::param_count(&config, n_inputs, n_outputs))?;
+        Ok(Self { config, n_inputs, n_outputs, theta: theta.to_vec() })
     }
 
     /// The model's size.
@@ -188,12 +172,7 @@ impl Lstm {
         }
         let (x_c, x_h) = x_next[..2 * nh].split_at_mut(nh);
         for i in 0..nh {
-            let (f, ig, o, ct) = (
-                gates[i],
-                gates[nh + i],
-                gates[2 * nh + i],
-                gates[3 * nh + i],
-            );
+            let (f, ig, o, ct) = (gates[i], gates[nh + i], gates[2 * nh + i], gates[3 * nh + i]);
             let cn = f * c[i] + ig * ct;
             let t = tanh(cn);
             x_c[i] = cn;
@@ -232,8 +211,7 @@ impl Lstm {
         let so = sigmoid(bound(O));
         let phi_c = bound(C).tanh();
         let phi = (si * phi_c / (1.0 - sf)).tanh();
-        let alpha =
-            0.25 * norm_u(F) * si * phi_c / (1.0 - sf) + si * norm_u(C) + 0.25 * norm_u(I) * phi_c;
+        let alpha = 0.25 * norm_u(F) * si * phi_c / (1.0 - sf) + si * norm_u(C) + 0.25 * norm_u(I) * phi_c;
         let uo = norm_u(O);
         -1.0 + sf + so * alpha + 0.25 * phi * uo - 0.25 * sf * phi * uo
     }
@@ -271,9 +249,7 @@ impl RecurrentModel for Lstm {
         Ok(())
     }
     fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        with_scratch(5 * self.config.hidden, |cache| {
-            self.forward(x, u, x_next, cache)
-        });
+        with_scratch(5 * self.config.hidden, |cache| self.forward(x, u, x_next, cache));
     }
     fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
         self.readout(x, y);
@@ -304,18 +280,12 @@ impl RecurrentModel for Lstm {
             let dh_dc = o * (1.0 - tc * tc);
             let blocks = [(F, kf), (I, ki), (C, kc)];
             for j in 0..nh {
-                let dc: f64 = blocks
-                    .iter()
-                    .map(|&(g, k)| k * t[self.u(g) + i * nh + j])
-                    .sum();
+                let dc: f64 = blocks.iter().map(|&(g, k)| k * t[self.u(g) + i * nh + j]).sum();
                 a[(i, nh + j)] = dc;
                 a[(nh + i, nh + j)] = ko * t[self.u(O) + i * nh + j] + dh_dc * dc;
             }
             for j in 0..nu {
-                let dc: f64 = blocks
-                    .iter()
-                    .map(|&(g, k)| k * t[self.w(g) + i * nu + j])
-                    .sum();
+                let dc: f64 = blocks.iter().map(|&(g, k)| k * t[self.w(g) + i * nu + j]).sum();
                 b[(i, j)] = dc;
                 b[(nh + i, j)] = ko * t[self.w(O) + i * nu + j] + dh_dc * dc;
             }

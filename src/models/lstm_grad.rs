@@ -19,14 +19,7 @@ impl StepAdjoint for Lstm {
         4 * self.hidden()
     }
 
-    fn forward_cached(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        x_next: &mut [f64],
-        y: &mut [f64],
-        cache: &mut [f64],
-    ) {
+    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]) {
         self.readout(x, y);
         self.forward(x, u, x_next, cache);
     }

@@ -33,25 +33,8 @@ impl Lstm {
         validate_targets(ny, samples, targets, washout)?;
         let (g, nx, nc) = (4 * nh, 2 * nh, 5 * nh);
         let theta = self.params();
-        let Workspace {
-            states,
-            outputs,
-            cache,
-            lam,
-            batch,
-            ..
-        } = ws;
-        let BatchBuffers {
-            p: da,
-            weights: w_rec,
-            w_in,
-            pre,
-            dy,
-            g_in,
-            g_rec,
-            g_out,
-            ..
-        } = batch;
+        let Workspace { states, outputs, cache, lam, batch, .. } = ws;
+        let BatchBuffers { p: da, weights: w_rec, w_in, pre, dy, g_in, g_rec, g_out, .. } = batch;
         states.resize((samples + 1) * nx, 0.0);
         outputs.resize(samples * ny, 0.0);
         cache.resize(samples * nc, 0.0);
@@ -99,10 +82,8 @@ impl Lstm {
         ensure_shape(dy, ny, samples);
         let dy_s = dy.as_mut_slice();
         dy_s[..washout * ny].fill(0.0);
-        for ((d, p), t) in dy_s[washout * ny..]
-            .iter_mut()
-            .zip(&outputs[washout * ny..])
-            .zip(&targets[washout * ny..])
+        for ((d, p), t) in
+            dy_s[washout * ny..].iter_mut().zip(&outputs[washout * ny..]).zip(&targets[washout * ny..])
         {
             loss += (p - t) * (p - t);
             *d = scale * (p - t);
@@ -164,11 +145,7 @@ impl Lstm {
         for col in da.column_iter() {
             for gate in [F, I, O, C] {
                 let b = self.b(gate);
-                axpy(
-                    1.0,
-                    &col.as_slice()[gate * nh..(gate + 1) * nh],
-                    &mut grad[b..b + nh],
-                );
+                axpy(1.0, &col.as_slice()[gate * nh..(gate + 1) * nh], &mut grad[b..b + nh]);
             }
         }
         let by = self.by();
@@ -195,9 +172,7 @@ mod tests {
     #[test]
     fn batched_matches_step_by_step_sweep() {
         let mut rng = SplitMix64::new(12);
-        for (hidden, nu, ny, samples, washout) in
-            [(3, 2, 2, 1, 0), (4, 3, 1, 7, 2), (10, 6, 4, 300, 50)]
-        {
+        for (hidden, nu, ny, samples, washout) in [(3, 2, 2, 1, 0), (4, 3, 1, 7, 2), (10, 6, 4, 300, 50)] {
             let mut model = Lstm::new(LstmConfig { hidden }, nu, ny, 3).expect("lstm");
             let theta = random_vec(&mut rng, model.n_params(), 0.8);
             model.set_params(&theta).expect("params");
@@ -211,10 +186,9 @@ mod tests {
                 let lf = model
                     .loss_and_gradient_batched(&mut ws, &x0, &inputs, &targets, washout, &mut fast)
                     .expect("batched");
-                let ls = backprop::loss_and_gradient(
-                    &model, &mut ws, &x0, &inputs, &targets, washout, &mut slow,
-                )
-                .expect("sweep");
+                let ls =
+                    backprop::loss_and_gradient(&model, &mut ws, &x0, &inputs, &targets, washout, &mut slow)
+                        .expect("sweep");
                 assert!((lf - ls).abs() <= 1e-13 * ls.abs());
                 assert!(rel_err(&fast, &slow) < 1e-12);
             }

@@ -30,12 +30,7 @@ impl Lstm {
         jac: &mut WindowJacobian,
     ) -> Result<(), ModelError> {
         let samples = forward_pass(self, ws, x0, inputs)?;
-        let (nu, nh, ny, np) = (
-            self.n_inputs(),
-            self.hidden(),
-            self.n_outputs(),
-            self.n_params(),
-        );
+        let (nu, nh, ny, np) = (self.n_inputs(), self.hidden(), self.n_outputs(), self.n_params());
         let (g, nx, nz, rows) = (4 * nh, 2 * nh, nu + nh + 1, samples * ny);
         let theta = self.params();
         ensure_shape(&mut jac.d_theta, rows, np);
@@ -43,21 +38,8 @@ impl Lstm {
         jac.outputs.clear();
         jac.outputs.extend_from_slice(&ws.outputs);
 
-        let Workspace {
-            states,
-            cache,
-            batch,
-            ..
-        } = ws;
-        let BatchBuffers {
-            p,
-            lam_a: lc,
-            lam_b: lh,
-            weights,
-            z,
-            o,
-            ..
-        } = batch;
+        let Workspace { states, cache, batch, .. } = ws;
+        let BatchBuffers { p, lam_a: lc, lam_b: lh, weights, z, o, .. } = batch;
         ensure_shape(p, g * rows, samples);
         ensure_shape(lc, rows, nh);
         ensure_shape(lh, rows, nh);
@@ -116,8 +98,7 @@ impl Lstm {
                 }
                 let active = rows - r0;
                 let da = DMatrixView::from_slice_with_strides(&col[r0..], active, g, 1, rows);
-                lh.view_mut((r0, 0), (active, nh))
-                    .gemm(1.0, &da, &*weights, 0.0);
+                lh.view_mut((r0, 0), (active, nh)).gemm(1.0, &da, &*weights, 0.0);
             }
             // Rows whose output is y_k start here: ∂y_j/∂h = U_y[j, :].
             for j in 0..ny {
@@ -179,9 +160,7 @@ mod tests {
     #[test]
     fn batched_matches_per_row_sweeps() {
         let mut rng = SplitMix64::new(11);
-        for (hidden, nu, ny, samples) in
-            [(3, 2, 2, 1), (4, 3, 1, 5), (10, 6, 4, 11), (10, 6, 4, 21)]
-        {
+        for (hidden, nu, ny, samples) in [(3, 2, 2, 1), (4, 3, 1, 5), (10, 6, 4, 11), (10, 6, 4, 21)] {
             let mut model = Lstm::new(LstmConfig { hidden }, nu, ny, 3).expect("lstm");
             let theta = random_vec(&mut rng, model.n_params(), 0.8);
             model.set_params(&theta).expect("params");
@@ -192,11 +171,8 @@ mod tests {
             let mut slow = WindowJacobian::empty();
             // Twice, so reused buffers are exercised too.
             for _ in 0..2 {
-                model
-                    .window_jacobian_batched(&mut ws, &x0, &inputs, &mut fast)
-                    .expect("batched");
-                backprop::window_jacobian(&model, &mut ws, &x0, &inputs, &mut slow)
-                    .expect("per row");
+                model.window_jacobian_batched(&mut ws, &x0, &inputs, &mut fast).expect("batched");
+                backprop::window_jacobian(&model, &mut ws, &x0, &inputs, &mut slow).expect("per row");
                 assert_eq!(fast.outputs, slow.outputs);
                 let dt = (&fast.d_theta - &slow.d_theta).abs().max();
                 let dx = (&fast.d_x0 - &slow.d_x0).abs().max();

@@ -24,9 +24,7 @@ use super::backprop;
 use super::error::{check_finite_len, check_len, sizes_ok, ModelError};
 use super::init::{fan_in_scale, SplitMix64};
 use super::linalg::{gemv_acc, spectral_norm, tanh, to_matrix, with_scratch};
-use super::traits::{
-    Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace,
-};
+use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
 
 fn default_lag() -> usize {
     3
@@ -55,10 +53,7 @@ pub struct NnarxConfig {
 
 impl Default for NnarxConfig {
     fn default() -> Self {
-        Self {
-            lag: default_lag(),
-            hidden: default_hidden(),
-        }
+        Self { lag: default_lag(), hidden: default_hidden() }
     }
 }
 
@@ -87,12 +82,7 @@ fn build_layers(config: &NnarxConfig, n_inputs: usize, n_outputs: usize) -> Vec<
     let mut cols = config.lag * (n_inputs + n_outputs);
     let mut offset = 0;
     for &rows in config.hidden.iter().chain(std::iter::once(&n_outputs)) {
-        layers.push(Layer {
-            w: offset,
-            b: offset + rows * cols,
-            rows,
-            cols,
-        });
+        layers.push(Layer { w: offset, b: offset + rows * cols, rows, cols });
         offset += rows * cols + rows;
         cols = rows;
     }
@@ -102,10 +92,7 @@ fn build_layers(config: &NnarxConfig, n_inputs: usize, n_outputs: usize) -> Vec<
 impl Nnarx {
     /// Number of parameters for the given sizes.
     pub fn param_count(config: &NnarxConfig, n_inputs: usize, n_outputs: usize) -> usize {
-        build_layers(config, n_inputs, n_outputs)
-            .iter()
-            .map(|l| l.rows * l.cols + l.rows)
-            .sum()
+        build_layers(config, n_inputs, n_outputs).iter().map(|l| l.rows * l.cols + l.rows).sum()
     }
 
     /// A randomly initialised NNARX: weights uniform in `±1/sqrt(fan_in)`,
@@ -126,13 +113,7 @@ impl Nnarx {
         for l in &layers {
             rng.fill_symmetric(&mut theta[l.w..l.b], fan_in_scale(l.cols));
         }
-        Ok(Self {
-            config,
-            n_inputs,
-            n_outputs,
-            theta,
-            layers,
-        })
+        Ok(Self { config, n_inputs, n_outputs, theta, layers })
     }
 
     /// An NNARX with the given parameters.
@@ -147,19 +128,9 @@ impl Nnarx {
         theta: &[f64],
     ) -> Result<Self, ModelError> {
         check_sizes(&config, n_inputs, n_outputs)?;
-        check_finite_len(
-            "parameters",
-            theta,
-            Self::param_count(&config, n_inputs, n_outputs),
-        )?;
+        check_finite_len("parameters", theta, Self::param_count(&config, n_inputs, n_outputs))?;
         let layers = build_layers(&config, n_inputs, n_outputs);
-        Ok(Self {
-            config,
-            n_inputs,
-            n_outputs,
-            theta: theta.to_vec(),
-            layers,
-        })
+        Ok(Self { config, n_inputs, n_outputs, theta: theta.to_vec(), layers })
     }
 
     /// The model's size.
@@ -212,11 +183,7 @@ impl Nnarx {
         let (hidden, out) = self.layers.split_at(self.layers.len() - 1);
         for (l, layer) in hidden.iter().enumerate() {
             let (prev, rest) = acts.split_at_mut(off);
-            let input: &[f64] = if l == 0 {
-                &x[..nx]
-            } else {
-                &prev[off - layer.cols..]
-            };
+            let input: &[f64] = if l == 0 { &x[..nx] } else { &prev[off - layer.cols..] };
             let a = &mut rest[..layer.rows];
             a.copy_from_slice(&self.theta[layer.b..layer.b + layer.rows]);
             gemv_acc(&self.theta[layer.w..layer.b], input, a);
@@ -226,11 +193,7 @@ impl Nnarx {
             off += layer.rows;
         }
         let last = &out[0];
-        let input: &[f64] = if hidden.is_empty() {
-            &x[..nx]
-        } else {
-            &acts[off - last.cols..off]
-        };
+        let input: &[f64] = if hidden.is_empty() { &x[..nx] } else { &acts[off - last.cols..off] };
         let y = &mut y[..self.n_outputs];
         y.copy_from_slice(&self.theta[last.b..last.b + last.rows]);
         gemv_acc(&self.theta[last.w..last.b], input, y);
@@ -248,11 +211,8 @@ impl Nnarx {
 
     /// `∏ ‖W_l‖₂ · ‖U₀‖₂ − 1/√lag` (tanh has Lipschitz constant 1).
     fn delta_iss_residual(&self) -> f64 {
-        let product: f64 = self
-            .layers
-            .iter()
-            .map(|l| spectral_norm(&self.theta[l.w..l.b], l.rows, l.cols))
-            .product();
+        let product: f64 =
+            self.layers.iter().map(|l| spectral_norm(&self.theta[l.w..l.b], l.rows, l.cols)).product();
         product - 1.0 / (self.config.lag as f64).sqrt()
     }
 }
@@ -304,12 +264,7 @@ impl RecurrentModel for Nnarx {
     }
 
     fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
-        let (lag, nu, ny, nx) = (
-            self.config.lag,
-            self.n_inputs,
-            self.n_outputs,
-            self.n_states(),
-        );
+        let (lag, nu, ny, nx) = (self.config.lag, self.n_inputs, self.n_outputs, self.n_states());
         check_finite_len("state", x, nx)?;
         check_finite_len("input", u, nu)?;
         check_len("input", u.len(), nu)?;

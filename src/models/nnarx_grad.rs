@@ -19,14 +19,7 @@ impl StepAdjoint for Nnarx {
         2 * self.max_width()
     }
 
-    fn forward_cached(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        x_next: &mut [f64],
-        y: &mut [f64],
-        cache: &mut [f64],
-    ) {
+    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]) {
         self.network(x, cache, y);
         self.shift(x, u, y, x_next);
     }
@@ -76,11 +69,7 @@ impl StepAdjoint for Nnarx {
         let mut layer = out[0];
         let mut l = hidden.len();
         loop {
-            let input: &[f64] = if l == 0 {
-                x
-            } else {
-                &acts[off - layer.cols..off]
-            };
+            let input: &[f64] = if l == 0 { x } else { &acts[off - layer.cols..off] };
             let delta = &cur[..layer.rows];
             ger_acc(&mut grad[layer.w..layer.b], delta, input);
             axpy(1.0, delta, &mut grad[layer.b..layer.b + layer.rows]);

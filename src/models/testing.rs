@@ -21,11 +21,7 @@ pub(crate) fn random_vec(rng: &mut SplitMix64, n: usize, scale: f64) -> Vec<f64>
 /// `max |a − b| / max |b|`.
 pub(crate) fn rel_err(analytic: &[f64], numeric: &[f64]) -> f64 {
     assert_eq!(analytic.len(), numeric.len());
-    let diff = analytic
-        .iter()
-        .zip(numeric)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let diff = analytic.iter().zip(numeric).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     let scale = numeric.iter().map(|b| b.abs()).fold(0.0, f64::max);
     diff / scale.max(1e-10)
 }
@@ -87,9 +83,7 @@ pub(crate) fn check_loss_gradient<M: RecurrentModel + Clone>(
     targets: &[f64],
     washout: usize,
 ) {
-    let (loss, grad) = model
-        .loss_and_gradient(x0, inputs, targets, washout)
-        .expect("loss and gradient");
+    let (loss, grad) = model.loss_and_gradient(x0, inputs, targets, washout).expect("loss and gradient");
     let sim = model.simulate(x0, inputs).expect("simulate");
     let ny = model.n_outputs();
     let direct: f64 = sim.outputs[washout * ny..]
@@ -102,23 +96,14 @@ pub(crate) fn check_loss_gradient<M: RecurrentModel + Clone>(
     let mut probe = model.clone();
     let numeric = numeric_jacobian(model.params(), 1, |theta| {
         probe.set_params(theta).expect("set params");
-        vec![
-            probe
-                .loss_and_gradient(x0, inputs, targets, washout)
-                .expect("loss")
-                .0,
-        ]
+        vec![probe.loss_and_gradient(x0, inputs, targets, washout).expect("loss").0]
     });
     let e = rel_err(&grad, &numeric);
     assert!(e < TOL, "{:?} loss gradient rel err {e}", model.family());
 }
 
 /// Checks the window Jacobian with respect to Θ and `x0`.
-pub(crate) fn check_window_jacobian<M: RecurrentModel + Clone>(
-    model: &M,
-    x0: &[f64],
-    inputs: &[f64],
-) {
+pub(crate) fn check_window_jacobian<M: RecurrentModel + Clone>(model: &M, x0: &[f64], inputs: &[f64]) {
     let jac = model.window_jacobian(x0, inputs).expect("window jacobian");
     let sim = model.simulate(x0, inputs).expect("simulate");
     assert_eq!(jac.outputs, sim.outputs);
@@ -128,9 +113,7 @@ pub(crate) fn check_window_jacobian<M: RecurrentModel + Clone>(
         probe.set_params(theta).expect("set params");
         probe.simulate(x0, inputs).expect("simulate").outputs
     });
-    let numeric_x0 = numeric_jacobian(x0, rows, |xp| {
-        model.simulate(xp, inputs).expect("simulate").outputs
-    });
+    let numeric_x0 = numeric_jacobian(x0, rows, |xp| model.simulate(xp, inputs).expect("simulate").outputs);
     let et = rel_err(&row_major(&jac.d_theta), &numeric_theta);
     let ex = rel_err(&row_major(&jac.d_x0), &numeric_x0);
     assert!(et < TOL, "{:?} d_theta rel err {et}", model.family());

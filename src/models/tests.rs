@@ -52,18 +52,9 @@ fn gru_derivatives_default_size() {
 #[test]
 fn nnarx_derivatives_small_random() {
     let configs = [
-        NnarxConfig {
-            lag: 2,
-            hidden: vec![4],
-        },
-        NnarxConfig {
-            lag: 3,
-            hidden: vec![3, 5],
-        },
-        NnarxConfig {
-            lag: 1,
-            hidden: vec![],
-        },
+        NnarxConfig { lag: 2, hidden: vec![4] },
+        NnarxConfig { lag: 3, hidden: vec![3, 5] },
+        NnarxConfig { lag: 1, hidden: vec![] },
     ];
     for (seed, config) in configs.into_iter().enumerate() {
         let seed = seed as u64;
@@ -89,23 +80,15 @@ fn nnarx_state_from_history_matches_simulation() {
     let x0 = model.initial_state();
     let sim = model.simulate(&x0, &inputs).expect("simulate");
     // After 10 steps the register holds ŷ_9, ŷ_8, ŷ_7 and u_9, u_8, u_7.
-    let state = model
-        .state_from_history(&sim.outputs[7..10], &inputs[14..20])
-        .expect("history");
+    let state = model.state_from_history(&sim.outputs[7..10], &inputs[14..20]).expect("history");
     assert_eq!(state, sim.final_state);
-    assert!(model
-        .state_from_history(&sim.outputs[..2], &inputs[14..20])
-        .is_err());
+    assert!(model.state_from_history(&sim.outputs[..2], &inputs[14..20]).is_err());
 }
 
 #[test]
 fn esn_derivatives_small_random() {
     for seed in 0..3 {
-        let config = EsnConfig {
-            units: 6,
-            density: 0.5,
-            ..EsnConfig::default()
-        };
+        let config = EsnConfig { units: 6, density: 0.5, ..EsnConfig::default() };
         let mut model = Esn::new(config, 2, 2, seed).expect("esn");
         randomise(&mut model, seed + 10, 0.9);
         check_all_derivatives(&model, seed + 20);
@@ -122,10 +105,7 @@ fn esn_derivatives_default_size() {
 
 #[test]
 fn esn_reservoir_is_scaled_and_ridge_recovers_readout() {
-    let config = EsnConfig {
-        units: 20,
-        ..EsnConfig::default()
-    };
+    let config = EsnConfig { units: 20, ..EsnConfig::default() };
     let mut truth = Esn::new(config, 2, 2, 3).expect("esn");
     let residual = truth.stability_residual().expect("residual");
     assert!((residual - (0.9 - 1.0)).abs() < 1e-9);
@@ -139,24 +119,11 @@ fn esn_reservoir_is_scaled_and_ridge_recovers_readout() {
             (inputs, targets)
         })
         .collect();
-    let sequences: Vec<SequenceData<'_>> = data
-        .iter()
-        .map(|(inputs, targets)| SequenceData {
-            x0: &x0,
-            inputs,
-            targets,
-        })
-        .collect();
+    let sequences: Vec<SequenceData<'_>> =
+        data.iter().map(|(inputs, targets)| SequenceData { x0: &x0, inputs, targets }).collect();
     let mut fitted = Esn::new(config, 2, 2, 3).expect("esn");
-    fitted
-        .fit_readout_ridge(&sequences, 10, 1e-10)
-        .expect("ridge fit");
-    let err = fitted
-        .params()
-        .iter()
-        .zip(truth.params())
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    fitted.fit_readout_ridge(&sequences, 10, 1e-10).expect("ridge fit");
+    let err = fitted.params().iter().zip(truth.params()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(err < 1e-4, "readout error {err}");
     assert!(fitted.fit_readout_ridge(&sequences, 10, -1.0).is_err());
     assert!(fitted.fit_readout_ridge(&sequences, 200, 1.0).is_err());
@@ -171,10 +138,8 @@ fn all_default_models(seed: u64) -> Vec<AnyModel> {
 
 #[test]
 fn default_parameter_counts() {
-    let counts: Vec<(Family, usize, usize)> = all_default_models(1)
-        .iter()
-        .map(|m| (m.family(), m.n_params(), m.n_states()))
-        .collect();
+    let counts: Vec<(Family, usize, usize)> =
+        all_default_models(1).iter().map(|m| (m.family(), m.n_params(), m.n_states())).collect();
     assert_eq!(
         counts,
         vec![
@@ -200,20 +165,11 @@ fn set_params_round_trip_and_rejection() {
         model.set_params(&theta).expect("set params");
         assert_eq!(model.params(), &theta[..]);
         let before = model.clone();
-        assert!(matches!(
-            model.set_params(&theta[1..]),
-            Err(ModelError::DimensionMismatch { .. })
-        ));
+        assert!(matches!(model.set_params(&theta[1..]), Err(ModelError::DimensionMismatch { .. })));
         let mut bad = theta.clone();
         bad[5] = f64::NAN;
-        assert!(matches!(
-            model.set_params(&bad),
-            Err(ModelError::NonFinite { index: 5, .. })
-        ));
-        assert_eq!(
-            model, before,
-            "refused update must leave the model unchanged"
-        );
+        assert!(matches!(model.set_params(&bad), Err(ModelError::NonFinite { index: 5, .. })));
+        assert_eq!(model, before, "refused update must leave the model unchanged");
     }
 }
 
@@ -237,10 +193,8 @@ fn corrupted_models_are_rejected() {
     let mut models = all_default_models(6);
     let esn = models.pop().expect("esn");
     let lstm = models.remove(0);
-    let lstm_value: serde_json::Value =
-        serde_json::from_str(&lstm.to_json().expect("json")).expect("value");
-    let esn_value: serde_json::Value =
-        serde_json::from_str(&esn.to_json().expect("json")).expect("value");
+    let lstm_value: serde_json::Value = serde_json::from_str(&lstm.to_json().expect("json")).expect("value");
+    let esn_value: serde_json::Value = serde_json::from_str(&esn.to_json().expect("json")).expect("value");
     let corrupt = |base: &serde_json::Value, f: &dyn Fn(&mut serde_json::Value)| {
         let mut v = base.clone();
         f(&mut v);
@@ -255,9 +209,7 @@ fn corrupted_models_are_rejected() {
         corrupt(&lstm_value, &|v| v["config"]["hidden"] = 11.into()),
         corrupt(&lstm_value, &|v| v["config"]["hidden"] = 0.into()),
         corrupt(&lstm_value, &|v| v["config"]["hidden"] = (-1).into()),
-        corrupt(&lstm_value, &|v| {
-            v["config"]["hidden"] = (1u64 << 40).into()
-        }),
+        corrupt(&lstm_value, &|v| v["config"]["hidden"] = (1u64 << 40).into()),
         corrupt(&lstm_value, &|v| v["config"]["units"] = 3.into()),
         corrupt(&lstm_value, &|v| v["family"] = "transformer".into()),
         corrupt(&lstm_value, &|v| v["n_inputs"] = 7.into()),
@@ -268,30 +220,20 @@ fn corrupted_models_are_rejected() {
         corrupt(&esn_value, &|v| {
             v["fixed"]["w_x"].as_array_mut().expect("array").pop();
         }),
-        AnyModel::from_json(
-            &esn_value
-                .to_string()
-                .replacen("\"bias\":[", "\"bias\":[1e999,", 1),
-        ),
+        AnyModel::from_json(&esn_value.to_string().replacen("\"bias\":[", "\"bias\":[1e999,", 1)),
         corrupt(&esn_value, &|v| v["config"]["density"] = 0.0.into()),
         AnyModel::from_json("{\"family\": \"lstm\""),
         AnyModel::from_json(""),
     ];
     for (i, case) in cases.into_iter().enumerate() {
-        assert!(
-            matches!(case, Err(ModelError::InvalidFormat(_))),
-            "case {i} accepted: {case:?}"
-        );
+        assert!(matches!(case, Err(ModelError::InvalidFormat(_))), "case {i} accepted: {case:?}");
     }
     // Values that JSON cannot carry are still refused on the typed path.
     let mut raw = SerializedModel::from(esn);
     if let Some(fixed) = raw.fixed.as_mut() {
         fixed.bias[0] = f64::INFINITY;
     }
-    assert!(matches!(
-        AnyModel::try_from(raw),
-        Err(ModelError::NonFinite { .. })
-    ));
+    assert!(matches!(AnyModel::try_from(raw), Err(ModelError::NonFinite { .. })));
 }
 
 #[test]
@@ -308,9 +250,7 @@ fn lstm_timings() {
     let reps = 200;
     let t = Instant::now();
     for _ in 0..reps {
-        model
-            .loss_and_gradient_in(&mut ws, &x0, &inputs, &targets, 50, &mut grad)
-            .expect("loss");
+        model.loss_and_gradient_in(&mut ws, &x0, &inputs, &targets, 50, &mut grad).expect("loss");
     }
     let per = t.elapsed().as_secs_f64() / reps as f64;
     println!("loss_and_gradient T=1000: {:.1} us", per * 1e6);
@@ -325,9 +265,7 @@ fn lstm_timings() {
     for window in [6, 11, 21] {
         let t = Instant::now();
         for _ in 0..reps {
-            model
-                .window_jacobian_in(&mut ws, &x0, &inputs[..window * 6], &mut jac)
-                .expect("jac");
+            model.window_jacobian_in(&mut ws, &x0, &inputs[..window * 6], &mut jac).expect("jac");
         }
         let per = t.elapsed().as_secs_f64() / reps as f64;
         println!("window_jacobian T={window}: {:.1} us", per * 1e6);
@@ -345,10 +283,8 @@ fn models_work_as_trait_objects() {
     fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<AnyModel>();
     assert_send_sync::<Workspace>();
-    let models: Vec<Box<dyn RecurrentModel>> = all_default_models(8)
-        .into_iter()
-        .map(|m| Box::new(m) as Box<dyn RecurrentModel>)
-        .collect();
+    let models: Vec<Box<dyn RecurrentModel>> =
+        all_default_models(8).into_iter().map(|m| Box::new(m) as Box<dyn RecurrentModel>).collect();
     let mut rng = SplitMix64::new(9);
     let inputs = random_vec(&mut rng, 5 * 6, 1.0);
     for m in &models {
@@ -371,9 +307,7 @@ fn bad_sequences_are_errors() {
         let mut nan_inputs = inputs.clone();
         nan_inputs[3] = f64::NAN;
         assert!(model.simulate(&x0, &nan_inputs).is_err());
-        assert!(model
-            .loss_and_gradient(&x0, &inputs, &targets[1..], 0)
-            .is_err());
+        assert!(model.loss_and_gradient(&x0, &inputs, &targets[1..], 0).is_err());
         assert!(matches!(
             model.loss_and_gradient(&x0, &inputs, &targets, 8),
             Err(ModelError::SequenceTooShort { .. })
@@ -389,22 +323,14 @@ fn bad_sequences_are_errors() {
 
 #[test]
 fn stability_residuals_at_zero_weights() {
-    let expected = [
-        (Family::Lstm, -0.5),
-        (Family::Gru, -1.0),
-        (Family::Nnarx, -1.0 / 3f64.sqrt()),
-    ];
+    let expected = [(Family::Lstm, -0.5), (Family::Gru, -1.0), (Family::Nnarx, -1.0 / 3f64.sqrt())];
     for (family, value) in expected {
         let mut model = AnyModel::new(ModelConfig::default_for(family), 6, 4, 1).expect("model");
-        model
-            .set_params(&vec![0.0; model.n_params()])
-            .expect("zeros");
+        model.set_params(&vec![0.0; model.n_params()]).expect("zeros");
         let r = model.stability_residual().expect("residual");
         assert!((r - value).abs() < 1e-12, "{family}: {r}");
         // Large weights break the sufficient conditions.
-        model
-            .set_params(&vec![3.0; model.n_params()])
-            .expect("large");
+        model.set_params(&vec![3.0; model.n_params()]).expect("large");
         assert!(model.stability_residual().expect("residual") > 0.0);
     }
 }

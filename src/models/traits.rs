@@ -92,11 +92,7 @@ impl WindowJacobian {
     /// An empty value whose storage is grown on first use by
     /// [`RecurrentModel::window_jacobian_in`].
     pub fn empty() -> Self {
-        Self {
-            outputs: Vec::new(),
-            d_theta: DMatrix::zeros(0, 0),
-            d_x0: DMatrix::zeros(0, 0),
-        }
+        Self { outputs: Vec::new(), d_theta: DMatrix::zeros(0, 0), d_x0: DMatrix::zeros(0, 0) }
     }
 }
 
@@ -192,10 +188,7 @@ pub trait RecurrentModel: Send + Sync {
             self.step(&x, u, &mut x_next);
             std::mem::swap(&mut x, &mut x_next);
         }
-        Ok(Simulation {
-            outputs,
-            final_state: x,
-        })
+        Ok(Simulation { outputs, final_state: x })
     }
 
     /// Step Jacobians `∂f/∂x`, `∂f/∂u`, `∂g/∂x` at `(x, u)`.
@@ -233,14 +226,8 @@ pub trait RecurrentModel: Send + Sync {
         washout: usize,
     ) -> Result<(f64, Vec<f64>), ModelError> {
         let mut grad = vec![0.0; self.n_params()];
-        let loss = self.loss_and_gradient_in(
-            &mut Workspace::new(),
-            x0,
-            inputs,
-            targets,
-            washout,
-            &mut grad,
-        )?;
+        let loss =
+            self.loss_and_gradient_in(&mut Workspace::new(), x0, inputs, targets, washout, &mut grad)?;
         Ok((loss, grad))
     }
 
@@ -284,10 +271,7 @@ pub(crate) fn validate_sequence<M: RecurrentModel + ?Sized>(
     let samples = inputs.len().checked_div(nu).unwrap_or(0);
     check_len("inputs", inputs.len(), samples * nu)?;
     if samples == 0 {
-        return Err(ModelError::SequenceTooShort {
-            samples: 0,
-            washout: 0,
-        });
+        return Err(ModelError::SequenceTooShort { samples: 0, washout: 0 });
     }
     check_finite("inputs", inputs)?;
     Ok(samples)

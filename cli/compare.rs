@@ -1,0 +1,83 @@
+//! `lifelong compare`: the paper's Table II for several models at once (before drift = test
+//! split, after drift = drift split, unadapted), with sizes, training times and δISS residuals.
+
+use crate::dataset::LoadedDataset;
+use crate::eval::read_model;
+use anyhow::Result;
+use clap::Args;
+use lifelong::data::{OutputErrors, Split};
+use lifelong::evaluation::evaluate;
+use lifelong::models::RecurrentModel;
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// Table II for every given model: MSE [1e-5] of the normalised outputs before the drift (test
+/// split) and after it (drift split), unadapted, plus weights, training time and δISS residual.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Model files.
+    #[arg(long = "model", value_name = "FILE", required = true, num_args = 1..)]
+    models: Vec<PathBuf>,
+    /// Dataset directory.
+    #[arg(long, value_name = "DIR")]
+    data: PathBuf,
+    /// Print one JSON array instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Row {
+    file: String,
+    model: String,
+    n_params: usize,
+    training_s: f64,
+    stability_residual: Option<f64>,
+    before: OutputErrors,
+    after: OutputErrors,
+}
+
+pub fn run(args: CompareArgs) -> Result<()> {
+    let dataset = LoadedDataset::open(&args.data)?;
+    let (test, drift) = (dataset.sequences(Split::Test)?, dataset.sequences(Split::Drift)?);
+    let measure = &dataset.manifest.normalisation;
+    let washout = dataset.manifest.washout_samples;
+    let mut rows = Vec::new();
+    for path in &args.models {
+        let file = read_model(path)?;
+        rows.push(Row {
+            file: path.display().to_string(),
+            model: file.model.family().to_string(),
+            n_params: file.model.n_params(),
+            training_s: file.provenance.outcome.seconds,
+            stability_residual: file.model.stability_residual(),
+            before: evaluate(&file, &test, measure, washout)?,
+            after: evaluate(&file, &drift, measure, washout)?,
+        });
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&rows)?);
+        return Ok(());
+    }
+    println!("| model | weights | training [s] | δISS residual | scenario | H2 | xA2 | xB2 | T2 | average |");
+    println!("| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |");
+    for r in &rows {
+        let residual = r.stability_residual.map(|v| format!("{v:+.3}")).unwrap_or_else(|| "-".into());
+        for (scenario, e) in [("before drift", &r.before), ("after drift", &r.after)] {
+            let v = e.per_output().map(|x| format!("{:.2}", x * 1e5));
+            println!(
+                "| {} | {} | {:.1} | {residual} | {scenario} | {} | {} | {} | {} | {:.2} |",
+                r.model,
+                r.n_params,
+                r.training_s,
+                v[0],
+                v[1],
+                v[2],
+                v[3],
+                e.avg * 1e5
+            );
+        }
+    }
+    println!("MSE of normalised outputs [1e-5], after a 10 s washout, mean over sequences.");
+    Ok(())
+}

@@ -1,0 +1,91 @@
+//! PNG line charts for the figures (open-loop predictions against the ground truth, drifts).
+//! The font is embedded so that a figure renders the same on a machine without any fonts.
+
+use anyhow::{anyhow, Context, Result};
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::Path;
+use std::sync::Once;
+
+/// One curve of a chart.
+pub struct Curve {
+    /// Legend entry.
+    pub label: String,
+    /// Colour.
+    pub color: RGBColor,
+    /// Dashed rather than solid.
+    pub dashed: bool,
+    /// (x, y) points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Colours of the paper's figures: ground truth yellow, model blue.
+pub const TRUTH: RGBColor = RGBColor(230, 170, 0);
+/// The (unadapted) model.
+pub const MODEL: RGBColor = RGBColor(30, 90, 200);
+
+static FONT: Once = Once::new();
+
+fn ensure_font() {
+    FONT.call_once(|| {
+        // The embedded font is valid; if registration ever failed, text would just be missing.
+        let _ = register_font("sans-serif", FontStyle::Normal, include_bytes!("../assets/DejaVuSans.ttf"));
+    });
+}
+
+/// Draws `curves` into a PNG at `path` (written whole or not at all).
+pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, curves: &[Curve]) -> Result<()> {
+    ensure_font();
+    let points = curves.iter().flat_map(|c| &c.points);
+    let (mut x0, mut x1, mut y0, mut y1) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in points {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !(x0.is_finite() && x1 > x0) {
+        return Err(anyhow!("nothing to plot in {}", path.display()));
+    }
+    let pad = ((y1 - y0) * 0.08).max(1e-9);
+    let tmp = path.with_extension("tmp.png");
+    {
+        let root = BitMapBackend::new(&tmp, (1000, 420)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for c in curves {
+            let style = ShapeStyle { color: c.color.to_rgba(), filled: false, stroke_width: 2 };
+            let series = if c.dashed {
+                chart.draw_series(DashedLineSeries::new(c.points.iter().copied(), 6, 4, style))
+            } else {
+                chart.draw_series(LineSeries::new(c.points.iter().copied(), style))
+            }
+            .map_err(|e| anyhow!("{e}"))?;
+            let color = c.color;
+            series
+                .label(c.label.as_str())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+}

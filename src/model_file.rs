@@ -1,0 +1,118 @@
+//! The model file: a trained model with everything needed to use it on the plant (its
+//! normalisation) and to know where it came from (data seed, training settings and results).
+//!
+//! JSON, one object: `format_version`, `model` (family, sizes, Θ and, for the ESN, the fixed
+//! reservoir), `normalisation`, `provenance`. Schema: `schemas/model.schema.json`.
+
+use crate::data::Normalisation;
+use crate::models::{AnyModel, ModelError, RecurrentModel};
+use crate::plant::{N_INPUTS, N_OUTPUTS};
+use crate::training::{TrainingConfig, TrainingOutcome};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Version of the model file format; bumped on any incompatible change.
+pub const MODEL_FORMAT_VERSION: u32 = 1;
+
+/// Where a model came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// Version of the program that trained it.
+    pub program: String,
+    /// Seed of the dataset it was trained on (`dataset.json`).
+    pub data_seed: u64,
+    /// Training sequences used (after holding out the validation part).
+    pub training_sequences: usize,
+    /// Validation sequences held out for early stopping.
+    pub validation_sequences: usize,
+    /// The settings.
+    pub training: TrainingConfig,
+    /// How training went.
+    pub outcome: TrainingOutcome,
+}
+
+/// A model file's contents.
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ModelFile {
+    /// [`MODEL_FORMAT_VERSION`].
+    pub format_version: u32,
+    /// The network.
+    #[schemars(with = "serde_json::Value")]
+    pub model: AnyModel,
+    /// Maps between plant units and the model's normalised signals.
+    pub normalisation: Normalisation,
+    /// Training provenance.
+    pub provenance: Provenance,
+}
+
+/// Why a model file was refused.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelFileError {
+    /// Not JSON, truncated, or missing or unknown fields (line and column included).
+    #[error("not a valid model file: {0}")]
+    Format(String),
+    /// Written by an incompatible version.
+    #[error("model file format_version {found} is not supported (expected {MODEL_FORMAT_VERSION})")]
+    Version {
+        /// Version in the file.
+        found: u32,
+    },
+    /// The model does not fit the plant (6 inputs, 4 outputs) or its own sizes.
+    #[error("model does not match the plant: {0}")]
+    Mismatch(String),
+    /// The model itself is inconsistent.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+impl ModelFile {
+    /// Parses and checks a model file.
+    ///
+    /// # Errors
+    /// [`ModelFileError`] naming what is wrong.
+    pub fn from_json(text: &str) -> Result<Self, ModelFileError> {
+        // Read the version first, so a file from another version says so instead of failing on
+        // some field it does not know.
+        #[derive(Deserialize)]
+        struct Version {
+            format_version: u32,
+        }
+        let version: Version =
+            serde_json::from_str(text).map_err(|e| ModelFileError::Format(e.to_string()))?;
+        if version.format_version != MODEL_FORMAT_VERSION {
+            return Err(ModelFileError::Version { found: version.format_version });
+        }
+        let file: ModelFile =
+            serde_json::from_str(text).map_err(|e| ModelFileError::Format(e.to_string()))?;
+        file.check()?;
+        Ok(file)
+    }
+
+    /// The file's JSON text.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).unwrap_or_default();
+        text.push('\n');
+        text
+    }
+
+    fn check(&self) -> Result<(), ModelFileError> {
+        if self.model.n_inputs() != N_INPUTS || self.model.n_outputs() != N_OUTPUTS {
+            return Err(ModelFileError::Mismatch(format!(
+                "{} inputs and {} outputs, the plant has {N_INPUTS} and {N_OUTPUTS}",
+                self.model.n_inputs(),
+                self.model.n_outputs()
+            )));
+        }
+        let n = &self.normalisation;
+        let ranges = n.input_min.iter().zip(&n.input_max).chain(n.output_min.iter().zip(&n.output_max));
+        if ranges.clone().any(|(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo < hi)) {
+            return Err(ModelFileError::Mismatch(
+                "normalisation ranges must be finite with min < max".into(),
+            ));
+        }
+        Ok(())
+    }
+}
