@@ -9,6 +9,7 @@ mod files;
 mod plot;
 mod schemas;
 mod simulate;
+mod sweep;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +38,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Plot a model's open-loop prediction against the ground truth (Figures 3 and 4).
     Figures(figures::FiguresArgs),
+    /// The paper's drift experiment: Tables II and III.
+    Sweep(sweep::SweepArgs),
     /// Write the JSON Schemas of every file format.
     Schemas(schemas::SchemasArgs),
 }
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => eval::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Figures(args) => figures::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Schemas(args) => schemas::run(args),
     };
     match result {

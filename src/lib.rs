@@ -1,6 +1,7 @@
 //! lifelong: lifelong learning of recurrent neural network plant models.
 //!
 //! # Layout
+//! * [`adaptation`]: the moving-horizon weight update: window problems, solver, adapter.
 //! * [`plant`]: reactor 2 of the benchmark, its parameter drifts and its sampled simulation.
 //! * [`rng`]: the seeded random generator behind every random choice, stable across versions.
 //! * [`data`]: the excitation protocol, sequence files, datasets, normalisation and the error
@@ -15,8 +16,10 @@
 //! The library does no I/O: it parses and writes text it is handed. Files, processes and
 //! networks belong to the binaries.
 
+pub mod adaptation;
 pub mod data;
 pub mod evaluation;
+pub mod experiment;
 pub mod model_file;
 pub mod models;
 pub mod plant;

@@ -116,3 +116,68 @@ impl ModelFile {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::ModelConfig;
+    use crate::training::StopReason;
+
+    fn file(n_inputs: usize) -> ModelFile {
+        let model =
+            AnyModel::new(ModelConfig::default_for(crate::models::Family::Lstm), n_inputs, 4, 1).unwrap();
+        ModelFile {
+            format_version: MODEL_FORMAT_VERSION,
+            model,
+            normalisation: Normalisation {
+                input_min: [0.0; 6],
+                input_max: [1.0; 6],
+                output_min: [0.0; 4],
+                output_max: [2.0; 4],
+            },
+            provenance: Provenance {
+                program: "test".into(),
+                data_seed: 1,
+                training_sequences: 9,
+                validation_sequences: 1,
+                training: TrainingConfig::default(),
+                outcome: TrainingOutcome {
+                    epochs: 1,
+                    polish_iterations: 0,
+                    train_loss: 1.0,
+                    validation_loss: 1.0,
+                    stop_reason: StopReason::Completed,
+                    seconds: 0.5,
+                },
+            },
+        }
+    }
+
+    #[test]
+    fn round_trips_bit_for_bit() {
+        let f = file(6);
+        let back = ModelFile::from_json(&f.to_json()).unwrap();
+        assert_eq!(back.model.params(), f.model.params());
+        assert_eq!(back.normalisation, f.normalisation);
+        assert_eq!(back.provenance, f.provenance);
+    }
+
+    #[test]
+    fn truncated_wrong_and_mismatched_files_are_refused() {
+        let text = file(6).to_json();
+        let truncated = &text[..text.len() / 2];
+        assert!(matches!(ModelFile::from_json(truncated), Err(ModelFileError::Format(_))));
+        let newer = text.replacen("\"format_version\": 1", "\"format_version\": 9", 1);
+        assert!(matches!(ModelFile::from_json(&newer), Err(ModelFileError::Version { found: 9 })));
+        assert!(matches!(ModelFile::from_json(&file(5).to_json()), Err(ModelFileError::Mismatch(_))));
+        // One weight fewer than the LSTM's sizes call for.
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["model"]["theta"].as_array_mut().unwrap().pop();
+        let err = ModelFile::from_json(&value.to_string()).unwrap_err();
+        assert!(matches!(err, ModelFileError::Format(_)), "{err}");
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["normalisation"]["output_max"][0] = serde_json::json!(-5.0);
+        assert!(matches!(ModelFile::from_json(&value.to_string()), Err(ModelFileError::Mismatch(_))));
+        assert!(matches!(ModelFile::from_json("[]"), Err(ModelFileError::Format(_))));
+    }
+}

@@ -8,6 +8,7 @@ pub fn all() -> Vec<(&'static str, Schema)> {
     vec![
         ("dataset.schema.json", schema_for!(crate::data::DatasetManifest)),
         ("drift.schema.json", schema_for!(crate::plant::DriftSchedule)),
+        ("model.schema.json", schema_for!(crate::model_file::ModelFile)),
         ("scenario.schema.json", schema_for!(crate::scenario::Scenario)),
     ]
 }

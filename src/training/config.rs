@@ -53,11 +53,11 @@ impl Default for TrainingConfig {
             subsequence_washout: 50,
             washout: crate::data::WASHOUT_SAMPLES,
             validation_fraction: 0.1,
-            patience: 40,
+            patience: 60,
             clip_norm: 1.0,
             stability_penalty: 0.0,
             stability_margin: 0.01,
-            polish_iterations: 0,
+            polish_iterations: 1200,
             polish_memory: 20,
             max_seconds: 0.0,
         }

@@ -1,0 +1,369 @@
+//! The adapter: a pure state machine fed plant samples one by one. It keeps only the current
+//! window (memory does not grow with run time) and a state estimate at the window's start, and
+//! every N samples solves the window problem and returns an update.
+//!
+//! Timeline of one window ending at sample k: the window holds samples k−N … k, the model is
+//! simulated from the estimate x̂_{k−N} with u_{k−N} … u_k, and after the solve the estimate
+//! moves to x̂_k, the model's state after N steps with the new weights. Sample k is then the
+//! first of the next window, as in the paper, where windows share their boundary sample.
+
+use super::config::{AdapterConfig, PriorWeighting};
+use super::problem::{ProblemError, WindowProblem};
+use super::solver::{LevenbergMarquardt, TerminationReason};
+use crate::data::Normalisation;
+use crate::models::{AnyModel, RecurrentModel};
+use crate::plant::{Input, State, N_INPUTS, N_OUTPUTS};
+use std::collections::VecDeque;
+
+/// One plant sample in physical units: u_k and y_k (measured before u_k acts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Sequence number; consecutive samples differ by one.
+    pub seq: u64,
+    /// Input.
+    pub u: Input,
+    /// Output.
+    pub y: State,
+}
+
+/// Why a sample was not used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, thiserror::Error)]
+#[non_exhaustive]
+pub enum SampleRejection {
+    /// A value is NaN or infinite.
+    #[error("non-finite value")]
+    NonFinite,
+    /// The same seq as the previous sample.
+    #[error("duplicate seq")]
+    Duplicate,
+    /// A seq lower than the previous sample's.
+    #[error("seq out of order")]
+    OutOfOrder,
+}
+
+/// The result of one window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Update {
+    /// Number of this update, from 1; it continues across gaps.
+    pub version: u64,
+    /// Seq of the window's last sample.
+    pub seq_end: u64,
+    /// Θ in force after the update (the previous one if it was not accepted).
+    pub theta: Vec<f64>,
+    /// Window cost at the previous weights.
+    pub cost_before: f64,
+    /// Window cost at the solution.
+    pub cost_after: f64,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Why the solver stopped.
+    pub termination: TerminationReason,
+    /// Solve time in milliseconds (wall clock; the only field that varies between runs).
+    pub solve_ms: f64,
+    /// False when the solution was refused (no decrease, or the stability guard).
+    pub accepted: bool,
+    /// True when the stability guard shrank or refused the step.
+    pub guarded: bool,
+}
+
+/// Counters of what the adapter has seen.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AdapterCounters {
+    /// Samples used.
+    pub samples: u64,
+    /// Samples refused because a value was not finite.
+    pub rejected_non_finite: u64,
+    /// Samples refused as duplicates.
+    pub rejected_duplicate: u64,
+    /// Samples refused as out of order.
+    pub rejected_out_of_order: u64,
+    /// Gaps in seq, each of which reset the window.
+    pub gaps: u64,
+    /// Windows solved.
+    pub windows: u64,
+    /// Updates refused.
+    pub refused: u64,
+    /// Updates shrunk or refused by the stability guard.
+    pub guarded: u64,
+}
+
+/// The adapter; see the module documentation.
+#[derive(Debug)]
+pub struct Adapter {
+    model: AnyModel,
+    normalisation: Normalisation,
+    config: AdapterConfig,
+    theta_star: Vec<f64>,
+    version: u64,
+    /// The current window's samples, normalised, oldest first; for NNARX preceded by `lag`
+    /// samples from which the window's initial state is read.
+    recent: VecDeque<(Input, State)>,
+    /// State estimate at the first window sample (LSTM, GRU, ESN).
+    start_state: Vec<f64>,
+    warmup_left: usize,
+    updating: bool,
+    last_seq: Option<u64>,
+    curvature: Vec<f64>,
+    solver: LevenbergMarquardt,
+    counters: AdapterCounters,
+}
+
+impl Adapter {
+    /// An adapter starting from `model`'s weights as Θ*_0.
+    ///
+    /// # Errors
+    /// A message if the settings are invalid.
+    pub fn new(model: AnyModel, normalisation: Normalisation, config: AdapterConfig) -> Result<Self, String> {
+        config.validate()?;
+        let theta_star = model.params().to_vec();
+        let start_state = model.initial_state();
+        let n = model.n_params();
+        let solver = LevenbergMarquardt::new(config.solver.clone());
+        Ok(Self {
+            warmup_left: config.warmup,
+            updating: true,
+            model,
+            normalisation,
+            config,
+            theta_star,
+            version: 0,
+            recent: VecDeque::new(),
+            start_state,
+            last_seq: None,
+            curvature: vec![0.0; n],
+            solver,
+            counters: AdapterCounters::default(),
+        })
+    }
+
+    /// The weights in force, Θ*.
+    pub fn theta(&self) -> &[f64] {
+        &self.theta_star
+    }
+
+    /// Number of the last update (0 before the first).
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// What the adapter has seen so far.
+    pub fn counters(&self) -> AdapterCounters {
+        self.counters
+    }
+
+    /// The model with the weights in force.
+    pub fn model(&self) -> &AnyModel {
+        &self.model
+    }
+
+    /// Samples held: the window (and the NNARX history); bounded by N + 1 + lag.
+    pub fn held_samples(&self) -> usize {
+        self.recent.len()
+    }
+
+    /// Turns the updates on or off. While off, windows still roll and the state estimate
+    /// follows the plant, so updates can resume at any sample.
+    pub fn set_updating(&mut self, updating: bool) {
+        self.updating = updating;
+    }
+
+    fn nnarx_lag(&self) -> usize {
+        self.model.as_nnarx().map_or(0, |m| m.config().lag)
+    }
+
+    /// Feeds one sample. Returns an update when the sample closes a window.
+    ///
+    /// # Errors
+    /// [`SampleRejection`] for a sample that is not used; the adapter is unchanged by it.
+    pub fn push(&mut self, sample: &Sample) -> Result<Option<Update>, SampleRejection> {
+        if sample.u.iter().chain(&sample.y).any(|v| !v.is_finite()) {
+            self.counters.rejected_non_finite += 1;
+            return Err(SampleRejection::NonFinite);
+        }
+        if let Some(last) = self.last_seq {
+            if sample.seq == last {
+                self.counters.rejected_duplicate += 1;
+                return Err(SampleRejection::Duplicate);
+            }
+            if sample.seq < last {
+                self.counters.rejected_out_of_order += 1;
+                return Err(SampleRejection::OutOfOrder);
+            }
+            if sample.seq > last + 1 {
+                self.counters.gaps += 1;
+                self.reset_window();
+            }
+        }
+        self.last_seq = Some(sample.seq);
+        self.counters.samples += 1;
+        let u = self.normalisation.input(&sample.u);
+        let y = self.normalisation.output(&sample.y);
+        let lag = self.nnarx_lag();
+        if self.warmup_left > 0 && lag == 0 {
+            // Run the state estimate forward with the weights in force; no window yet.
+            if let Some((u_prev, _)) = self.recent.pop_back() {
+                let mut next = vec![0.0; self.start_state.len()];
+                self.model.step(&self.start_state, &u_prev, &mut next);
+                self.start_state = next;
+            }
+            self.recent.push_back((u, y));
+            self.warmup_left -= 1;
+            return Ok(None);
+        }
+        self.recent.push_back((u, y));
+        if self.recent.len() < lag + self.config.horizon + 1 {
+            return Ok(None);
+        }
+        if !self.updating {
+            self.advance_window();
+            return Ok(None);
+        }
+        let update = self.solve_window(sample.seq);
+        Ok(Some(update))
+    }
+
+    /// Forgets the window after a gap: the state estimate starts again from the model's initial
+    /// state and runs a warm-up before the next window; Θ* and the version are kept.
+    fn reset_window(&mut self) {
+        self.recent.clear();
+        self.start_state = self.model.initial_state();
+        self.warmup_left = self.config.warmup;
+    }
+
+    fn window_problem(&self) -> Result<WindowProblem, ProblemError> {
+        let lag = self.nnarx_lag();
+        let window = self.recent.iter().skip(lag);
+        let inputs: Vec<f64> = window.clone().flat_map(|(u, _)| *u).collect();
+        let outputs: Vec<f64> = window.flat_map(|(_, y)| *y).collect();
+        let initial_state = match self.model.as_nnarx() {
+            Some(nnarx) => {
+                let history = self.recent.iter().take(lag);
+                let ys: Vec<f64> = history.clone().flat_map(|(_, y)| *y).collect();
+                let us: Vec<f64> = history.flat_map(|(u, _)| *u).collect();
+                nnarx.state_from_history(&ys, &us)?
+            }
+            None => self.start_state.clone(),
+        };
+        let n = self.theta_star.len();
+        let prior_weights = match self.config.prior {
+            PriorWeighting::Scalar => vec![self.config.mu; n],
+            PriorWeighting::Curvature { strength, .. } => {
+                self.curvature.iter().map(|f| self.config.mu + strength * f).collect()
+            }
+        };
+        Ok(WindowProblem { initial_state, inputs, outputs, prior: self.theta_star.clone(), prior_weights })
+    }
+
+    fn solve_window(&mut self, seq_end: u64) -> Update {
+        self.counters.windows += 1;
+        self.version += 1;
+        let result = self.window_problem().and_then(|problem| {
+            let outcome = self.solver.solve(&mut self.model, &problem, &self.theta_star.clone())?;
+            Ok((problem, outcome))
+        });
+        let (accepted, guarded, update) = match result {
+            Ok((problem, outcome)) => {
+                let improved =
+                    outcome.cost_after < outcome.cost_before && outcome.theta.iter().all(|v| v.is_finite());
+                let (theta, guarded) = if improved { self.guard(&outcome.theta) } else { (None, false) };
+                let accepted = theta.is_some();
+                if let Some(theta) = theta {
+                    self.theta_star = theta;
+                }
+                if let PriorWeighting::Curvature { decay, .. } = self.config.prior {
+                    self.accumulate_curvature(&problem, decay);
+                }
+                let update = Update {
+                    version: self.version,
+                    seq_end,
+                    theta: self.theta_star.clone(),
+                    cost_before: outcome.cost_before,
+                    cost_after: if accepted { outcome.cost_after } else { outcome.cost_before },
+                    iterations: outcome.iterations,
+                    termination: outcome.termination,
+                    solve_ms: outcome.seconds * 1e3,
+                    accepted,
+                    guarded,
+                };
+                (accepted, guarded, update)
+            }
+            Err(_) => {
+                let update = Update {
+                    version: self.version,
+                    seq_end,
+                    theta: self.theta_star.clone(),
+                    cost_before: f64::NAN,
+                    cost_after: f64::NAN,
+                    iterations: 0,
+                    termination: TerminationReason::NoProgress,
+                    solve_ms: 0.0,
+                    accepted: false,
+                    guarded: false,
+                };
+                (false, false, update)
+            }
+        };
+        self.counters.refused += u64::from(!accepted);
+        self.counters.guarded += u64::from(guarded);
+        // The model keeps Θ*; the estimate moves to the window's last sample under it.
+        let _ = self.model.set_params(&self.theta_star);
+        self.advance_window();
+        update
+    }
+
+    /// The stability guard: Θ itself, a shrunk step towards it, or `None`; and whether the guard
+    /// acted.
+    fn guard(&mut self, theta: &[f64]) -> (Option<Vec<f64>>, bool) {
+        if !self.config.stability_guard {
+            return (Some(theta.to_vec()), false);
+        }
+        let _ = self.model.set_params(&self.theta_star);
+        let Some(before) = self.model.stability_residual() else { return (Some(theta.to_vec()), false) };
+        if before >= 0.0 {
+            // The condition does not hold for the current weights: there is nothing to keep.
+            return (Some(theta.to_vec()), false);
+        }
+        let mut fraction = 1.0;
+        for _ in 0..6 {
+            let candidate: Vec<f64> =
+                self.theta_star.iter().zip(theta).map(|(old, new)| old + fraction * (new - old)).collect();
+            if self.model.set_params(&candidate).is_ok()
+                && self.model.stability_residual().is_some_and(|r| r < 0.0)
+            {
+                return (Some(candidate), fraction < 1.0);
+            }
+            fraction *= 0.5;
+        }
+        (None, true)
+    }
+
+    fn accumulate_curvature(&mut self, problem: &WindowProblem, decay: f64) {
+        let _ = self.model.set_params(&self.theta_star);
+        if let Ok(j) = self.model.window_jacobian(&problem.initial_state, &problem.inputs) {
+            for (f, column) in self.curvature.iter_mut().zip(j.d_theta.column_iter()) {
+                *f = decay * *f + column.norm_squared();
+            }
+        }
+    }
+
+    /// Moves the window start to its last sample: the estimate is the model's state there.
+    fn advance_window(&mut self) {
+        let lag = self.nnarx_lag();
+        if lag == 0 {
+            let inputs: Vec<f64> =
+                self.recent.iter().take(self.recent.len() - 1).flat_map(|(u, _)| *u).collect();
+            let mut x = self.start_state.clone();
+            let mut next = vec![0.0; x.len()];
+            for u in inputs.chunks_exact(N_INPUTS) {
+                self.model.step(&x, u, &mut next);
+                std::mem::swap(&mut x, &mut next);
+            }
+            self.start_state = x;
+        }
+        let keep = lag + 1;
+        while self.recent.len() > keep {
+            self.recent.pop_front();
+        }
+        debug_assert!(self.recent.back().is_some_and(|(_, y)| y.len() == N_OUTPUTS));
+    }
+}

@@ -1,0 +1,73 @@
+//! Settings of the moving-horizon adapter.
+
+use super::solver::SolverSettings;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// How the prior term weighs the distance to the previous weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PriorWeighting {
+    /// The paper's μ ‖Θ − Θ*_{k-N}‖².
+    Scalar,
+    /// μ ‖Θ − Θ*‖² plus Σ_j β F_j (Θ_j − Θ*_j)², F the diagonal of the Gauss-Newton curvature
+    /// JᵀJ accumulated over past windows with a forgetting factor: weights that past data
+    /// pinned down move less (an online form of elastic weight consolidation / arrival cost).
+    Curvature {
+        /// Strength β of the accumulated curvature.
+        strength: f64,
+        /// Forgetting factor of the accumulation per window, in (0, 1].
+        decay: f64,
+    },
+}
+
+/// Settings of the adapter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdapterConfig {
+    /// N: a window holds N + 1 samples and an update is solved every N samples.
+    pub horizon: usize,
+    /// μ: weight of the prior ‖Θ − Θ*_{k-N}‖².
+    pub mu: f64,
+    /// The prior's form.
+    pub prior: PriorWeighting,
+    /// Samples the state estimate runs before the first window (and after a gap), so that it
+    /// forgets its arbitrary start: the 10 s washout.
+    pub warmup: usize,
+    /// Check the δISS residual of every new Θ; a step that would break a condition that held
+    /// is shrunk, and rejected if shrinking does not help.
+    pub stability_guard: bool,
+    /// The solver's tolerances and budgets.
+    pub solver: SolverSettings,
+}
+
+impl Default for AdapterConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 10,
+            mu: 0.1,
+            prior: PriorWeighting::Scalar,
+            warmup: crate::data::WASHOUT_SAMPLES,
+            stability_guard: true,
+            solver: SolverSettings::default(),
+        }
+    }
+}
+
+impl AdapterConfig {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.horizon == 0 {
+            return Err("horizon must be at least 1".into());
+        }
+        if !(self.mu.is_finite() && self.mu >= 0.0) {
+            return Err(format!("mu must be finite and >= 0, got {}", self.mu));
+        }
+        if let PriorWeighting::Curvature { strength, decay } = self.prior {
+            if !(strength.is_finite() && strength >= 0.0 && decay > 0.0 && decay <= 1.0) {
+                return Err("curvature prior needs strength >= 0 and decay in (0, 1]".into());
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,117 @@
+//! One moving-horizon window problem (eq. 2 of the paper):
+//!
+//! ```text
+//! Θ*_k = argmin_Θ  Σ_{i=0..N} ‖y_{k-i} − ŷ_{k-i}(Θ)‖² + Σ_j w_j (Θ_j − Θ̄_j)²
+//! ```
+//!
+//! where ŷ is the model simulated from the state estimate x̂_{k-N} with the window's inputs, and
+//! Θ̄ = Θ*_{k-N} is the prior. The paper's prior weight is a scalar, w_j = μ; a curvature-weighted
+//! prior gives each weight its own w_j.
+
+use crate::models::{ModelError, RecurrentModel, WindowJacobian, Workspace};
+
+/// The data and weighting of one window, in the model's normalised units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowProblem {
+    /// State estimate at the window's first sample, x̂_{k-N}.
+    pub initial_state: Vec<f64>,
+    /// u_{k-N} … u_k, flat (N + 1 samples).
+    pub inputs: Vec<f64>,
+    /// y_{k-N} … y_k, flat (N + 1 samples).
+    pub outputs: Vec<f64>,
+    /// The prior Θ̄ = Θ*_{k-N}.
+    pub prior: Vec<f64>,
+    /// Prior weight of each parameter (all μ for the paper's problem).
+    pub prior_weights: Vec<f64>,
+}
+
+/// Why a problem cannot be solved as given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProblemError {
+    /// A vector has the wrong length for the model.
+    #[error("{what}: expected {expected} values, got {found}")]
+    Dimension {
+        /// Which vector.
+        what: &'static str,
+        /// Length the model needs.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
+    /// A value is NaN or infinite, or a prior weight is negative.
+    #[error("{0} must be finite (and prior weights >= 0)")]
+    NotFinite(&'static str),
+    /// The model refused the data.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+impl WindowProblem {
+    /// Checks every length and value against `model`.
+    pub fn validate(&self, model: &dyn RecurrentModel) -> Result<(), ProblemError> {
+        let samples = self.outputs.len() / model.n_outputs().max(1);
+        let checks: [(&'static str, &[f64], usize); 5] = [
+            ("initial_state", &self.initial_state, model.n_states()),
+            ("inputs", &self.inputs, samples * model.n_inputs()),
+            ("outputs", &self.outputs, samples * model.n_outputs()),
+            ("prior", &self.prior, model.n_params()),
+            ("prior_weights", &self.prior_weights, model.n_params()),
+        ];
+        for (what, values, expected) in checks {
+            if values.len() != expected || (what == "outputs" && samples == 0) {
+                return Err(ProblemError::Dimension { what, expected, found: values.len() });
+            }
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(ProblemError::NotFinite(what));
+            }
+        }
+        if self.prior_weights.iter().any(|&w| w < 0.0) {
+            return Err(ProblemError::NotFinite("prior_weights"));
+        }
+        Ok(())
+    }
+
+    /// Number of samples in the window (N + 1).
+    pub fn samples(&self, model: &dyn RecurrentModel) -> usize {
+        self.outputs.len() / model.n_outputs()
+    }
+
+    /// The prior term Σ w_j (Θ_j − Θ̄_j)².
+    pub fn prior_cost(&self, theta: &[f64]) -> f64 {
+        theta.iter().zip(&self.prior).zip(&self.prior_weights).map(|((t, p), w)| w * (t - p) * (t - p)).sum()
+    }
+
+    /// Output residuals ŷ − y of the model's current weights, written into `residuals`.
+    pub fn residuals(
+        &self,
+        model: &dyn RecurrentModel,
+        residuals: &mut Vec<f64>,
+    ) -> Result<(), ProblemError> {
+        let sim = model.simulate(&self.initial_state, &self.inputs)?;
+        residuals.clear();
+        residuals.extend(sim.outputs.iter().zip(&self.outputs).map(|(p, m)| p - m));
+        Ok(())
+    }
+
+    /// The whole cost J(Θ) of the model's current weights.
+    pub fn cost(&self, model: &dyn RecurrentModel) -> Result<f64, ProblemError> {
+        let mut r = Vec::new();
+        self.residuals(model, &mut r)?;
+        Ok(r.iter().map(|v| v * v).sum::<f64>() + self.prior_cost(model.params()))
+    }
+
+    /// Residuals and their Jacobian with respect to Θ at the model's current weights.
+    pub fn linearise(
+        &self,
+        model: &dyn RecurrentModel,
+        workspace: &mut Workspace,
+        jacobian: &mut WindowJacobian,
+        residuals: &mut Vec<f64>,
+    ) -> Result<(), ProblemError> {
+        model.window_jacobian_in(workspace, &self.initial_state, &self.inputs, jacobian)?;
+        residuals.clear();
+        residuals.extend(jacobian.outputs.iter().zip(&self.outputs).map(|(p, m)| p - m));
+        Ok(())
+    }
+}

@@ -1,0 +1,268 @@
+//! Levenberg-Marquardt for the window problem, in the space of the residuals.
+//!
+//! The window has (N + 1)·n_y residuals (44 for N = 10 and four outputs) and the model
+//! hundreds of weights (724 for the paper's LSTM), so the Gauss-Newton system
+//! (JᵀJ + D) δ = −g, with D = diag(w) + λI, is solved through the Woodbury identity:
+//!
+//! ```text
+//! (JᵀJ + D)⁻¹ = D⁻¹ − D⁻¹Jᵀ (I + J D⁻¹ Jᵀ)⁻¹ J D⁻¹
+//! ```
+//!
+//! which costs one m × m Cholesky factorisation (m = number of residuals) instead of an n × n
+//! one. With the paper's scalar prior, J D⁻¹ Jᵀ = JJᵀ / (μ + λ), so a change of the damping
+//! λ reuses JJᵀ and costs only the small factorisation. The damping follows Nielsen's rule.
+
+use super::problem::{ProblemError, WindowProblem};
+use crate::models::{RecurrentModel, WindowJacobian, Workspace};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Tolerances and budgets of one solve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverSettings {
+    /// Largest number of iterations (accepted or rejected steps).
+    pub max_iterations: usize,
+    /// Wall-clock budget in milliseconds; 0 = none. A budget makes results depend on the
+    /// machine's speed, so the default is an iteration budget only.
+    pub max_ms: f64,
+    /// Stop when an accepted step lowers the cost by less than this fraction of it.
+    pub cost_tolerance: f64,
+    /// Stop when the step is shorter than this fraction of ‖Θ‖.
+    pub step_tolerance: f64,
+    /// Stop when the largest gradient component is below this.
+    pub gradient_tolerance: f64,
+    /// Initial damping relative to the largest diagonal entry of JᵀJ.
+    pub initial_damping: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 20,
+            max_ms: 0.0,
+            cost_tolerance: 1e-6,
+            step_tolerance: 1e-9,
+            gradient_tolerance: 1e-12,
+            initial_damping: 1e-6,
+        }
+    }
+}
+
+/// Why a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TerminationReason {
+    /// The cost stopped decreasing by more than the cost tolerance.
+    CostConverged,
+    /// The step became shorter than the step tolerance.
+    StepConverged,
+    /// The gradient vanished.
+    GradientConverged,
+    /// The iteration budget ran out.
+    MaxIterations,
+    /// The time budget ran out.
+    Timeout,
+    /// No step could lower the cost (every damping tried failed).
+    NoProgress,
+}
+
+/// The result of one solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveOutcome {
+    /// The best weights found (the start if nothing was better).
+    pub theta: Vec<f64>,
+    /// J at the start.
+    pub cost_before: f64,
+    /// J at `theta`.
+    pub cost_after: f64,
+    /// Iterations (Jacobian evaluations plus rejected steps).
+    pub iterations: usize,
+    /// Why it ended.
+    pub termination: TerminationReason,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// A reusable Levenberg-Marquardt solver: its buffers are kept between solves, so a solve in
+/// the real-time loop allocates little.
+#[derive(Debug, Default)]
+pub struct LevenbergMarquardt {
+    /// Settings of every solve.
+    pub settings: SolverSettings,
+    workspace: Workspace,
+    jacobian: WindowJacobian,
+    jt: DMatrix<f64>,
+    gram: DMatrix<f64>,
+    residuals: Vec<f64>,
+    trial_residuals: Vec<f64>,
+}
+
+impl LevenbergMarquardt {
+    /// A solver with the given settings.
+    pub fn new(settings: SolverSettings) -> Self {
+        Self { settings, ..Self::default() }
+    }
+
+    /// Minimises the window cost starting from `start`, with `model`'s weights used as scratch;
+    /// on return the model holds the returned `theta`.
+    ///
+    /// # Errors
+    /// [`ProblemError`] if the problem does not fit the model or the start is not finite.
+    pub fn solve(
+        &mut self,
+        model: &mut dyn RecurrentModel,
+        problem: &WindowProblem,
+        start: &[f64],
+    ) -> Result<SolveOutcome, ProblemError> {
+        let clock = Instant::now();
+        problem.validate(model)?;
+        if start.len() != model.n_params() || start.iter().any(|v| !v.is_finite()) {
+            return Err(ProblemError::NotFinite("start"));
+        }
+        let settings = self.settings.clone();
+        let mut theta = start.to_vec();
+        model.set_params(&theta)?;
+        problem.linearise(model, &mut self.workspace, &mut self.jacobian, &mut self.residuals)?;
+        let mut cost = sum_squares(&self.residuals) + problem.prior_cost(&theta);
+        let cost_before = cost;
+        let uniform = problem.prior_weights.windows(2).all(|w| w[0] == w[1]);
+        self.refresh_gram(uniform);
+        let max_diag = self.column_norms().fold(0.0, f64::max);
+        let mut lambda = (settings.initial_damping * max_diag).max(1e-12);
+        let mut nu = 2.0;
+        let mut iterations = 0;
+        let mut termination = TerminationReason::MaxIterations;
+        let mut rejections = 0;
+        while iterations < settings.max_iterations {
+            if settings.max_ms > 0.0 && clock.elapsed().as_secs_f64() * 1e3 > settings.max_ms {
+                termination = TerminationReason::Timeout;
+                break;
+            }
+            iterations += 1;
+            let g = self.half_gradient(problem, &theta);
+            if g.amax() < settings.gradient_tolerance {
+                termination = TerminationReason::GradientConverged;
+                break;
+            }
+            let Some(delta) = self.step(problem, &g, lambda, uniform) else {
+                lambda *= nu;
+                nu *= 2.0;
+                continue;
+            };
+            let predicted = -g.dot(&delta) + lambda * delta.norm_squared();
+            let trial: Vec<f64> = theta.iter().zip(delta.iter()).map(|(t, d)| t + d).collect();
+            let trial_cost = match model.set_params(&trial) {
+                Ok(()) => problem
+                    .residuals(model, &mut self.trial_residuals)
+                    .map(|()| sum_squares(&self.trial_residuals) + problem.prior_cost(&trial))
+                    .unwrap_or(f64::INFINITY),
+                Err(_) => f64::INFINITY,
+            };
+            let rho = if predicted > 0.0 { (cost - trial_cost) / predicted } else { -1.0 };
+            if trial_cost.is_finite() && trial_cost < cost && rho > 0.0 {
+                let decrease = cost - trial_cost;
+                let step_norm = delta.norm();
+                theta = trial;
+                cost = trial_cost;
+                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                nu = 2.0;
+                rejections = 0;
+                if decrease < settings.cost_tolerance * cost {
+                    termination = TerminationReason::CostConverged;
+                    break;
+                }
+                if step_norm < settings.step_tolerance * (norm(&theta) + settings.step_tolerance) {
+                    termination = TerminationReason::StepConverged;
+                    break;
+                }
+                if iterations < settings.max_iterations {
+                    problem.linearise(model, &mut self.workspace, &mut self.jacobian, &mut self.residuals)?;
+                    self.refresh_gram(uniform);
+                }
+            } else {
+                lambda *= nu;
+                nu *= 2.0;
+                rejections += 1;
+                if rejections >= 12 {
+                    termination = TerminationReason::NoProgress;
+                    break;
+                }
+            }
+        }
+        model.set_params(&theta)?;
+        Ok(SolveOutcome {
+            theta,
+            cost_before,
+            cost_after: cost,
+            iterations,
+            termination,
+            seconds: clock.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Squared norms of the Jacobian's columns (the diagonal of JᵀJ).
+    fn column_norms(&self) -> impl Iterator<Item = f64> + '_ {
+        self.jacobian.d_theta.column_iter().map(|c| c.norm_squared())
+    }
+
+    /// Keeps Jᵀ, and JJᵀ when the prior weights are uniform.
+    fn refresh_gram(&mut self, uniform: bool) {
+        let j = &self.jacobian.d_theta;
+        self.jt.resize_mut(j.ncols(), j.nrows(), 0.0);
+        j.transpose_to(&mut self.jt);
+        if uniform {
+            self.gram.resize_mut(j.nrows(), j.nrows(), 0.0);
+            j.mul_to(&self.jt, &mut self.gram);
+        }
+    }
+
+    /// g = Jᵀ r + W (Θ − Θ̄), half the gradient of the cost.
+    fn half_gradient(&self, problem: &WindowProblem, theta: &[f64]) -> DVector<f64> {
+        let r = DVector::from_column_slice(&self.residuals);
+        let mut g = &self.jt * r;
+        for (j, gj) in g.iter_mut().enumerate() {
+            *gj += problem.prior_weights[j] * (theta[j] - problem.prior[j]);
+        }
+        g
+    }
+
+    /// δ = −(JᵀJ + W + λI)⁻¹ g by the Woodbury identity; `None` if the small system is not
+    /// positive definite (it always is in exact arithmetic).
+    fn step(
+        &self,
+        problem: &WindowProblem,
+        g: &DVector<f64>,
+        lambda: f64,
+        uniform: bool,
+    ) -> Option<DVector<f64>> {
+        let j = &self.jacobian.d_theta;
+        let dinv = DVector::from_iterator(g.len(), problem.prior_weights.iter().map(|w| 1.0 / (w + lambda)));
+        let v = g.component_mul(&dinv);
+        let mut k = if uniform {
+            &self.gram * dinv[0]
+        } else {
+            let mut scaled = self.jt.clone();
+            for (mut row, d) in scaled.row_iter_mut().zip(dinv.iter()) {
+                row *= *d;
+            }
+            j * scaled
+        };
+        for i in 0..k.nrows() {
+            k[(i, i)] += 1.0;
+        }
+        let s = k.cholesky()?.solve(&(j * &v));
+        let correction = (&self.jt * s).component_mul(&dinv);
+        let delta = -(v - correction);
+        delta.iter().all(|d| d.is_finite()).then_some(delta)
+    }
+}
+
+fn sum_squares(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum()
+}
+
+fn norm(v: &[f64]) -> f64 {
+    sum_squares(v).sqrt()
+}

@@ -1,0 +1,56 @@
+//! The paper's drift experiment (Section III-D): a plant run excited by the data protocol while
+//! kA drifts, the adapter updating during the drift; and the plant samples it is fed.
+
+use crate::adaptation::{Adapter, AdapterConfig, Sample, Update};
+use crate::model_file::ModelFile;
+use crate::plant::{simulate, Plant};
+use crate::rng::Rng;
+use crate::scenario::Scenario;
+
+/// The samples of a scenario's run: excitation drawn from its seed, outputs of its plant.
+pub fn scenario_samples(scenario: &Scenario) -> Vec<Sample> {
+    let mut rng = Rng::for_stream(scenario.seed, &[0]);
+    let inputs = scenario.excitation.generate(&mut rng, scenario.samples());
+    let outputs = simulate(&scenario.plant(), &scenario.initial_state, &inputs);
+    inputs
+        .iter()
+        .zip(&outputs)
+        .enumerate()
+        .map(|(k, (u, y))| Sample { seq: k as u64, u: *u, y: *y })
+        .collect()
+}
+
+/// What one adaptation run produced.
+#[derive(Debug, Clone)]
+pub struct AdaptationRun {
+    /// Every update, in order.
+    pub updates: Vec<Update>,
+    /// The model file with the final weights.
+    pub adapted: ModelFile,
+}
+
+/// Feeds `samples` to an adapter started from `file`'s model, with updates enabled for samples
+/// whose time is in `[t_start, t_end)`.
+///
+/// # Errors
+/// A message if the adapter settings are invalid.
+pub fn run_adaptation(
+    file: &ModelFile,
+    config: &AdapterConfig,
+    samples: &[Sample],
+    t_start: f64,
+    t_end: f64,
+) -> Result<AdaptationRun, String> {
+    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())?;
+    let mut updates = Vec::new();
+    for sample in samples {
+        let t = Plant::sample_time(sample.seq as usize);
+        adapter.set_updating(t >= t_start && t < t_end);
+        if let Ok(Some(update)) = adapter.push(sample) {
+            updates.push(update);
+        }
+    }
+    let mut adapted = file.clone();
+    adapted.model = adapter.model().clone();
+    Ok(AdaptationRun { updates, adapted })
+}
