@@ -16,3 +16,6 @@ pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
 pub use config::{AdapterConfig, PriorWeighting};
 pub use problem::{ProblemError, WindowProblem};
 pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationReason};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,214 @@
+//! The solver against dense linear algebra, and the adapter's contract: bounded memory, gaps,
+//! rejections, determinism, and convergence to a plant that is itself a network (Proposition 1).
+
+use super::*;
+use crate::data::Normalisation;
+use crate::models::{AnyModel, LstmConfig, ModelConfig, RecurrentModel};
+use crate::rng::Rng;
+use nalgebra::{DMatrix, DVector};
+
+/// A normalisation that maps [-1, 1] to itself, so "physical" samples are the model's own units.
+fn identity() -> Normalisation {
+    Normalisation { input_min: [-1.0; 6], input_max: [1.0; 6], output_min: [-1.0; 4], output_max: [1.0; 4] }
+}
+
+fn lstm(hidden: usize, seed: u64) -> AnyModel {
+    AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden }), 6, 4, seed).unwrap()
+}
+
+/// Samples of `teacher` driven by piecewise-constant inputs in [-1, 1].
+fn teacher_samples(teacher: &AnyModel, n: usize, seed: u64) -> Vec<Sample> {
+    let mut rng = Rng::new(seed);
+    let mut inputs = Vec::with_capacity(n * 6);
+    let mut level = [0.0; 6];
+    for k in 0..n {
+        if k % 7 == 0 {
+            level = std::array::from_fn(|_| rng.uniform_in(-1.0, 1.0));
+        }
+        inputs.extend(level);
+    }
+    let y = teacher.simulate(&teacher.initial_state(), &inputs).unwrap().outputs;
+    (0..n)
+        .map(|k| Sample {
+            seq: k as u64,
+            u: std::array::from_fn(|j| inputs[6 * k + j]),
+            y: std::array::from_fn(|i| y[4 * k + i]),
+        })
+        .collect()
+}
+
+fn window_problem(model: &AnyModel, samples: &[Sample], mu: f64) -> WindowProblem {
+    WindowProblem {
+        initial_state: model.initial_state(),
+        inputs: samples.iter().flat_map(|s| s.u).collect(),
+        outputs: samples.iter().flat_map(|s| s.y).collect(),
+        prior: model.params().to_vec(),
+        prior_weights: vec![mu; model.n_params()],
+    }
+}
+
+#[test]
+fn one_gauss_newton_step_matches_the_dense_normal_equations() {
+    // With no damping to speak of, LM's first step is the Gauss-Newton step of the dense system
+    // (JᵀJ + μI) δ = −(Jᵀr): compare the first iterate with a dense solve.
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 11, 2);
+    let mut model = lstm(3, 5);
+    let problem = window_problem(&model, &samples, 0.3);
+    let j = model.window_jacobian(&problem.initial_state, &problem.inputs).unwrap();
+    let r =
+        DVector::from_iterator(j.outputs.len(), j.outputs.iter().zip(&problem.outputs).map(|(p, m)| p - m));
+    let jm: &DMatrix<f64> = &j.d_theta;
+    let n = model.n_params();
+    let a = jm.transpose() * jm + DMatrix::identity(n, n) * 0.3;
+    let expected = -(a.cholesky().unwrap().solve(&(jm.transpose() * &r)));
+    let start = model.params().to_vec();
+    let settings = SolverSettings { max_iterations: 1, initial_damping: 0.0, ..SolverSettings::default() };
+    let outcome = LevenbergMarquardt::new(settings).solve(&mut model, &problem, &start).unwrap();
+    if outcome.cost_after < outcome.cost_before {
+        let step: Vec<f64> = outcome.theta.iter().zip(&start).map(|(a, b)| a - b).collect();
+        for (s, e) in step.iter().zip(expected.iter()) {
+            assert!((s - e).abs() <= 1e-9 * (1.0 + e.abs()), "{s} vs {e}");
+        }
+    } else {
+        panic!("the Gauss-Newton step did not decrease the cost");
+    }
+}
+
+#[test]
+fn curvature_weighted_steps_match_the_dense_normal_equations() {
+    let teacher = lstm(2, 3);
+    let samples = teacher_samples(&teacher, 6, 4);
+    let mut model = lstm(2, 8);
+    let mut problem = window_problem(&model, &samples, 0.0);
+    let mut rng = Rng::new(9);
+    problem.prior_weights = (0..model.n_params()).map(|_| rng.uniform_in(0.05, 2.0)).collect();
+    let j = model.window_jacobian(&problem.initial_state, &problem.inputs).unwrap();
+    let r =
+        DVector::from_iterator(j.outputs.len(), j.outputs.iter().zip(&problem.outputs).map(|(p, m)| p - m));
+    let jm: &DMatrix<f64> = &j.d_theta;
+    let a = jm.transpose() * jm + DMatrix::from_diagonal(&DVector::from_vec(problem.prior_weights.clone()));
+    let expected = -(a.cholesky().unwrap().solve(&(jm.transpose() * &r)));
+    let start = model.params().to_vec();
+    let settings = SolverSettings { max_iterations: 1, initial_damping: 0.0, ..SolverSettings::default() };
+    let outcome = LevenbergMarquardt::new(settings).solve(&mut model, &problem, &start).unwrap();
+    assert!(outcome.cost_after < outcome.cost_before);
+    for ((t, s), e) in outcome.theta.iter().zip(&start).zip(expected.iter()) {
+        assert!((t - s - e).abs() <= 1e-9 * (1.0 + e.abs()));
+    }
+}
+
+#[test]
+fn the_solver_lowers_the_cost_and_never_returns_non_finite_weights() {
+    let teacher = lstm(4, 1);
+    let samples = teacher_samples(&teacher, 21, 3);
+    let mut model = lstm(4, 2);
+    let problem = window_problem(&model, &samples, 0.1);
+    let start = model.params().to_vec();
+    let outcome =
+        LevenbergMarquardt::new(SolverSettings::default()).solve(&mut model, &problem, &start).unwrap();
+    assert!(outcome.cost_after < 0.5 * outcome.cost_before, "{outcome:?}");
+    assert!(outcome.theta.iter().all(|v| v.is_finite()));
+    assert_eq!(model.params(), &outcome.theta[..]);
+    assert_eq!(problem.cost(&model).unwrap(), outcome.cost_after);
+    let mut bad = problem.clone();
+    bad.outputs[3] = f64::NAN;
+    assert!(LevenbergMarquardt::default().solve(&mut model, &bad, &start).is_err());
+    bad = problem.clone();
+    bad.prior.pop();
+    assert!(matches!(
+        LevenbergMarquardt::default().solve(&mut model, &bad, &start),
+        Err(ProblemError::Dimension { what: "prior", .. })
+    ));
+}
+
+fn adapter(model: AnyModel, horizon: usize, mu: f64) -> Adapter {
+    let config = AdapterConfig { horizon, mu, warmup: 20, ..AdapterConfig::default() };
+    Adapter::new(model, identity(), config).unwrap()
+}
+
+#[test]
+fn memory_is_bounded_and_updates_come_every_n_samples() {
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 2000, 5);
+    let mut a = adapter(lstm(3, 2), 10, 0.1);
+    let mut ends = Vec::new();
+    for s in &samples {
+        if let Some(u) = a.push(s).unwrap() {
+            ends.push(u.seq_end);
+            assert_eq!(u.version, ends.len() as u64);
+        }
+        assert!(a.held_samples() <= 11);
+    }
+    // The warm-up runs the estimate over samples 0..20; the first window is 19..=29 (its first
+    // sample is the last one the warm-up reached), then one window every 10 samples.
+    assert_eq!(ends[0], 29);
+    assert!(ends.windows(2).all(|w| w[1] - w[0] == 10));
+    assert_eq!(ends.len(), (1999 - 29) / 10 + 1);
+}
+
+#[test]
+fn bad_samples_are_rejected_and_counted_and_a_gap_restarts_the_window() {
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 200, 5);
+    let mut a = adapter(lstm(3, 2), 10, 0.1);
+    for s in &samples[..50] {
+        a.push(s).unwrap();
+    }
+    let mut nan = samples[50];
+    nan.y[2] = f64::NAN;
+    assert_eq!(a.push(&nan), Err(SampleRejection::NonFinite));
+    assert_eq!(a.push(&samples[49]), Err(SampleRejection::Duplicate));
+    assert_eq!(a.push(&samples[10]), Err(SampleRejection::OutOfOrder));
+    let c = a.counters();
+    assert_eq!((c.rejected_non_finite, c.rejected_duplicate, c.rejected_out_of_order), (1, 1, 1));
+    let version = a.version();
+    // Jump from 49 to 100: no update may span the gap; the next comes after a new warm-up and window.
+    let mut next_end = None;
+    for s in &samples[100..] {
+        if let Some(u) = a.push(s).unwrap() {
+            next_end.get_or_insert(u.seq_end);
+        }
+    }
+    assert_eq!(a.counters().gaps, 1);
+    assert_eq!(next_end, Some(100 + 19 + 10));
+    assert!(a.version() > version);
+}
+
+#[test]
+fn the_same_samples_give_the_same_updates_bit_for_bit() {
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 400, 5);
+    let run = || {
+        let mut a = adapter(lstm(3, 2), 10, 0.1);
+        samples
+            .iter()
+            .filter_map(|s| a.push(s).unwrap())
+            .map(|u| (u.version, u.theta, u.cost_after))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn weights_converge_to_a_plant_that_is_the_network_itself() {
+    // Proposition 1: the plant is the network with weights Θ°; started from a perturbed Θ with
+    // a small μ, the error ε = ‖Θ° − Θ*‖² falls.
+    let teacher = lstm(3, 11);
+    let samples = teacher_samples(&teacher, 3000, 12);
+    let mut rng = Rng::new(13);
+    let mut student = teacher.clone();
+    let perturbed: Vec<f64> = teacher.params().iter().map(|t| t + 0.05 * rng.uniform_in(-1.0, 1.0)).collect();
+    student.set_params(&perturbed).unwrap();
+    let error = |theta: &[f64]| theta.iter().zip(teacher.params()).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+    let eps0 = error(&perturbed);
+    let mut a = adapter(student, 10, 1e-3);
+    let mut eps = Vec::new();
+    for s in &samples {
+        if let Some(u) = a.push(s).unwrap() {
+            eps.push(error(&u.theta));
+        }
+    }
+    let last = *eps.last().unwrap();
+    assert!(last < 0.5 * eps0, "ε from {eps0:.3e} to {last:.3e}");
+}
