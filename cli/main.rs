@@ -6,6 +6,7 @@ mod dataset;
 mod eval;
 mod figures;
 mod files;
+mod mhe;
 mod plot;
 mod schemas;
 mod simulate;
@@ -38,6 +39,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Plot a model's open-loop prediction against the ground truth (Figures 3 and 4).
     Figures(figures::FiguresArgs),
+    /// Export or solve one moving-horizon window problem.
+    Mhe(mhe::MheArgs),
     /// The paper's drift experiment: Tables II and III.
     Sweep(sweep::SweepArgs),
     /// Write the JSON Schemas of every file format.
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => eval::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Figures(args) => figures::run(args),
+        Command::Mhe(args) => mhe::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Schemas(args) => schemas::run(args),
     };

@@ -23,6 +23,28 @@ pub struct SweepArgs {
     /// Print one JSON object instead of tables.
     #[arg(long)]
     json: bool,
+    /// Instead of the paper's grid, these (μ, N) pairs, e.g. `0.1:10,0.02:10`.
+    #[arg(long, value_name = "MU:N,...", value_delimiter = ',', value_parser = parse_pair)]
+    rows: Vec<(f64, usize)>,
+    /// Also run every row with the curvature-weighted prior of this strength β.
+    #[arg(long, value_name = "BETA")]
+    curvature: Option<f64>,
+    /// Forgetting factor of the accumulated curvature, per window.
+    #[arg(long, default_value_t = 0.99)]
+    decay: f64,
+    /// Updates run for t in [100 s, UNTIL); the paper adapts during the drift only (200).
+    #[arg(long, default_value_t = 200.0, value_name = "UNTIL")]
+    adapt_until: f64,
+    /// Solver iteration budget per window.
+    #[arg(long)]
+    max_iterations: Option<usize>,
+}
+
+fn parse_pair(text: &str) -> Result<(f64, usize), String> {
+    let (mu, n) = text.split_once(':').ok_or_else(|| format!("'{text}' is not MU:N"))?;
+    let mu: f64 = mu.trim().parse().map_err(|_| format!("'{mu}' is not a number"))?;
+    let n: usize = n.trim().parse().map_err(|_| format!("'{n}' is not a whole number"))?;
+    Ok((mu, n))
 }
 
 #[derive(Debug, Serialize)]
@@ -72,16 +94,28 @@ pub fn run(args: SweepArgs) -> Result<()> {
     };
     let scenario = Scenario::paper();
     let samples = scenario_samples(&scenario);
-    let settings: Vec<(String, f64, usize, PriorWeighting)> =
-        [(0.05, 10), (0.1, 5), (0.1, 10), (0.1, 20), (0.5, 10)]
-            .into_iter()
-            .map(|(mu, n)| ("paper".to_string(), mu, n, PriorWeighting::Scalar))
-            .chain([("naive".to_string(), 1e-8, 10, PriorWeighting::Scalar)])
-            .collect();
+    let grid = if args.rows.is_empty() {
+        vec![(0.05, 10), (0.1, 5), (0.1, 10), (0.1, 20), (0.5, 10)]
+    } else {
+        args.rows.clone()
+    };
+    let mut settings: Vec<(String, f64, usize, PriorWeighting)> =
+        grid.iter().map(|&(mu, n)| ("scalar".to_string(), mu, n, PriorWeighting::Scalar)).collect();
+    if let Some(strength) = args.curvature {
+        let curvature = PriorWeighting::Curvature { strength, decay: args.decay };
+        settings.extend(grid.iter().map(|&(mu, n)| ("curv".to_string(), mu, n, curvature.clone())));
+    }
+    if args.rows.is_empty() {
+        settings.push(("naive".to_string(), 1e-8, 10, PriorWeighting::Scalar));
+    }
     let mut rows = Vec::new();
     for (label, mu, n, prior) in settings {
-        let config = AdapterConfig { horizon: n, mu, prior, ..AdapterConfig::default() };
-        let run = run_adaptation(&file, &config, &samples, 100.0, 200.0).map_err(anyhow::Error::msg)?;
+        let mut config = AdapterConfig { horizon: n, mu, prior, ..AdapterConfig::default() };
+        if let Some(m) = args.max_iterations {
+            config.solver.max_iterations = m;
+        }
+        let run =
+            run_adaptation(&file, &config, &samples, 100.0, args.adapt_until).map_err(anyhow::Error::msg)?;
         let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
         times.sort_by(f64::total_cmp);
         rows.push(Row {

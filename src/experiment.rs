@@ -1,8 +1,9 @@
 //! The paper's drift experiment (Section III-D): a plant run excited by the data protocol while
 //! kA drifts, the adapter updating during the drift; and the plant samples it is fed.
 
-use crate::adaptation::{Adapter, AdapterConfig, Sample, Update};
+use crate::adaptation::{Adapter, AdapterConfig, Sample, Update, WindowProblemFile, PROBLEM_FORMAT_VERSION};
 use crate::model_file::ModelFile;
+use crate::models::RecurrentModel;
 use crate::plant::{simulate, Plant};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
@@ -53,4 +54,39 @@ pub fn run_adaptation(
     let mut adapted = file.clone();
     adapted.model = adapter.model().clone();
     Ok(AdaptationRun { updates, adapted })
+}
+
+/// The window problem that the adapter solves at the first window ending at or after `t_at`
+/// (updates running from `t_start`), with the model at its prior weights.
+///
+/// # Errors
+/// A message if the settings are invalid or no window ends by the last sample.
+pub fn export_window(
+    file: &ModelFile,
+    config: &AdapterConfig,
+    samples: &[Sample],
+    t_start: f64,
+    t_at: f64,
+) -> Result<WindowProblemFile, String> {
+    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())?;
+    for sample in samples {
+        let t = Plant::sample_time(sample.seq as usize);
+        adapter.set_updating(t >= t_start);
+        if let Ok(Some(update)) = adapter.push(sample) {
+            if t >= t_at {
+                let problem = adapter.last_problem().cloned().ok_or("no window problem kept")?;
+                let mut model = file.clone();
+                model.model.set_params(&problem.prior).map_err(|e| e.to_string())?;
+                return Ok(WindowProblemFile {
+                    format_version: PROBLEM_FORMAT_VERSION,
+                    model,
+                    horizon: config.horizon,
+                    mu: config.mu,
+                    seq_end: update.seq_end,
+                    problem,
+                });
+            }
+        }
+    }
+    Err(format!("no window ends at or after t = {t_at} s"))
 }

@@ -104,6 +104,7 @@ pub struct Adapter {
     updating: bool,
     last_seq: Option<u64>,
     curvature: Vec<f64>,
+    last_problem: Option<WindowProblem>,
     solver: LevenbergMarquardt,
     counters: AdapterCounters,
 }
@@ -131,6 +132,7 @@ impl Adapter {
             start_state,
             last_seq: None,
             curvature: vec![0.0; n],
+            last_problem: None,
             solver,
             counters: AdapterCounters::default(),
         })
@@ -154,6 +156,11 @@ impl Adapter {
     /// The model with the weights in force.
     pub fn model(&self) -> &AnyModel {
         &self.model
+    }
+
+    /// The last window problem solved (one is kept, so memory stays constant), for export.
+    pub fn last_problem(&self) -> Option<&WindowProblem> {
+        self.last_problem.as_ref()
     }
 
     /// Samples held: the window (and the NNARX history); bounded by N + 1 + lag.
@@ -273,6 +280,7 @@ impl Adapter {
                 if let PriorWeighting::Curvature { decay, .. } = self.config.prior {
                     self.accumulate_curvature(&problem, decay);
                 }
+                self.last_problem = Some(problem);
                 let update = Update {
                     version: self.version,
                     seq_end,

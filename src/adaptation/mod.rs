@@ -3,18 +3,24 @@
 //!
 //! # Layout
 //! * `problem`: [`WindowProblem`], one window's data, cost, residuals and Jacobian.
+//! * `problem_file`: [`WindowProblemFile`], a standalone problem with its model.
 //! * `solver`: [`LevenbergMarquardt`], Gauss-Newton with damping in residual space.
 //! * `config`: [`AdapterConfig`], horizon, μ, prior form, warm-up, guard, solver settings.
 //! * `adapter`: [`Adapter`], the state machine fed sample by sample.
+//! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;
 mod config;
 mod problem;
+mod problem_file;
+mod reference;
 mod solver;
 
 pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
 pub use config::{AdapterConfig, PriorWeighting};
 pub use problem::{ProblemError, WindowProblem};
+pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};
+pub use reference::reference_solve;
 pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationReason};
 
 #[cfg(test)]

@@ -11,7 +11,8 @@
 use crate::models::{ModelError, RecurrentModel, WindowJacobian, Workspace};
 
 /// The data and weighting of one window, in the model's normalised units.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct WindowProblem {
     /// State estimate at the window's first sample, x̂_{k-N}.
     pub initial_state: Vec<f64>,

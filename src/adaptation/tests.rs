@@ -212,3 +212,71 @@ fn weights_converge_to_a_plant_that_is_the_network_itself() {
     let last = *eps.last().unwrap();
     assert!(last < 0.5 * eps0, "ε from {eps0:.3e} to {last:.3e}");
 }
+
+#[test]
+fn the_reference_solver_agrees_with_levenberg_marquardt() {
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 11, 7);
+    let mut model = lstm(3, 4);
+    let problem = window_problem(&model, &samples, 0.1);
+    let start = model.params().to_vec();
+    let lm = LevenbergMarquardt::new(SolverSettings {
+        cost_tolerance: 1e-12,
+        max_iterations: 200,
+        ..Default::default()
+    })
+    .solve(&mut model, &problem, &start)
+    .unwrap();
+    let reference = reference_solve(&mut model, &problem, &start, 1e-10, 20_000).unwrap();
+    // The problem is not convex: LM may find a lower point, but never a worse one than 0.1 %.
+    let gap = (lm.cost_after - reference.cost_after) / reference.cost_after;
+    assert!(gap < 1e-3, "LM {} vs L-BFGS {}", lm.cost_after, reference.cost_after);
+}
+
+#[test]
+fn window_problem_files_round_trip_and_refuse_mismatches() {
+    use crate::model_file::{ModelFile, Provenance, MODEL_FORMAT_VERSION};
+    use crate::training::{StopReason, TrainingConfig, TrainingOutcome};
+    let model = lstm(3, 1);
+    let samples = teacher_samples(&model, 11, 7);
+    let problem = window_problem(&model, &samples, 0.1);
+    let file = WindowProblemFile {
+        format_version: PROBLEM_FORMAT_VERSION,
+        model: ModelFile {
+            format_version: MODEL_FORMAT_VERSION,
+            model,
+            normalisation: identity(),
+            provenance: Provenance {
+                program: "test".into(),
+                data_seed: 0,
+                training_sequences: 0,
+                validation_sequences: 0,
+                training: TrainingConfig::default(),
+                outcome: TrainingOutcome {
+                    epochs: 0,
+                    polish_iterations: 0,
+                    train_loss: 0.0,
+                    validation_loss: 0.0,
+                    stop_reason: StopReason::Completed,
+                    seconds: 0.0,
+                },
+            },
+        },
+        horizon: 10,
+        mu: 0.1,
+        seq_end: 10,
+        problem,
+    };
+    let text = file.to_json();
+    let back = WindowProblemFile::from_json(&text).unwrap();
+    assert_eq!(back.problem, file.problem);
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    value["problem"]["initial_state"].as_array_mut().unwrap().push(serde_json::json!(0.0));
+    assert!(matches!(WindowProblemFile::from_json(&value.to_string()), Err(ProblemFileError::Problem(_))));
+    assert!(matches!(
+        WindowProblemFile::from_json(&text[..text.len() - 40]),
+        Err(ProblemFileError::Format(_))
+    ));
+    let newer = text.replacen("\"format_version\": 1", "\"format_version\": 2", 1);
+    assert!(matches!(WindowProblemFile::from_json(&newer), Err(ProblemFileError::Version(2))));
+}
