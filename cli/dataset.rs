@@ -25,11 +25,22 @@ pub struct DatasetArgs {
     /// Replace DIR if it exists and is not empty.
     #[arg(long)]
     force: bool,
+    /// kA of the training and test plant (default: Table I's 0.336). With 0.326 the training
+    /// set is the drifted plant's: the data of the "retrained from scratch" baseline.
+    #[arg(long, value_name = "KA")]
+    ka: Option<f64>,
 }
 
 pub fn run(args: DatasetArgs) -> Result<()> {
     let start = Instant::now();
-    let dataset = generate_dataset(&DatasetConfig::paper(args.seed));
+    let mut config = DatasetConfig::paper(args.seed);
+    if let Some(ka) = args.ka {
+        if !(ka.is_finite() && ka > 0.0) {
+            bail!("--ka must be a positive number, got {ka}");
+        }
+        config.nominal.ka = ka;
+    }
+    let dataset = generate_dataset(&config);
     let generated = start.elapsed();
     create_dir_atomic(&args.out, args.force, |dir| {
         for split in Split::ALL {

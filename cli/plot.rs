@@ -23,6 +23,8 @@ pub struct Curve {
 pub const TRUTH: RGBColor = RGBColor(230, 170, 0);
 /// The (unadapted) model.
 pub const MODEL: RGBColor = RGBColor(30, 90, 200);
+/// The adapted model.
+pub const TUNED: RGBColor = RGBColor(210, 40, 40);
 
 static FONT: Once = Once::new();
 

@@ -1,25 +1,34 @@
-//! `lifelong sweep`: the paper's drift experiment and its Tables II and III.
+//! `lifelong sweep`: the paper's drift experiment: Table II (unadapted), Table III (adapted, for
+//! each μ and N), the baselines, the forgetting trade-off, and Figures 5 and 6.
 
 use crate::eval::read_model;
-use anyhow::Result;
+use crate::plot::{line_chart, Curve, MODEL, TRUTH, TUNED};
+use anyhow::{Context, Result};
 use clap::Args;
-use lifelong::adaptation::{AdapterConfig, PriorWeighting};
-use lifelong::data::{generate_dataset, DatasetConfig, OutputErrors, Split};
-use lifelong::evaluation::evaluate;
-use lifelong::experiment::{run_adaptation, scenario_samples};
+use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample};
+use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, Sequence, Split};
+use lifelong::evaluation::{evaluate, predict};
+use lifelong::experiment::{run_adaptation, scenario_samples, AdaptationRun};
+use lifelong::model_file::ModelFile;
+use lifelong::plant::Plant;
 use lifelong::scenario::Scenario;
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-/// Run the paper's drift scenario (300 s of the excitation protocol, kA 0.336 -> 0.326 over
-/// t in [100, 200] s) with the adapter updating during the drift, for each (μ, N) of Table III,
-/// and evaluate each adapted model on the drift-validation sequences. The dataset is
-/// regenerated in memory from the model's data seed.
+/// Run the paper's drift scenario (300 s of the excitation protocol, seed 7, kA 0.336 -> 0.326
+/// over t in [100, 200] s) with the adapter updating during the drift, for each (μ, N) of
+/// Table III, and evaluate each adapted model on the 35 drift-validation sequences. Also: naive
+/// re-tuning (μ ≈ 0), a model retrained from scratch on drifted data, and the forgetting
+/// experiment (adaptation fed only a narrow band of inputs, evaluated on the full range).
+/// The dataset is regenerated in memory from the model's data seed.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// Model file to adapt.
     #[arg(long, default_value = "models/lstm.json", value_name = "FILE")]
     model: PathBuf,
+    /// A model trained from scratch on the drifted plant, for the baseline row.
+    #[arg(long, default_value = "models/lstm-retrained.json", value_name = "FILE")]
+    retrained: PathBuf,
     /// Print one JSON object instead of tables.
     #[arg(long)]
     json: bool,
@@ -32,12 +41,16 @@ pub struct SweepArgs {
     /// Forgetting factor of the accumulated curvature, per window.
     #[arg(long, default_value_t = 0.99)]
     decay: f64,
-    /// Updates run for t in [100 s, UNTIL); the paper adapts during the drift only (200).
+    /// Updates run for t in [100 s, UNTIL); the paper adapts during the drift only.
     #[arg(long, default_value_t = 200.0, value_name = "UNTIL")]
     adapt_until: f64,
     /// Solver iteration budget per window.
     #[arg(long)]
     max_iterations: Option<usize>,
+    /// Write Figures 5 and 6 (xA2, xB2 on drift sequence 0: unadapted, tuned with μ = 0.1 and
+    /// N = 10, ground truth) and the kA drift into DIR.
+    #[arg(long, value_name = "DIR")]
+    figures: Option<PathBuf>,
 }
 
 fn parse_pair(text: &str) -> Result<(f64, usize), String> {
@@ -47,9 +60,10 @@ fn parse_pair(text: &str) -> Result<(f64, usize), String> {
     Ok((mu, n))
 }
 
+/// One adapted configuration.
 #[derive(Debug, Serialize)]
 struct Row {
-    label: String,
+    prior: &'static str,
     mu: f64,
     #[serde(rename = "N")]
     n: usize,
@@ -57,8 +71,9 @@ struct Row {
     solve_ms_p99: f64,
     updates: usize,
     accepted: usize,
+    guarded: usize,
+    /// After adaptation, on the drift-validation sequences.
     mse: OutputErrors,
-    mse_before_drift: OutputErrors,
 }
 
 #[derive(Debug, Serialize)]
@@ -68,18 +83,82 @@ struct Unadapted {
 }
 
 #[derive(Debug, Serialize)]
+struct Forgetting {
+    mu: f64,
+    #[serde(rename = "N")]
+    n: usize,
+    /// Fed the full-range excitation.
+    mse_full_range_data: OutputErrors,
+    /// Fed only inputs within 20 % of their range around the midpoint.
+    mse_narrow_data: OutputErrors,
+}
+
+#[derive(Debug, Serialize)]
 struct Report {
     model: String,
     unadapted: Unadapted,
     rows: Vec<Row>,
+    naive: Row,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    retrained: Option<OutputErrors>,
+    forgetting: Vec<Forgetting>,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }
-    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[i]
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+struct Experiment<'a> {
+    file: &'a ModelFile,
+    drift: &'a [Sequence],
+    measure: &'a lifelong::data::Normalisation,
+    washout: usize,
+    args: &'a SweepArgs,
+}
+
+impl Experiment<'_> {
+    fn config(&self, mu: f64, n: usize, prior: PriorWeighting) -> AdapterConfig {
+        let mut config = AdapterConfig { horizon: n, mu, prior, ..AdapterConfig::default() };
+        if let Some(m) = self.args.max_iterations {
+            config.solver.max_iterations = m;
+        }
+        config
+    }
+
+    fn adapt(&self, samples: &[Sample], config: &AdapterConfig) -> Result<AdaptationRun> {
+        run_adaptation(self.file, config, samples, 100.0, self.args.adapt_until).map_err(anyhow::Error::msg)
+    }
+
+    fn row(
+        &self,
+        samples: &[Sample],
+        mu: f64,
+        n: usize,
+        prior: PriorWeighting,
+    ) -> Result<(Row, AdaptationRun)> {
+        let label = match prior {
+            PriorWeighting::Scalar => "scalar",
+            PriorWeighting::Curvature { .. } => "curvature",
+        };
+        let run = self.adapt(samples, &self.config(mu, n, prior))?;
+        let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
+        times.sort_by(f64::total_cmp);
+        let row = Row {
+            prior: label,
+            mu,
+            n,
+            solve_ms_median: percentile(&times, 0.5),
+            solve_ms_p99: percentile(&times, 0.99),
+            updates: run.updates.len(),
+            accepted: run.updates.iter().filter(|u| u.accepted).count(),
+            guarded: run.updates.iter().filter(|u| u.guarded).count(),
+            mse: evaluate(&run.adapted, self.drift, self.measure, self.washout)?,
+        };
+        Ok((row, run))
+    }
 }
 
 pub fn run(args: SweepArgs) -> Result<()> {
@@ -92,61 +171,155 @@ pub fn run(args: SweepArgs) -> Result<()> {
         before: evaluate(&file, test, measure, washout)?,
         after: evaluate(&file, drift, measure, washout)?,
     };
+    let experiment = Experiment { file: &file, drift, measure, washout, args: &args };
     let scenario = Scenario::paper();
     let samples = scenario_samples(&scenario);
+
     let grid = if args.rows.is_empty() {
         vec![(0.05, 10), (0.1, 5), (0.1, 10), (0.1, 20), (0.5, 10)]
     } else {
         args.rows.clone()
     };
-    let mut settings: Vec<(String, f64, usize, PriorWeighting)> =
-        grid.iter().map(|&(mu, n)| ("scalar".to_string(), mu, n, PriorWeighting::Scalar)).collect();
-    if let Some(strength) = args.curvature {
-        let curvature = PriorWeighting::Curvature { strength, decay: args.decay };
-        settings.extend(grid.iter().map(|&(mu, n)| ("curv".to_string(), mu, n, curvature.clone())));
-    }
-    if args.rows.is_empty() {
-        settings.push(("naive".to_string(), 1e-8, 10, PriorWeighting::Scalar));
-    }
     let mut rows = Vec::new();
-    for (label, mu, n, prior) in settings {
-        let mut config = AdapterConfig { horizon: n, mu, prior, ..AdapterConfig::default() };
-        if let Some(m) = args.max_iterations {
-            config.solver.max_iterations = m;
+    let mut tuned = None;
+    for &(mu, n) in &grid {
+        let (row, run) = experiment.row(&samples, mu, n, PriorWeighting::Scalar)?;
+        if (mu, n) == (0.1, 10) {
+            tuned = Some(run.adapted);
         }
-        let run =
-            run_adaptation(&file, &config, &samples, 100.0, args.adapt_until).map_err(anyhow::Error::msg)?;
-        let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
-        times.sort_by(f64::total_cmp);
-        rows.push(Row {
-            label,
-            mu,
-            n,
-            solve_ms_median: percentile(&times, 0.5),
-            solve_ms_p99: percentile(&times, 0.99),
-            updates: run.updates.len(),
-            accepted: run.updates.iter().filter(|u| u.accepted).count(),
-            mse: evaluate(&run.adapted, drift, measure, washout)?,
-            mse_before_drift: evaluate(&run.adapted, test, measure, washout)?,
-        });
-        if !args.json {
-            let r = rows.last().expect("just pushed");
-            let e = r.mse.per_output().map(|v| v * 1e5);
-            println!(
-                "{:<6} mu {:<6} N {:<3} solve median {:.3} ms p99 {:.3} ms  accepted {}/{}  MSE[1e-5] {:.2} {:.2} {:.2} {:.2} avg {:.3}  (nominal test avg {:.3})",
-                r.label, r.mu, r.n, r.solve_ms_median, r.solve_ms_p99, r.accepted, r.updates, e[0], e[1], e[2], e[3], r.mse.avg * 1e5, r.mse_before_drift.avg * 1e5
-            );
+        rows.push(row);
+    }
+    if let Some(strength) = args.curvature {
+        for &(mu, n) in &grid {
+            let prior = PriorWeighting::Curvature { strength, decay: args.decay };
+            rows.push(experiment.row(&samples, mu, n, prior)?.0);
         }
     }
-    let report = Report { model: args.model.display().to_string(), unadapted, rows };
+    let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar)?.0;
+    let retrained = if args.retrained.exists() {
+        Some(evaluate(&read_model(&args.retrained)?, drift, measure, washout)?)
+    } else {
+        eprintln!("note: {} not found, no retrained baseline", args.retrained.display());
+        None
+    };
+
+    let narrow = Scenario { excitation: Excitation::paper().narrowed(0.2), ..scenario.clone() };
+    let narrow_samples = scenario_samples(&narrow);
+    let mut forgetting = Vec::new();
+    for mu in [0.01, 0.1, 1.0, 10.0] {
+        let config = experiment.config(mu, 10, PriorWeighting::Scalar);
+        forgetting.push(Forgetting {
+            mu,
+            n: 10,
+            mse_full_range_data: evaluate(
+                &experiment.adapt(&samples, &config)?.adapted,
+                drift,
+                measure,
+                washout,
+            )?,
+            mse_narrow_data: evaluate(
+                &experiment.adapt(&narrow_samples, &config)?.adapted,
+                drift,
+                measure,
+                washout,
+            )?,
+        });
+    }
+
+    if let (Some(dir), Some(tuned)) = (&args.figures, &tuned) {
+        write_figures(dir, &file, tuned, &drift[0], &scenario)?;
+    }
+    let report =
+        Report { model: args.model.display().to_string(), unadapted, rows, naive, retrained, forgetting };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
+        print_tables(&report);
+    }
+    Ok(())
+}
+
+fn cells(e: &OutputErrors) -> String {
+    let v = e.per_output().map(|x| format!("{:.2}", x * 1e5));
+    format!("{} | {} | {} | {} | {:.2}", v[0], v[1], v[2], v[3], e.avg * 1e5)
+}
+
+fn print_tables(r: &Report) {
+    println!("Table II: unadapted ({})", r.model);
+    println!("| scenario | H2 | xA2 | xB2 | T2 | average |\n| --- | ---: | ---: | ---: | ---: | ---: |");
+    println!("| before drift | {} |", cells(&r.unadapted.before));
+    println!("| after drift | {} |", cells(&r.unadapted.after));
+    println!(
+        "\nTable III: adapted during the drift, evaluated on the drift-validation sequences (MSE [1e-5])"
+    );
+    println!(
+        "| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | H2 | xA2 | xB2 | T2 | average |"
+    );
+    println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    for row in r.rows.iter().chain([&r.naive]) {
+        let prior = if row.mu < 1e-6 { "naive" } else { row.prior };
         println!(
-            "unadapted: before drift avg {:.3}e-5, after drift avg {:.3}e-5",
-            report.unadapted.before.avg * 1e5,
-            report.unadapted.after.avg * 1e5
+            "| {prior} | {} | {} | {:.3} | {:.3} | {}/{} | {} |",
+            row.mu,
+            row.n,
+            row.solve_ms_median,
+            row.solve_ms_p99,
+            row.accepted,
+            row.updates,
+            cells(&row.mse)
         );
     }
+    if let Some(e) = &r.retrained {
+        println!("| retrained from scratch on drifted data | | | | | | {} |", cells(e));
+    }
+    println!("\nForgetting: adaptation fed only inputs within 20 % of their range, evaluated on the full range (N = 10)");
+    println!(
+        "| μ | data | H2 | xA2 | xB2 | T2 | average |\n| ---: | --- | ---: | ---: | ---: | ---: | ---: |"
+    );
+    for f in &r.forgetting {
+        println!("| {} | full range | {} |", f.mu, cells(&f.mse_full_range_data));
+        println!("| {} | narrow band | {} |", f.mu, cells(&f.mse_narrow_data));
+    }
+}
+
+fn write_figures(
+    dir: &Path,
+    unadapted: &ModelFile,
+    tuned: &ModelFile,
+    sequence: &Sequence,
+    scenario: &Scenario,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (before, after) = (predict(unadapted, sequence)?, predict(tuned, sequence)?);
+    for (i, name) in [(1, "xA2"), (2, "xB2")] {
+        let points = |ys: &[lifelong::plant::State]| -> Vec<(f64, f64)> {
+            ys.iter().enumerate().skip(100).map(|(k, y)| (Plant::sample_time(k), y[i])).collect()
+        };
+        let curves = [
+            Curve {
+                label: "ground truth".into(),
+                color: TRUTH,
+                dashed: false,
+                points: points(&sequence.outputs),
+            },
+            Curve { label: "unadapted LSTM".into(), color: MODEL, dashed: true, points: points(&before) },
+            Curve {
+                label: "tuned LSTM (μ = 0.1, N = 10)".into(),
+                color: TUNED,
+                dashed: true,
+                points: points(&after),
+            },
+        ];
+        let path = dir.join(format!("adapted_drift_000_{name}.png"));
+        line_chart(&path, &format!("{name}: drifted plant, drift sequence 0"), "t [s]", name, &curves)?;
+        eprintln!("wrote {}", path.display());
+    }
+    let plant = scenario.plant();
+    let ka: Vec<(f64, f64)> =
+        (0..=3000).map(|k| Plant::sample_time(k)).map(|t| (t, plant.parameters_at(t).ka)).collect();
+    let path = dir.join("ka_drift.png");
+    let curve = [Curve { label: "kA".into(), color: MODEL, dashed: false, points: ka }];
+    line_chart(&path, "Drift of kA", "t [s]", "kA [1/s]", &curve)?;
+    eprintln!("wrote {}", path.display());
     Ok(())
 }
