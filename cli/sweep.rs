@@ -316,7 +316,7 @@ fn write_figures(
     }
     let plant = scenario.plant();
     let ka: Vec<(f64, f64)> =
-        (0..=3000).map(|k| Plant::sample_time(k)).map(|t| (t, plant.parameters_at(t).ka)).collect();
+        (0..=3000).map(Plant::sample_time).map(|t| (t, plant.parameters_at(t).ka)).collect();
     let path = dir.join("ka_drift.png");
     let curve = [Curve { label: "kA".into(), color: MODEL, dashed: false, points: ka }];
     line_chart(&path, "Drift of kA", "t [s]", "kA [1/s]", &curve)?;
