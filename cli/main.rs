@@ -2,6 +2,7 @@
 //! evaluate models, solve window problems, run the paper's experiments).
 
 mod compare;
+mod convergence;
 mod dataset;
 mod eval;
 mod figures;
@@ -37,6 +38,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Table II: several models before and after the drift, unadapted.
     Compare(compare::CompareArgs),
+    /// Proposition 1: weight error over windows on a plant that is the network itself.
+    Convergence(convergence::ConvergenceArgs),
     /// Plot a model's open-loop prediction against the ground truth (Figures 3 and 4).
     Figures(figures::FiguresArgs),
     /// Export or solve one moving-horizon window problem.
@@ -55,6 +58,7 @@ fn main() -> ExitCode {
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Convergence(args) => convergence::run(args),
         Command::Figures(args) => figures::run(args),
         Command::Mhe(args) => mhe::run(args),
         Command::Sweep(args) => sweep::run(args),

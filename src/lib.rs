@@ -2,6 +2,7 @@
 //!
 //! # Layout
 //! * [`adaptation`]: the moving-horizon weight update: window problems, solver, adapter.
+//! * [`convergence`]: Proposition 1 measured on a plant that is the network itself.
 //! * [`plant`]: reactor 2 of the benchmark, its parameter drifts and its sampled simulation.
 //! * [`rng`]: the seeded random generator behind every random choice, stable across versions.
 //! * [`data`]: the excitation protocol, sequence files, datasets, normalisation and the error
@@ -17,6 +18,7 @@
 //! networks belong to the binaries.
 
 pub mod adaptation;
+pub mod convergence;
 pub mod data;
 pub mod evaluation;
 pub mod experiment;

@@ -1,0 +1,136 @@
+//! Proposition 1 of the paper, measured: a plant that is itself the network with weights Θ°,
+//! an adapter started from perturbed weights, and the error ε_k = ‖Θ° − Θ*_k‖² over windows.
+//!
+//! The proposition bounds the contraction per window by 2μ / (μ/2 + δ), δ the constant of
+//! Assumption 1: ‖Γ_k(Θ°, Θ)‖² ≥ δ ‖Θ° − Θ‖², Γ_k the window's output reconstruction error.
+//! Here δ is estimated along the run as the ratio ‖Γ_k(Θ°, Θ*_k)‖² / ε_k at each solution (an
+//! "effective" δ: in the worst direction it is zero whenever a window has fewer residuals than
+//! the network has weights, as a 44-residual window of a 724-weight LSTM does).
+
+use crate::adaptation::{Adapter, AdapterConfig, Sample};
+use crate::data::{Excitation, Normalisation};
+use crate::models::{AnyModel, RecurrentModel};
+use crate::rng::Rng;
+use serde::Serialize;
+
+/// One window of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ConvergencePoint {
+    /// Window number, from 1.
+    pub window: u64,
+    /// ε_k = ‖Θ° − Θ*_k‖².
+    pub epsilon: f64,
+    /// ‖Γ_k(Θ°, Θ*_k)‖²: the window's output error at the solution.
+    pub reconstruction: f64,
+}
+
+/// The run and its summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConvergenceReport {
+    /// μ.
+    pub mu: f64,
+    /// N.
+    pub horizon: usize,
+    /// ε before the first window.
+    pub epsilon_0: f64,
+    /// Every window.
+    pub points: Vec<ConvergencePoint>,
+    /// Median over windows of ε_k / ε_{k−N}.
+    pub measured_contraction: f64,
+    /// Median over windows of ‖Γ_k‖² / ε_k.
+    pub effective_delta: f64,
+    /// 2μ / (μ/2 + δ) with the effective δ; below 1 is Proposition 1's condition.
+    pub bound: f64,
+}
+
+/// Runs the experiment: `plant` is the network with Θ°; the adapter starts from Θ° plus a
+/// uniform perturbation of relative size `perturbation`, and sees `samples` samples of the
+/// excitation protocol (in the model's normalised units, noise-free).
+///
+/// # Errors
+/// A message if the settings are invalid.
+pub fn convergence_run(
+    plant: &AnyModel,
+    config: &AdapterConfig,
+    perturbation: f64,
+    samples: usize,
+    seed: u64,
+) -> Result<ConvergenceReport, String> {
+    let identity = Normalisation {
+        input_min: [-1.0; 6],
+        input_max: [1.0; 6],
+        output_min: [-1.0; 4],
+        output_max: [1.0; 4],
+    };
+    let excitation = Excitation { input_min: [-1.0; 6], input_max: [1.0; 6], ..Excitation::paper() };
+    let mut rng = Rng::for_stream(seed, &[7]);
+    let inputs = excitation.generate(&mut rng, samples);
+    let flat: Vec<f64> = inputs.iter().flatten().copied().collect();
+    let outputs = plant.simulate(&plant.initial_state(), &flat).map_err(|e| e.to_string())?.outputs;
+    let truth = plant.params().to_vec();
+    let mut student = plant.clone();
+    let start: Vec<f64> =
+        truth.iter().map(|t| t + perturbation * t.abs().max(0.1) * rng.uniform_in(-1.0, 1.0)).collect();
+    student.set_params(&start).map_err(|e| e.to_string())?;
+    let error = |theta: &[f64]| theta.iter().zip(&truth).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+    let epsilon_0 = error(&start);
+    let mut adapter = Adapter::new(student, identity, config.clone())?;
+    let mut points = Vec::new();
+    for (k, u) in inputs.iter().enumerate() {
+        let y = std::array::from_fn(|i| outputs[4 * k + i]);
+        if let Ok(Some(update)) = adapter.push(&Sample { seq: k as u64, u: *u, y }) {
+            let reconstruction = adapter
+                .last_problem()
+                .and_then(|p| {
+                    p.cost(adapter.model()).ok().map(|c| c - p.prior_cost(adapter.model().params()))
+                })
+                .unwrap_or(f64::NAN);
+            points.push(ConvergencePoint {
+                window: update.version,
+                epsilon: error(&update.theta),
+                reconstruction,
+            });
+        }
+    }
+    let mut ratios: Vec<f64> = std::iter::once(epsilon_0)
+        .chain(points.iter().map(|p| p.epsilon))
+        .collect::<Vec<_>>()
+        .windows(2)
+        .filter(|w| w[0] > 0.0)
+        .map(|w| w[1] / w[0])
+        .collect();
+    let mut deltas: Vec<f64> =
+        points.iter().filter(|p| p.epsilon > 0.0).map(|p| p.reconstruction / p.epsilon).collect();
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let measured_contraction = median(&mut ratios);
+    let effective_delta = median(&mut deltas);
+    let mu = config.mu;
+    Ok(ConvergenceReport {
+        mu,
+        horizon: config.horizon,
+        epsilon_0,
+        points,
+        measured_contraction,
+        effective_delta,
+        bound: 2.0 * mu / (0.5 * mu + effective_delta),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{LstmConfig, ModelConfig};
+
+    #[test]
+    fn epsilon_decreases_for_a_small_mu() {
+        let plant = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 4 }), 6, 4, 21).unwrap();
+        let config = AdapterConfig { mu: 1e-3, horizon: 10, warmup: 50, ..AdapterConfig::default() };
+        let report = convergence_run(&plant, &config, 0.05, 3000, 3).unwrap();
+        let last = report.points.last().unwrap().epsilon;
+        assert!(last < 0.7 * report.epsilon_0, "ε {:.3e} -> {last:.3e}", report.epsilon_0);
+        assert!(report.measured_contraction < 1.0);
+    }
+}
