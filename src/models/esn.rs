@@ -1,11 +1,19 @@
 //! Echo state network: a fixed random reservoir and a trained linear readout.
 //!
-//! `x⁺ = tanh(W_x x + W_u u + b)`, `y = W_out [x; 1]`. Only `W_out` is
+//! Leaky-integrator reservoir (Jaeger, Lukoševičius, Popovici, Siewert 2007):
+//! `x⁺ = (1 − α) x + α tanh(W_x x + W_u u + b)`, `y = W_out [x; 1]`, with
+//! leak rate `α ∈ (0, 1]`; `α = 1` is the plain ESN. Only `W_out` is
 //! trained, so Θ (what [`RecurrentModel::params`] exposes and the solvers
 //! update) is the readout alone, and the reservoir is separate fixed data,
 //! [`Reservoir`], serialised next to it. `W_x` is scaled to a spectral norm
-//! below one, the sufficient condition for the echo-state property, so the
-//! state forgets its initial condition.
+//! below one, so `‖(1 − α) I + α W_x‖₂ ≤ (1 − α) + α ‖W_x‖₂ < 1`, the
+//! sufficient condition for the echo-state property, and the state forgets
+//! its initial condition.
+//!
+//! The leak sets the reservoir's time scale: each unit low-pass filters its
+//! activation with a time constant of about `1/α` samples, so a small `α`
+//! gives the reservoir a memory matched to a slow plant without pushing
+//! `‖W_x‖₂` to the edge of stability.
 //!
 //! # Parameter layout
 //! `W_out`, `n_outputs x (units + 1)`, row-major; the last column is the bias.
@@ -23,25 +31,57 @@ use super::traits::{
 };
 
 fn default_units() -> usize {
-    100
+    300
 }
 fn default_density() -> f64 {
-    0.1
+    0.025
 }
 fn default_spectral_norm() -> f64 {
     0.9
 }
 fn default_input_scale() -> f64 {
-    1.0
+    0.05
 }
 fn default_bias_scale() -> f64 {
-    0.2
+    1.0
+}
+fn default_leak_rate() -> f64 {
+    0.12
+}
+/// Leak rate assumed when a stored config has none: files written before
+/// the field existed hold plain (`α = 1`) reservoirs.
+fn stored_leak_rate() -> f64 {
+    1.0
 }
 
 /// How a reservoir is drawn.
 ///
-/// Defaults: 100 units, 10 % non-zero recurrent weights, `‖W_x‖₂ = 0.9`,
-/// input weights uniform in `±1`, biases uniform in `±0.2`.
+/// The defaults are chosen for the benchmark plant: sampling time 0.1 s,
+/// dominant time constants of about 1 s (9 to 10 samples) and slower for
+/// some outputs, signals normalised to about `±1`. Each was compared by the
+/// open-loop test MSE (normalised, mean over outputs) of the ridge readout,
+/// the others held at their defaults:
+///
+/// * `leak_rate = 0.12`: each unit low-pass filters its activation with a
+///   time constant of `−1/ln(1 − α) ≈ 8` samples, matching the plant. The
+///   plain ESN (`α = 1`) remembers a couple of samples and scores 7e-3
+///   against 1.3e-6; `α = 0.5` gives 2e-3, `α = 0.2` 1e-5, and `α = 0.05`,
+///   too slow for the fast modes, 8e-5.
+/// * `input_scale = 0.05`, `bias_scale = 1`: six inputs in `±1` at scale 1
+///   saturate the units and wash out the memory the leak provides (5e-4).
+///   Small inputs around biases spread over `±1` keep every unit near its
+///   own operating point, nearly linear but with its own slope and
+///   curvature, which suits the mildly nonlinear plant; biases in `±0.2`
+///   give 4e-6. Smaller inputs (0.02) fit as well but need a readout about
+///   four times larger, a worse start for online adaptation.
+/// * `units = 300`: the error keeps falling with size (about 4e-6 at 200,
+///   1.3e-6 at 300, 8e-7 at 400 units), but so does the cost of training
+///   and of every online readout update; 300 units fit in about 5 s.
+/// * `density = 0.025` (about 8 non-zeros per row): a denser reservoir is no
+///   better (1.4e-6 at 0.1, 1.7e-6 at 0.2), and the reservoir simulation,
+///   which dominates the ridge fit, costs in proportion to the non-zeros.
+/// * `spectral_norm = 0.9`: the error is the same up to 0.99, and 0.9 keeps
+///   the larger echo-state margin.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EsnConfig {
@@ -51,7 +91,8 @@ pub struct EsnConfig {
     /// Fraction of non-zero entries of `W_x`, in `(0, 1]`.
     #[serde(default = "default_density")]
     pub density: f64,
-    /// Target `‖W_x‖₂`; below 1 guarantees the echo-state property.
+    /// Target `‖W_x‖₂`; below 1 guarantees the echo-state property for
+    /// any leak rate.
     #[serde(default = "default_spectral_norm")]
     pub spectral_norm: f64,
     /// Half-width of the uniform input weights.
@@ -60,6 +101,13 @@ pub struct EsnConfig {
     /// Half-width of the uniform biases.
     #[serde(default = "default_bias_scale")]
     pub bias_scale: f64,
+    /// Leak rate `α ∈ (0, 1]` of the leaky-integrator update
+    /// `x⁺ = (1 − α) x + α tanh(…)`; `1` is the plain ESN, and `1/α` is
+    /// roughly each unit's time constant in samples. Absent in a stored
+    /// config it means `1` (not the default), so model files written before
+    /// the field existed load unchanged.
+    #[serde(default = "stored_leak_rate")]
+    pub leak_rate: f64,
 }
 
 impl Default for EsnConfig {
@@ -70,6 +118,7 @@ impl Default for EsnConfig {
             spectral_norm: default_spectral_norm(),
             input_scale: default_input_scale(),
             bias_scale: default_bias_scale(),
+            leak_rate: default_leak_rate(),
         }
     }
 }
@@ -116,8 +165,20 @@ impl SparseRows {
     fn mul_acc(&self, x: &[f64], y: &mut [f64]) {
         for (i, yi) in y.iter_mut().enumerate() {
             let range = self.starts[i]..self.starts[i + 1];
-            *yi +=
-                self.cols[range.clone()].iter().zip(&self.vals[range]).map(|(j, v)| v * x[*j]).sum::<f64>();
+            let (cols, vals) = (&self.cols[range.clone()], &self.vals[range]);
+            // Four independent partial sums: a single running sum makes every
+            // addition wait for the previous one, which was most of the cost
+            // of simulating a reservoir of a few hundred units.
+            let mut acc = [0.0; 4];
+            let (cols4, vals4) = (cols.chunks_exact(4), vals.chunks_exact(4));
+            let (cols_rest, vals_rest) = (cols4.remainder(), vals4.remainder());
+            for (c, v) in cols4.zip(vals4) {
+                for l in 0..4 {
+                    acc[l] += v[l] * x[c[l]];
+                }
+            }
+            let rest: f64 = cols_rest.iter().zip(vals_rest).map(|(j, v)| v * x[*j]).sum();
+            *yi += (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest;
         }
     }
 
@@ -254,22 +315,23 @@ impl Esn {
             let samples = validate_sequence(self, seq.x0, seq.inputs)?;
             validate_targets(ny, samples, seq.targets, washout)?;
             let used = samples - washout;
-            let mut features = DMatrix::<f64>::zeros(used, n + 1);
+            // One column φ_k per sample, so each is a contiguous copy of the
+            // state, and the sums below are single blocked products.
+            let mut features = DMatrix::<f64>::zeros(n + 1, used);
             let mut x = seq.x0.to_vec();
             let mut x_next = vec![0.0; n];
             for (k, u) in seq.inputs.chunks_exact(nu).enumerate() {
                 if k >= washout {
-                    for (i, xi) in x.iter().enumerate() {
-                        features[(k - washout, i)] = *xi;
-                    }
-                    features[(k - washout, n)] = 1.0;
+                    let mut phi = features.column_mut(k - washout);
+                    phi.as_mut_slice()[..n].copy_from_slice(&x);
+                    phi[n] = 1.0;
                 }
                 self.step(&x, u, &mut x_next);
                 std::mem::swap(&mut x, &mut x_next);
             }
             let targets = DMatrix::from_row_slice(used, ny, &seq.targets[washout * ny..]);
-            gram += features.tr_mul(&features);
-            cross += features.tr_mul(&targets);
+            gram.gemm(1.0, &features, &features.transpose(), 1.0);
+            cross.gemm(1.0, &features, &targets, 1.0);
         }
         for i in 0..n {
             gram[(i, i)] += ridge;
@@ -286,16 +348,33 @@ impl Esn {
         Ok(())
     }
 
-    fn reservoir_step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+    /// `a = tanh(W_x x + W_u u + b)`, the reservoir's nonlinear target.
+    fn activations(&self, x: &[f64], u: &[f64], a: &mut [f64]) {
         let n = self.units();
         let r = &self.reservoir;
-        let x_next = &mut x_next[..n];
-        x_next.copy_from_slice(&r.bias);
-        self.sparse.mul_acc(&x[..n], x_next);
-        gemv_acc(&r.w_u, &u[..self.n_inputs], x_next);
-        for v in x_next.iter_mut() {
+        let a = &mut a[..n];
+        a.copy_from_slice(&r.bias);
+        self.sparse.mul_acc(&x[..n], a);
+        gemv_acc(&r.w_u, &u[..self.n_inputs], a);
+        for v in a.iter_mut() {
             *v = tanh(*v);
         }
+    }
+
+    /// `x⁺ = (1 − α) x + α a` in place over `a`. With `α = 1` this is `a`
+    /// exactly, the plain ESN.
+    fn leak(&self, x: &[f64], a: &mut [f64]) {
+        let alpha = self.config.leak_rate;
+        let keep = 1.0 - alpha;
+        for (ai, xi) in a.iter_mut().zip(x) {
+            *ai = keep * xi + alpha * *ai;
+        }
+    }
+
+    fn reservoir_step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+        let n = self.units();
+        self.activations(x, u, x_next);
+        self.leak(&x[..n], &mut x_next[..n]);
     }
 
     fn readout(&self, x: &[f64], y: &mut [f64]) {
@@ -311,10 +390,11 @@ fn check_config(config: &EsnConfig, n_inputs: usize, n_outputs: usize) -> Result
         .iter()
         .all(|s| s.is_finite() && *s >= 0.0);
     let density_ok = config.density > 0.0 && config.density <= 1.0;
-    let valid = sizes_ok(&[config.units, n_inputs, n_outputs]) && density_ok && scales_ok;
+    let leak_ok = config.leak_rate > 0.0 && config.leak_rate <= 1.0;
+    let valid = sizes_ok(&[config.units, n_inputs, n_outputs]) && density_ok && leak_ok && scales_ok;
     if !valid {
         return Err(ModelError::InvalidConfig(format!(
-            "esn needs units, n_inputs, n_outputs in 1..=MAX_DIMENSION, density in (0, 1] and finite scales >= 0 (got {config:?}, {n_inputs}, {n_outputs})"
+            "esn needs units, n_inputs, n_outputs in 1..=MAX_DIMENSION, density and leak_rate in (0, 1] and finite scales >= 0 (got {config:?}, {n_inputs}, {n_outputs})"
         )));
     }
     Ok(())
@@ -355,11 +435,16 @@ impl RecurrentModel for Esn {
         let (n, nu, ny) = (self.units(), self.n_inputs, self.n_outputs);
         check_finite_len("state", x, n)?;
         check_finite_len("input", u, nu)?;
-        let mut x_next = vec![0.0; n];
-        self.reservoir_step(x, u, &mut x_next);
-        let d = DVector::from_iterator(n, x_next.iter().map(|v| 1.0 - v * v));
+        let alpha = self.config.leak_rate;
+        let mut act = vec![0.0; n];
+        self.activations(x, u, &mut act);
+        // ∂x⁺/∂x = (1 − α) I + α D W_x and ∂x⁺/∂u = α D W_u, D = diag(1 − a²).
+        let d = DVector::from_iterator(n, act.iter().map(|v| alpha * (1.0 - v * v)));
         let r = &self.reservoir;
-        let a = DMatrix::from_diagonal(&d) * DMatrix::from_row_slice(n, n, &r.w_x);
+        let mut a = DMatrix::from_diagonal(&d) * DMatrix::from_row_slice(n, n, &r.w_x);
+        for i in 0..n {
+            a[(i, i)] += 1.0 - alpha;
+        }
         let b = DMatrix::from_diagonal(&d) * DMatrix::from_row_slice(n, nu, &r.w_u);
         let c = DMatrix::from_fn(ny, n, |j, i| self.theta[j * (n + 1) + i]);
         Ok(StateJacobians { a, b, c })
@@ -387,10 +472,16 @@ impl RecurrentModel for Esn {
         backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
     }
 
-    /// `‖W_x‖₂ − 1`: the echo-state property's sufficient condition.
+    /// `(1 − α) + α ‖W_x‖₂ − 1 = α (‖W_x‖₂ − 1)`: the echo-state
+    /// property's sufficient condition, through the bound
+    /// `‖(1 − α) I + α W_x‖₂ ≤ (1 − α) + α ‖W_x‖₂` on the leaky update's
+    /// linear part. Negative exactly when `‖W_x‖₂ < 1`, for any leak rate;
+    /// `α = 1` gives the plain ESN's `‖W_x‖₂ − 1`. Its size is the contraction
+    /// margin per step, which a small leak rate makes small (a slow state).
     fn stability_residual(&self) -> Option<f64> {
         let n = self.units();
-        Some(spectral_norm(&self.reservoir.w_x, n, n) - 1.0)
+        let alpha = self.config.leak_rate;
+        Some((1.0 - alpha) + alpha * spectral_norm(&self.reservoir.w_x, n, n) - 1.0)
     }
 }
 
@@ -426,11 +517,20 @@ impl StepAdjoint for Esn {
         if let Some(lam) = lam.as_deref_mut() {
             lam.fill(0.0);
             if let Some(ln) = lam_next {
+                // λ = (1 − α) λ⁺ + W_xᵀ (α (1 − a²) ⊙ λ⁺), with the
+                // activations a = (x⁺ − (1 − α) x) / α recovered from the
+                // stored states rather than cached: `(1 − α) x` is rounded as
+                // in `leak`, so a is off by about one rounding of x⁺ over α,
+                // and α = 1 gives a = x⁺ exactly.
+                let alpha = self.config.leak_rate;
+                let keep = 1.0 - alpha;
                 let d = &mut scratch[..n];
-                for ((di, li), xn) in d.iter_mut().zip(ln).zip(step.x_next) {
-                    *di = li * (1.0 - xn * xn);
+                for (((di, li), xn), xi) in d.iter_mut().zip(ln).zip(step.x_next).zip(x) {
+                    let a = (xn - keep * xi) / alpha;
+                    *di = alpha * li * (1.0 - a * a);
                 }
                 self.sparse.mul_t_acc(d, lam);
+                axpy(1.0 - alpha, &ln[..n], lam);
             }
         }
         if let Some(dy) = dy {

@@ -87,8 +87,12 @@ fn nnarx_state_from_history_matches_simulation() {
 
 #[test]
 fn esn_derivatives_small_random() {
-    for seed in 0..3 {
-        let config = EsnConfig { units: 6, density: 0.5, ..EsnConfig::default() };
+    // Input scale 1 drives the units well into the nonlinearity; leak rates
+    // from the plain ESN down to a slow reservoir.
+    for (seed, leak_rate) in [1.0, 0.5, 0.12, 0.03].into_iter().enumerate() {
+        let seed = seed as u64;
+        let config =
+            EsnConfig { units: 6, density: 0.5, input_scale: 1.0, leak_rate, ..EsnConfig::default() };
         let mut model = Esn::new(config, 2, 2, seed).expect("esn");
         randomise(&mut model, seed + 10, 0.9);
         check_all_derivatives(&model, seed + 20);
@@ -98,35 +102,85 @@ fn esn_derivatives_small_random() {
 #[test]
 fn esn_derivatives_default_size() {
     let mut model = Esn::new(EsnConfig::default(), 6, 4, 5).expect("esn");
-    assert_eq!(model.n_params(), 404);
+    assert_eq!(model.n_params(), 1204);
+    randomise(&mut model, 7, 0.3);
+    check_all_derivatives(&model, 6);
+    let plain =
+        EsnConfig { units: 50, density: 0.1, input_scale: 1.0, leak_rate: 1.0, ..EsnConfig::default() };
+    let mut model = Esn::new(plain, 6, 4, 5).expect("esn");
     randomise(&mut model, 7, 0.3);
     check_all_derivatives(&model, 6);
 }
 
 #[test]
+fn esn_leak_blends_the_plain_update() {
+    let leaky =
+        EsnConfig { units: 8, density: 0.5, input_scale: 1.0, leak_rate: 0.3, ..EsnConfig::default() };
+    let model = Esn::new(leaky, 2, 1, 1).expect("esn");
+    let plain_config = EsnConfig { leak_rate: 1.0, ..leaky };
+    let plain =
+        Esn::from_parts(plain_config, 2, 1, model.reservoir().clone(), model.params()).expect("plain esn");
+    let mut rng = SplitMix64::new(2);
+    let x = random_vec(&mut rng, 8, 0.8);
+    let u = random_vec(&mut rng, 2, 1.0);
+    let (mut a, mut b) = (vec![0.0; 8], vec![0.0; 8]);
+    model.step(&x, &u, &mut a);
+    plain.step(&x, &u, &mut b);
+    for ((ai, bi), xi) in a.iter().zip(&b).zip(&x) {
+        assert!((ai - (0.7 * xi + 0.3 * bi)).abs() < 1e-15);
+    }
+}
+
+#[test]
 fn esn_reservoir_is_scaled_and_ridge_recovers_readout() {
-    let config = EsnConfig { units: 20, ..EsnConfig::default() };
-    let mut truth = Esn::new(config, 2, 2, 3).expect("esn");
-    let residual = truth.stability_residual().expect("residual");
-    assert!((residual - (0.9 - 1.0)).abs() < 1e-9);
-    randomise(&mut truth, 4, 0.5);
-    let mut rng = SplitMix64::new(5);
-    let x0 = truth.initial_state();
-    let data: Vec<(Vec<f64>, Vec<f64>)> = (0..3)
-        .map(|_| {
-            let inputs = random_vec(&mut rng, 200 * 2, 1.0);
-            let targets = truth.simulate(&x0, &inputs).expect("simulate").outputs;
-            (inputs, targets)
-        })
-        .collect();
-    let sequences: Vec<SequenceData<'_>> =
-        data.iter().map(|(inputs, targets)| SequenceData { x0: &x0, inputs, targets }).collect();
-    let mut fitted = Esn::new(config, 2, 2, 3).expect("esn");
-    fitted.fit_readout_ridge(&sequences, 10, 1e-10).expect("ridge fit");
-    let err = fitted.params().iter().zip(truth.params()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    assert!(err < 1e-4, "readout error {err}");
-    assert!(fitted.fit_readout_ridge(&sequences, 10, -1.0).is_err());
-    assert!(fitted.fit_readout_ridge(&sequences, 200, 1.0).is_err());
+    for leak_rate in [1.0, 0.2] {
+        let config =
+            EsnConfig { units: 20, density: 0.2, input_scale: 1.0, leak_rate, ..EsnConfig::default() };
+        let mut truth = Esn::new(config, 2, 2, 3).expect("esn");
+        // α (‖W_x‖₂ − 1) with ‖W_x‖₂ = 0.9.
+        let residual = truth.stability_residual().expect("residual");
+        assert!((residual - leak_rate * (0.9 - 1.0)).abs() < 1e-9, "{leak_rate}: {residual}");
+        randomise(&mut truth, 4, 0.5);
+        let mut rng = SplitMix64::new(5);
+        let x0 = truth.initial_state();
+        let data: Vec<(Vec<f64>, Vec<f64>)> = (0..3)
+            .map(|_| {
+                let inputs = random_vec(&mut rng, 200 * 2, 1.0);
+                let targets = truth.simulate(&x0, &inputs).expect("simulate").outputs;
+                (inputs, targets)
+            })
+            .collect();
+        let sequences: Vec<SequenceData<'_>> =
+            data.iter().map(|(inputs, targets)| SequenceData { x0: &x0, inputs, targets }).collect();
+        let mut fitted = Esn::new(config, 2, 2, 3).expect("esn");
+        fitted.fit_readout_ridge(&sequences, 10, 1e-10).expect("ridge fit");
+        let err = fitted.params().iter().zip(truth.params()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-4, "{leak_rate}: readout error {err}");
+        assert!(fitted.fit_readout_ridge(&sequences, 10, -1.0).is_err());
+        assert!(fitted.fit_readout_ridge(&sequences, 200, 1.0).is_err());
+    }
+    let default = Esn::new(EsnConfig::default(), 6, 4, 1).expect("esn");
+    let residual = default.stability_residual().expect("residual");
+    assert!((residual - EsnConfig::default().leak_rate * (0.9 - 1.0)).abs() < 1e-9);
+}
+
+#[test]
+fn esn_leak_rate_is_checked() {
+    for leak_rate in [0.0, -0.1, 1.5, f64::NAN] {
+        let config = EsnConfig { leak_rate, ..EsnConfig::default() };
+        assert!(matches!(Esn::new(config, 6, 4, 1), Err(ModelError::InvalidConfig(_))), "{leak_rate}");
+    }
+}
+
+#[test]
+fn esn_files_without_a_leak_rate_load_as_plain_reservoirs() {
+    let config = EsnConfig { units: 10, leak_rate: 1.0, ..EsnConfig::default() };
+    let model = AnyModel::from(Esn::new(config, 6, 4, 2).expect("esn"));
+    let mut value: serde_json::Value = serde_json::from_str(&model.to_json().expect("json")).expect("value");
+    let removed = value["config"].as_object_mut().expect("config").remove("leak_rate");
+    assert_eq!(removed, Some(serde_json::Value::from(1.0)));
+    let back = AnyModel::from_json(&value.to_string()).expect("old file");
+    assert_eq!(back, model);
 }
 
 fn all_default_models(seed: u64) -> Vec<AnyModel> {
@@ -146,7 +200,7 @@ fn default_parameter_counts() {
             (Family::Lstm, 724, 20),
             (Family::Gru, 554, 10),
             (Family::Nnarx, 1124, 30),
-            (Family::Esn, 404, 100),
+            (Family::Esn, 1204, 300),
         ]
     );
 }
@@ -222,6 +276,8 @@ fn corrupted_models_are_rejected() {
         }),
         AnyModel::from_json(&esn_value.to_string().replacen("\"bias\":[", "\"bias\":[1e999,", 1)),
         corrupt(&esn_value, &|v| v["config"]["density"] = 0.0.into()),
+        corrupt(&esn_value, &|v| v["config"]["leak_rate"] = 0.0.into()),
+        corrupt(&esn_value, &|v| v["config"]["leak_rate"] = 1.5.into()),
         AnyModel::from_json("{\"family\": \"lstm\""),
         AnyModel::from_json(""),
     ];
