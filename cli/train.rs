@@ -48,7 +48,7 @@ pub struct TrainArgs {
     /// Wall-clock budget in seconds (0 = none); the best model so far is kept.
     #[arg(long)]
     max_seconds: Option<f64>,
-    /// Hidden units (LSTM, GRU: default 10; ESN reservoir: 100) or hidden layer width (NNARX).
+    /// Hidden units (LSTM, GRU: default 10; ESN reservoir: 300) or hidden layer width (NNARX: 32).
     #[arg(long)]
     hidden: Option<usize>,
     /// Training settings file (TOML; the fields of TrainingConfig in schemas/model.schema.json).

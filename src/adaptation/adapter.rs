@@ -87,6 +87,32 @@ pub struct AdapterCounters {
     pub guarded: u64,
 }
 
+/// Everything needed to resume an adapter where it stopped: Θ*, the version, the window, the
+/// state estimate and the accumulated curvature. Bounded in size like the adapter itself.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AdapterCheckpoint {
+    /// Number of the last update.
+    pub version: u64,
+    /// Θ* in force.
+    pub theta: Vec<f64>,
+    /// Seq of the last sample used.
+    pub last_seq: Option<u64>,
+    /// The window's samples (normalised inputs and outputs), oldest first.
+    pub window: Vec<(Input, State)>,
+    /// State estimate at the window's first sample.
+    pub start_state: Vec<f64>,
+    /// Warm-up samples still to run.
+    pub warmup_left: usize,
+    /// Accumulated curvature of the curvature-weighted prior.
+    pub curvature: Vec<f64>,
+}
+
+/// Why a checkpoint does not fit an adapter.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("checkpoint does not fit the model: {0}")]
+pub struct CheckpointMismatch(pub String);
+
 /// The adapter; see the module documentation.
 #[derive(Debug)]
 pub struct Adapter {
@@ -161,6 +187,59 @@ impl Adapter {
     /// The last window problem solved (one is kept, so memory stays constant), for export.
     pub fn last_problem(&self) -> Option<&WindowProblem> {
         self.last_problem.as_ref()
+    }
+
+    /// A checkpoint of the whole adapter state.
+    pub fn checkpoint(&self) -> AdapterCheckpoint {
+        AdapterCheckpoint {
+            version: self.version,
+            theta: self.theta_star.clone(),
+            last_seq: self.last_seq,
+            window: self.recent.iter().copied().collect(),
+            start_state: self.start_state.clone(),
+            warmup_left: self.warmup_left,
+            curvature: self.curvature.clone(),
+        }
+    }
+
+    /// Resumes from a checkpoint taken from an adapter of the same model family and sizes.
+    ///
+    /// # Errors
+    /// [`CheckpointMismatch`] if a length does not fit, a value is not finite, or the window is
+    /// longer than this adapter's; the adapter is then unchanged.
+    pub fn restore(&mut self, checkpoint: &AdapterCheckpoint) -> Result<(), CheckpointMismatch> {
+        let n = self.model.n_params();
+        let fits = |what: &str, v: &[f64], len: usize| {
+            if v.len() != len {
+                Err(CheckpointMismatch(format!("{what} has {} values, the model needs {len}", v.len())))
+            } else if v.iter().any(|x| !x.is_finite()) {
+                Err(CheckpointMismatch(format!("{what} has a non-finite value")))
+            } else {
+                Ok(())
+            }
+        };
+        fits("theta", &checkpoint.theta, n)?;
+        fits("curvature", &checkpoint.curvature, n)?;
+        fits("start_state", &checkpoint.start_state, self.model.n_states())?;
+        let capacity = self.nnarx_lag() + self.config.horizon + 1;
+        if checkpoint.window.len() > capacity {
+            return Err(CheckpointMismatch(format!(
+                "window of {} samples, this adapter holds at most {capacity}",
+                checkpoint.window.len()
+            )));
+        }
+        if checkpoint.window.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
+            return Err(CheckpointMismatch("window has a non-finite value".into()));
+        }
+        self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
+        self.theta_star = checkpoint.theta.clone();
+        self.version = checkpoint.version;
+        self.last_seq = checkpoint.last_seq;
+        self.recent = checkpoint.window.iter().copied().collect();
+        self.start_state = checkpoint.start_state.clone();
+        self.warmup_left = checkpoint.warmup_left;
+        self.curvature = checkpoint.curvature.clone();
+        Ok(())
     }
 
     /// Samples held: the window (and the NNARX history); bounded by N + 1 + lag.

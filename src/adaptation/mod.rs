@@ -16,7 +16,9 @@ mod problem_file;
 mod reference;
 mod solver;
 
-pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
+pub use adapter::{
+    Adapter, AdapterCheckpoint, AdapterCounters, CheckpointMismatch, Sample, SampleRejection, Update,
+};
 pub use config::{AdapterConfig, PriorWeighting};
 pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};

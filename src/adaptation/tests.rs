@@ -280,3 +280,26 @@ fn window_problem_files_round_trip_and_refuse_mismatches() {
     let newer = text.replacen("\"format_version\": 1", "\"format_version\": 2", 1);
     assert!(matches!(WindowProblemFile::from_json(&newer), Err(ProblemFileError::Version(2))));
 }
+
+#[test]
+fn a_restored_checkpoint_continues_bit_for_bit() {
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 600, 5);
+    let mut straight = adapter(lstm(3, 2), 10, 0.1);
+    let expected: Vec<_> =
+        samples.iter().filter_map(|s| straight.push(s).unwrap()).map(|u| (u.version, u.theta)).collect();
+    let mut first = adapter(lstm(3, 2), 10, 0.1);
+    let mut got: Vec<_> =
+        samples[..333].iter().filter_map(|s| first.push(s).unwrap()).map(|u| (u.version, u.theta)).collect();
+    let text = serde_json::to_string(&first.checkpoint()).unwrap();
+    let mut resumed = adapter(lstm(3, 2), 10, 0.1);
+    resumed.restore(&serde_json::from_str(&text).unwrap()).unwrap();
+    got.extend(samples[333..].iter().filter_map(|s| resumed.push(s).unwrap()).map(|u| (u.version, u.theta)));
+    assert_eq!(got, expected);
+    let mut bad = first.checkpoint();
+    bad.theta.pop();
+    assert!(resumed.restore(&bad).is_err());
+    bad = first.checkpoint();
+    bad.start_state[0] = f64::INFINITY;
+    assert!(resumed.restore(&bad).is_err());
+}
