@@ -9,9 +9,10 @@
 
 use super::config::{AdapterConfig, PriorWeighting};
 use super::problem::{ProblemError, WindowProblem};
+use super::readout::solve_readout;
 use super::solver::{LevenbergMarquardt, TerminationReason};
 use crate::data::Normalisation;
-use crate::models::{AnyModel, RecurrentModel};
+use crate::models::{AnyModel, Family, RecurrentModel};
 use crate::plant::{Input, State, N_INPUTS, N_OUTPUTS};
 use std::collections::VecDeque;
 
@@ -344,7 +345,11 @@ impl Adapter {
         self.counters.windows += 1;
         self.version += 1;
         let result = self.window_problem().and_then(|problem| {
-            let outcome = self.solver.solve(&mut self.model, &problem, &self.theta_star.clone())?;
+            let outcome = if self.model.family() == Family::Esn {
+                solve_readout(&mut self.model, &problem)?
+            } else {
+                self.solver.solve(&mut self.model, &problem, &self.theta_star.clone())?
+            };
             Ok((problem, outcome))
         });
         let (accepted, guarded, update) = match result {

@@ -7,12 +7,14 @@
 //! * `solver`: [`LevenbergMarquardt`], Gauss-Newton with damping in residual space.
 //! * `config`: [`AdapterConfig`], horizon, μ, prior form, warm-up, guard, solver settings.
 //! * `adapter`: [`Adapter`], the state machine fed sample by sample.
+//! * `readout`: [`solve_readout`], the ESN's update in closed form.
 //! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;
 mod config;
 mod problem;
 mod problem_file;
+mod readout;
 mod reference;
 mod solver;
 
@@ -22,6 +24,7 @@ pub use adapter::{
 pub use config::{AdapterConfig, PriorWeighting};
 pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};
+pub use readout::solve_readout;
 pub use reference::reference_solve;
 pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationReason};
 

@@ -66,6 +66,8 @@ pub enum TerminationReason {
     Timeout,
     /// No step could lower the cost (every damping tried failed).
     NoProgress,
+    /// Solved exactly in one step (the ESN's linear readout).
+    ClosedForm,
 }
 
 /// The result of one solve.

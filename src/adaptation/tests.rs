@@ -303,3 +303,32 @@ fn a_restored_checkpoint_continues_bit_for_bit() {
     bad.start_state[0] = f64::INFINITY;
     assert!(resumed.restore(&bad).is_err());
 }
+
+#[test]
+fn the_esn_readout_update_is_the_exact_minimiser() {
+    use crate::models::EsnConfig;
+    let config = ModelConfig::Esn(EsnConfig { units: 30, ..EsnConfig::default() });
+    let teacher = AnyModel::new(config.clone(), 6, 4, 1).unwrap();
+    let samples = teacher_samples(&teacher, 11, 3);
+    let mut model = AnyModel::new(config, 6, 4, 1).unwrap();
+    let mut rng = Rng::new(2);
+    let perturbed: Vec<f64> = teacher.params().iter().map(|t| t + 0.1 * rng.uniform_in(-1.0, 1.0)).collect();
+    model.set_params(&perturbed).unwrap();
+    let mut problem = window_problem(&model, &samples, 0.05);
+    problem.prior_weights[3] = 2.0; // a non-uniform weight, as the curvature prior gives
+    let exact = solve_readout(&mut model, &problem).unwrap();
+    assert!(exact.cost_after < exact.cost_before);
+    // The gradient of the cost vanishes at the closed-form solution.
+    let j = model.window_jacobian(&problem.initial_state, &problem.inputs).unwrap();
+    let r =
+        DVector::from_iterator(j.outputs.len(), j.outputs.iter().zip(&problem.outputs).map(|(p, m)| p - m));
+    let g = j.d_theta.transpose() * r;
+    for (k, gk) in g.iter().enumerate() {
+        let full = gk + problem.prior_weights[k] * (exact.theta[k] - problem.prior[k]);
+        assert!(full.abs() < 1e-9, "gradient {k}: {full}");
+    }
+    // Levenberg-Marquardt reaches the same point.
+    let settings = SolverSettings { cost_tolerance: 1e-14, max_iterations: 50, ..SolverSettings::default() };
+    let lm = LevenbergMarquardt::new(settings).solve(&mut model, &problem, &perturbed).unwrap();
+    assert!((lm.cost_after - exact.cost_after).abs() <= 1e-9 * exact.cost_after.max(1e-12));
+}
