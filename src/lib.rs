@@ -22,6 +22,7 @@ pub mod evaluation;
 pub mod experiment;
 pub mod model_file;
 pub mod models;
+pub mod observer;
 pub mod plant;
 pub mod rng;
 pub mod scenario;
