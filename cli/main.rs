@@ -8,6 +8,7 @@ mod eval;
 mod figures;
 mod files;
 mod mhe;
+mod observers;
 mod plot;
 mod schemas;
 mod simulate;
@@ -44,6 +45,8 @@ enum Command {
     Figures(figures::FiguresArgs),
     /// Export or solve one moving-horizon window problem.
     Mhe(mhe::MheArgs),
+    /// Compare the state estimators on plants whose true state is known.
+    Observers(observers::ObserversArgs),
     /// The paper's drift experiment: Tables II and III.
     Sweep(sweep::SweepArgs),
     /// Write the JSON Schemas of every file format.
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
         Command::Convergence(args) => convergence::run(args),
         Command::Figures(args) => figures::run(args),
         Command::Mhe(args) => mhe::run(args),
+        Command::Observers(args) => observers::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Schemas(args) => schemas::run(args),
     };

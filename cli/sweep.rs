@@ -10,6 +10,7 @@ use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, 
 use lifelong::evaluation::{evaluate, predict};
 use lifelong::experiment::{run_adaptation, scenario_samples, AdaptationRun};
 use lifelong::model_file::ModelFile;
+use lifelong::observer::EstimatorConfig;
 use lifelong::plant::Plant;
 use lifelong::scenario::Scenario;
 use serde::Serialize;
@@ -44,6 +45,11 @@ pub struct SweepArgs {
     /// Updates run for t in [100 s, UNTIL); the paper adapts during the drift only.
     #[arg(long, default_value_t = 200.0, value_name = "UNTIL")]
     adapt_until: f64,
+    /// State estimate at each window's start: `open-loop` (the model run with the weights in
+    /// force), `kalman` (extended Kalman filter on the model) or `lstm-gates` (the Terzi et al.
+    /// observer, LSTM only).
+    #[arg(long, default_value = "open-loop", value_parser = parse_estimator)]
+    estimator: EstimatorConfig,
     /// Solver iteration budget per window.
     #[arg(long)]
     max_iterations: Option<usize>,
@@ -51,6 +57,15 @@ pub struct SweepArgs {
     /// N = 10, ground truth) and the kA drift into DIR.
     #[arg(long, value_name = "DIR")]
     figures: Option<PathBuf>,
+}
+
+fn parse_estimator(text: &str) -> Result<EstimatorConfig, String> {
+    match text {
+        "open-loop" => Ok(EstimatorConfig::OpenLoop),
+        "kalman" => Ok(EstimatorConfig::Kalman(Default::default())),
+        "lstm-gates" => Ok(EstimatorConfig::LstmGates(Default::default())),
+        other => Err(format!("unknown estimator '{other}' (open-loop, kalman, lstm-gates)")),
+    }
 }
 
 fn parse_pair(text: &str) -> Result<(f64, usize), String> {
@@ -121,7 +136,13 @@ struct Experiment<'a> {
 
 impl Experiment<'_> {
     fn config(&self, mu: f64, n: usize, prior: PriorWeighting) -> AdapterConfig {
-        let mut config = AdapterConfig { horizon: n, mu, prior, ..AdapterConfig::default() };
+        let mut config = AdapterConfig {
+            horizon: n,
+            mu,
+            prior,
+            estimator: self.args.estimator.clone(),
+            ..AdapterConfig::default()
+        };
         if let Some(m) = self.args.max_iterations {
             config.solver.max_iterations = m;
         }

@@ -13,6 +13,7 @@ use super::readout::solve_readout;
 use super::solver::{LevenbergMarquardt, TerminationReason};
 use crate::data::Normalisation;
 use crate::models::{AnyModel, Family, RecurrentModel};
+use crate::observer::{AnyEstimator, EstimatorConfig, StateEstimator};
 use crate::plant::{Input, State, N_INPUTS, N_OUTPUTS};
 use std::collections::VecDeque;
 
@@ -107,6 +108,9 @@ pub struct AdapterCheckpoint {
     pub warmup_left: usize,
     /// Accumulated curvature of the curvature-weighted prior.
     pub curvature: Vec<f64>,
+    /// The observer's current estimate, when one runs (its covariance restarts on restore).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator_state: Option<Vec<f64>>,
 }
 
 /// Why a checkpoint does not fit an adapter.
@@ -131,6 +135,8 @@ pub struct Adapter {
     updating: bool,
     last_seq: Option<u64>,
     curvature: Vec<f64>,
+    /// The observer, when one is configured (never for the NNARX, whose state is measured).
+    estimator: Option<AnyEstimator>,
     last_problem: Option<WindowProblem>,
     solver: LevenbergMarquardt,
     counters: AdapterCounters,
@@ -147,7 +153,15 @@ impl Adapter {
         let start_state = model.initial_state();
         let n = model.n_params();
         let solver = LevenbergMarquardt::new(config.solver.clone());
+        let estimator = match (&config.estimator, model.family()) {
+            (_, Family::Nnarx) | (EstimatorConfig::OpenLoop, _) => None,
+            (chosen, family) if !chosen.applies_to(family) => {
+                return Err(format!("estimator {chosen:?} does not apply to the {family} family"));
+            }
+            (chosen, _) => Some(chosen.build(&model).map_err(|e| format!("estimator: {e}"))?),
+        };
         Ok(Self {
+            estimator,
             warmup_left: config.warmup,
             updating: true,
             model,
@@ -200,6 +214,7 @@ impl Adapter {
             start_state: self.start_state.clone(),
             warmup_left: self.warmup_left,
             curvature: self.curvature.clone(),
+            estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
         }
     }
 
@@ -232,7 +247,14 @@ impl Adapter {
         if checkpoint.window.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
             return Err(CheckpointMismatch("window has a non-finite value".into()));
         }
+        if let Some(x) = &checkpoint.estimator_state {
+            fits("estimator_state", x, self.model.n_states())?;
+        }
         self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
+        if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
+            estimator.weights_changed(&self.model);
+            estimator.set_state(x);
+        }
         self.theta_star = checkpoint.theta.clone();
         self.version = checkpoint.version;
         self.last_seq = checkpoint.last_seq;
@@ -285,6 +307,9 @@ impl Adapter {
         self.counters.samples += 1;
         let u = self.normalisation.input(&sample.u);
         let y = self.normalisation.output(&sample.y);
+        if self.estimator.is_some() {
+            return Ok(self.push_observed(sample.seq, u, y));
+        }
         let lag = self.nnarx_lag();
         if self.warmup_left > 0 && lag == 0 {
             // Run the state estimate forward with the weights in force; no window yet.
@@ -309,12 +334,52 @@ impl Adapter {
         Ok(Some(update))
     }
 
+    /// The observer path: the estimator sees every sample, and a window starts from its
+    /// estimate at the window's first sample. After a solve the estimator continues with the new
+    /// weights.
+    fn push_observed(&mut self, seq: u64, u: Input, y: State) -> Option<Update> {
+        let Some(estimator) = self.estimator.as_ref() else { return None };
+        let x_k = estimator.state().to_vec();
+        let mut update = None;
+        if self.warmup_left > 0 {
+            self.warmup_left -= 1;
+            self.recent.clear();
+            self.start_state = x_k;
+        } else {
+            if self.recent.is_empty() {
+                self.start_state = x_k.clone();
+            }
+            self.recent.push_back((u, y));
+            if self.recent.len() > self.config.horizon {
+                if self.updating {
+                    update = Some(self.solve_window(seq));
+                    if let Some(estimator) = self.estimator.as_mut() {
+                        estimator.weights_changed(&self.model);
+                    }
+                }
+                // The window's last sample starts the next window, at the observer's estimate.
+                self.recent.drain(..self.recent.len() - 1);
+                self.start_state = x_k;
+            }
+        }
+        if self.recent.is_empty() {
+            self.recent.push_back((u, y));
+        }
+        if let Some(estimator) = self.estimator.as_mut() {
+            estimator.update(&self.model, &u, &y);
+        }
+        update
+    }
+
     /// Forgets the window after a gap: the state estimate starts again from the model's initial
     /// state and runs a warm-up before the next window; Θ* and the version are kept.
     fn reset_window(&mut self) {
         self.recent.clear();
         self.start_state = self.model.initial_state();
         self.warmup_left = self.config.warmup;
+        if let Some(estimator) = self.estimator.as_mut() {
+            estimator.reset(&self.model);
+        }
     }
 
     fn window_problem(&self) -> Result<WindowProblem, ProblemError> {
@@ -397,9 +462,12 @@ impl Adapter {
         };
         self.counters.refused += u64::from(!accepted);
         self.counters.guarded += u64::from(guarded);
-        // The model keeps Θ*; the estimate moves to the window's last sample under it.
+        // The model keeps Θ*; without an observer the estimate moves to the window's last
+        // sample under it (the observer path moves it itself).
         let _ = self.model.set_params(&self.theta_star);
-        self.advance_window();
+        if self.estimator.is_none() {
+            self.advance_window();
+        }
         update
     }
 

@@ -1,6 +1,7 @@
 //! Settings of the moving-horizon adapter.
 
 use super::solver::SolverSettings;
+use crate::observer::EstimatorConfig;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +38,9 @@ pub struct AdapterConfig {
     /// Check the δISS residual of every new Θ; a step that would break a condition that held
     /// is shrunk, and rejected if shrinking does not help.
     pub stability_guard: bool,
+    /// The state estimate at each window's start: the model run open loop with the weights in
+    /// force (the default), or an observer that corrects it with the measured outputs.
+    pub estimator: EstimatorConfig,
     /// The solver's tolerances and budgets.
     pub solver: SolverSettings,
 }
@@ -49,6 +53,7 @@ impl Default for AdapterConfig {
             prior: PriorWeighting::Scalar,
             warmup: crate::data::WASHOUT_SAMPLES,
             stability_guard: true,
+            estimator: EstimatorConfig::OpenLoop,
             solver: SolverSettings::default(),
         }
     }
