@@ -338,7 +338,7 @@ impl Adapter {
     /// estimate at the window's first sample. After a solve the estimator continues with the new
     /// weights.
     fn push_observed(&mut self, seq: u64, u: Input, y: State) -> Option<Update> {
-        let Some(estimator) = self.estimator.as_ref() else { return None };
+        let estimator = self.estimator.as_ref()?;
         let x_k = estimator.state().to_vec();
         let mut update = None;
         if self.warmup_left > 0 {
