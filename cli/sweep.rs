@@ -39,6 +39,9 @@ pub struct SweepArgs {
     /// Also run every row with the curvature-weighted prior of this strength β.
     #[arg(long, value_name = "BETA")]
     curvature: Option<f64>,
+    /// Also run every row with the information prior of this forgetting factor (ESN only).
+    #[arg(long, value_name = "DECAY")]
+    information: Option<f64>,
     /// Forgetting factor of the accumulated curvature, per window.
     #[arg(long, default_value_t = 0.99)]
     decay: f64,
@@ -163,6 +166,7 @@ impl Experiment<'_> {
         let label = match prior {
             PriorWeighting::Scalar => "scalar",
             PriorWeighting::Curvature { .. } => "curvature",
+            PriorWeighting::Information { .. } => "information",
         };
         let run = self.adapt(samples, &self.config(mu, n, prior))?;
         let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
@@ -214,6 +218,11 @@ pub fn run(args: SweepArgs) -> Result<()> {
         for &(mu, n) in &grid {
             let prior = PriorWeighting::Curvature { strength, decay: args.decay };
             rows.push(experiment.row(&samples, mu, n, prior)?.0);
+        }
+    }
+    if let Some(decay) = args.information {
+        for &(mu, n) in &grid {
+            rows.push(experiment.row(&samples, mu, n, PriorWeighting::Information { decay })?.0);
         }
     }
     let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar)?.0;

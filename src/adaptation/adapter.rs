@@ -9,12 +9,13 @@
 
 use super::config::{AdapterConfig, PriorWeighting};
 use super::problem::{ProblemError, WindowProblem};
-use super::readout::solve_readout;
+use super::readout::{reservoir_features, solve_readout, solve_readout_with_information};
 use super::solver::{LevenbergMarquardt, TerminationReason};
 use crate::data::Normalisation;
 use crate::models::{AnyModel, Family, RecurrentModel};
 use crate::observer::{AnyEstimator, EstimatorConfig, StateEstimator};
 use crate::plant::{Input, State, N_INPUTS, N_OUTPUTS};
+use nalgebra::DMatrix;
 use std::collections::VecDeque;
 
 /// One plant sample in physical units: u_k and y_k (measured before u_k acts).
@@ -108,6 +109,9 @@ pub struct AdapterCheckpoint {
     pub warmup_left: usize,
     /// Accumulated curvature of the curvature-weighted prior.
     pub curvature: Vec<f64>,
+    /// The information prior's matrix, row-major, when that prior is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub information: Option<Vec<f64>>,
     /// The observer's current estimate, when one runs (its covariance restarts on restore).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator_state: Option<Vec<f64>>,
@@ -135,6 +139,8 @@ pub struct Adapter {
     updating: bool,
     last_seq: Option<u64>,
     curvature: Vec<f64>,
+    /// Prior matrix of the information prior (ESN only), features × features.
+    information: Option<DMatrix<f64>>,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
     estimator: Option<AnyEstimator>,
     last_problem: Option<WindowProblem>,
@@ -160,7 +166,11 @@ impl Adapter {
             }
             (chosen, _) => Some(chosen.build(&model).map_err(|e| format!("estimator: {e}"))?),
         };
+        if matches!(config.prior, PriorWeighting::Information { .. }) && model.family() != Family::Esn {
+            return Err("the information prior needs a linear readout (the ESN family)".into());
+        }
         Ok(Self {
+            information: None,
             estimator,
             warmup_left: config.warmup,
             updating: true,
@@ -214,6 +224,7 @@ impl Adapter {
             start_state: self.start_state.clone(),
             warmup_left: self.warmup_left,
             curvature: self.curvature.clone(),
+            information: self.information.as_ref().map(|m| m.transpose().as_slice().to_vec()),
             estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
         }
     }
@@ -250,6 +261,10 @@ impl Adapter {
         if let Some(x) = &checkpoint.estimator_state {
             fits("estimator_state", x, self.model.n_states())?;
         }
+        let features = self.model.n_states() + 1;
+        if let Some(m) = &checkpoint.information {
+            fits("information", m, features * features)?;
+        }
         self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
         if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
             estimator.weights_changed(&self.model);
@@ -262,6 +277,8 @@ impl Adapter {
         self.start_state = checkpoint.start_state.clone();
         self.warmup_left = checkpoint.warmup_left;
         self.curvature = checkpoint.curvature.clone();
+        self.information =
+            checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
         Ok(())
     }
 
@@ -398,7 +415,7 @@ impl Adapter {
         };
         let n = self.theta_star.len();
         let prior_weights = match self.config.prior {
-            PriorWeighting::Scalar => vec![self.config.mu; n],
+            PriorWeighting::Scalar | PriorWeighting::Information { .. } => vec![self.config.mu; n],
             PriorWeighting::Curvature { strength, .. } => {
                 self.curvature.iter().map(|f| self.config.mu + strength * f).collect()
             }
@@ -410,7 +427,17 @@ impl Adapter {
         self.counters.windows += 1;
         self.version += 1;
         let result = self.window_problem().and_then(|problem| {
-            let outcome = if self.model.family() == Family::Esn {
+            let outcome = if let PriorWeighting::Information { decay } = self.config.prior {
+                let phi = reservoir_features(&self.model, &problem)?;
+                let features = phi.ncols();
+                let mu = self.config.mu;
+                let information =
+                    self.information.get_or_insert_with(|| DMatrix::identity(features, features) * mu);
+                let outcome = solve_readout_with_information(&mut self.model, &problem, &phi, information)?;
+                *information = (&*information + phi.transpose() * &phi) * decay
+                    + DMatrix::identity(features, features) * ((1.0 - decay) * mu);
+                outcome
+            } else if self.model.family() == Family::Esn {
                 solve_readout(&mut self.model, &problem)?
             } else {
                 self.solver.solve(&mut self.model, &problem, &self.theta_star.clone())?

@@ -20,6 +20,14 @@ pub enum PriorWeighting {
         /// Forgetting factor of the accumulation per window, in (0, 1].
         decay: f64,
     },
+    /// The full information of past windows as the prior matrix, M ← λ (M + ΦᵀΦ) + (1 − λ) μ I,
+    /// starting from μ I: the arrival cost of recursive least squares with forgetting factor
+    /// λ, which remembers all past data instead of only the last solution. For the ESN, whose
+    /// update is linear, this is exact and solved in closed form; other families refuse it.
+    Information {
+        /// Forgetting factor λ per window, in (0, 1].
+        decay: f64,
+    },
 }
 
 /// Settings of the adapter.
@@ -71,6 +79,11 @@ impl AdapterConfig {
         if let PriorWeighting::Curvature { strength, decay } = self.prior {
             if !(strength.is_finite() && strength >= 0.0 && decay > 0.0 && decay <= 1.0) {
                 return Err("curvature prior needs strength >= 0 and decay in (0, 1]".into());
+            }
+        }
+        if let PriorWeighting::Information { decay } = self.prior {
+            if !(decay > 0.0 && decay <= 1.0) || self.mu <= 0.0 {
+                return Err("information prior needs decay in (0, 1] and mu > 0".into());
             }
         }
         Ok(())

@@ -24,7 +24,7 @@ pub use adapter::{
 pub use config::{AdapterConfig, PriorWeighting};
 pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};
-pub use readout::solve_readout;
+pub use readout::{reservoir_features, solve_readout, solve_readout_with_information};
 pub use reference::reference_solve;
 pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationReason};
 

@@ -332,3 +332,52 @@ fn the_esn_readout_update_is_the_exact_minimiser() {
     let lm = LevenbergMarquardt::new(settings).solve(&mut model, &problem, &perturbed).unwrap();
     assert!((lm.cost_after - exact.cost_after).abs() <= 1e-9 * exact.cost_after.max(1e-12));
 }
+
+#[test]
+fn the_information_prior_with_no_forgetting_is_batch_least_squares() {
+    use crate::models::EsnConfig;
+    let config = ModelConfig::Esn(EsnConfig { units: 20, ..EsnConfig::default() });
+    let teacher = AnyModel::new(config.clone(), 6, 4, 1).unwrap();
+    let samples = teacher_samples(&teacher, 120, 3);
+    let start = AnyModel::new(config, 6, 4, 1).unwrap();
+    let theta0 = start.params().to_vec();
+    let mu = 0.5;
+    let adapter_config = AdapterConfig {
+        horizon: 10,
+        mu,
+        prior: PriorWeighting::Information { decay: 1.0 },
+        warmup: 15,
+        ..AdapterConfig::default()
+    };
+    let mut a = Adapter::new(start, identity(), adapter_config).unwrap();
+    let mut problems = Vec::new();
+    for s in &samples {
+        if a.push(s).unwrap().is_some() {
+            problems.push(a.last_problem().unwrap().clone());
+        }
+    }
+    assert!(problems.len() >= 9);
+    // Batch: (Σ ΦᵀΦ + μI) θ_i = Σ Φᵀ y_i + μ θ0_i for every output i.
+    let features = 21;
+    let mut gram = DMatrix::<f64>::identity(features, features) * mu;
+    let mut rhs = DMatrix::<f64>::zeros(features, 4);
+    for p in &problems {
+        let phi = reservoir_features(a.model(), p).unwrap();
+        gram += phi.transpose() * &phi;
+        let y = DMatrix::from_row_slice(phi.nrows(), 4, &p.outputs);
+        rhs += phi.transpose() * y;
+    }
+    let theta0 = DMatrix::from_row_slice(4, features, &theta0).transpose();
+    rhs += &theta0 * mu;
+    let batch = gram.cholesky().unwrap().solve(&rhs);
+    let recursive = DMatrix::from_row_slice(4, features, a.theta()).transpose();
+    let scale = batch.amax();
+    assert!((batch - recursive).amax() < 1e-8 * scale.max(1.0));
+    // Other families refuse it.
+    let refused = Adapter::new(
+        lstm(2, 1),
+        identity(),
+        AdapterConfig { prior: PriorWeighting::Information { decay: 1.0 }, ..AdapterConfig::default() },
+    );
+    assert!(refused.is_err());
+}

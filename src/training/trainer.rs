@@ -181,7 +181,7 @@ pub fn train<M: RecurrentModel + Clone>(
         for batch in windows.chunks(config.batch_size) {
             let (loss, mut grad) = loss_and_gradient(model, training, batch, config.subsequence_washout)?;
             epoch_loss += loss * batch.len() as f64;
-            add_stability_penalty(model, config, &mut grad);
+            let _ = add_stability_penalty(model, config, &mut grad);
             let norm = dot(&grad, &grad).sqrt();
             if norm > config.clip_norm {
                 grad.iter_mut().for_each(|g| *g *= config.clip_norm / norm);
@@ -267,14 +267,20 @@ fn cut_windows(series: &[Series], nu: usize, config: &TrainingConfig, rng: &mut 
 /// Adds the gradient of `stability_penalty · max(0, r(Θ) + margin)²`, with r the family's δISS
 /// residual. The residual is built from norms and maxima, so its gradient is taken by central
 /// differences; it is only needed while the condition is violated or nearly so.
-fn add_stability_penalty<M: RecurrentModel + Clone>(model: &M, config: &TrainingConfig, grad: &mut [f64]) {
+///
+/// Returns the penalty's value.
+fn add_stability_penalty<M: RecurrentModel + Clone>(
+    model: &M,
+    config: &TrainingConfig,
+    grad: &mut [f64],
+) -> f64 {
     if config.stability_penalty == 0.0 {
-        return;
+        return 0.0;
     }
-    let Some(r) = model.stability_residual() else { return };
+    let Some(r) = model.stability_residual() else { return 0.0 };
     let excess = r + config.stability_margin;
     if excess <= 0.0 {
-        return;
+        return 0.0;
     }
     let mut probe = model.clone();
     let mut theta = model.params().to_vec();
@@ -290,9 +296,11 @@ fn add_stability_penalty<M: RecurrentModel + Clone>(model: &M, config: &Training
             grad[i] += 2.0 * config.stability_penalty * excess * (up - down) / (2.0 * h);
         }
     }
+    config.stability_penalty * excess * excess
 }
 
-/// L-BFGS with a strong-Wolfe line search on the full training sequences.
+/// L-BFGS with a strong-Wolfe line search on the full training sequences (plus the δISS
+/// penalty when it is on).
 fn polish<M: RecurrentModel + Clone>(
     model: &mut M,
     training: &[Series],
@@ -306,6 +314,7 @@ fn polish<M: RecurrentModel + Clone>(
     let mut theta = best.theta.clone();
     model.set_params(&theta)?;
     let (mut f, mut g) = loss_and_gradient(model, training, &windows, config.washout)?;
+    f += add_stability_penalty(model, config, &mut g);
     let mut lbfgs = Lbfgs::new(config.polish_memory);
     let mut failures = 0;
     for iteration in 1..=config.polish_iterations {
@@ -324,7 +333,10 @@ fn polish<M: RecurrentModel + Clone>(
             let trial = at(step);
             model.set_params(&trial).ok()?;
             match loss_and_gradient(model, training, &windows, config.washout) {
-                Ok(value) => Some(value),
+                Ok((loss, mut grad)) => {
+                    let penalty = add_stability_penalty(model, config, &mut grad);
+                    Some((loss + penalty, grad))
+                }
                 Err(e) => {
                     failure.get_or_insert(e);
                     None
