@@ -289,18 +289,19 @@ fn print_tables(r: &Report) {
     for row in r.rows.iter().chain([&r.naive]) {
         let prior = if row.mu < 1e-6 { "naive" } else { row.prior };
         println!(
-            "| {prior} | {} | {} | {:.3} | {:.3} | {}/{} | {} |",
+            "| {prior} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} |",
             row.mu,
             row.n,
             row.solve_ms_median,
             row.solve_ms_p99,
             row.accepted,
             row.updates,
+            row.guarded,
             cells(&row.mse)
         );
     }
     if let Some(e) = &r.retrained {
-        println!("| retrained from scratch on drifted data | | | | | | {} |", cells(e));
+        println!("| retrained from scratch on drifted data | | | | | | | {} |", cells(e));
     }
     println!("\nForgetting: adaptation fed only inputs within 20 % of their range, evaluated on the full range (N = 10)");
     println!(

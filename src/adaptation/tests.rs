@@ -381,3 +381,42 @@ fn the_information_prior_with_no_forgetting_is_batch_least_squares() {
     );
     assert!(refused.is_err());
 }
+
+#[test]
+fn the_stability_guard_keeps_a_condition_that_held() {
+    // A student whose δISS condition holds (small weights) adapting, with almost no prior, to a
+    // teacher whose weights are large: unguarded steps would break the condition.
+    let mut student = lstm(3, 2);
+    let small: Vec<f64> = student.params().iter().map(|t| 0.05 * t).collect();
+    student.set_params(&small).unwrap();
+    assert!(student.stability_residual().unwrap() < 0.0);
+    let mut teacher = lstm(3, 9);
+    let large: Vec<f64> = teacher.params().iter().map(|t| 4.0 * t).collect();
+    teacher.set_params(&large).unwrap();
+    let samples = teacher_samples(&teacher, 600, 5);
+    let run = |guard: bool| {
+        let config = AdapterConfig {
+            horizon: 10,
+            mu: 1e-6,
+            warmup: 20,
+            stability_guard: guard,
+            ..AdapterConfig::default()
+        };
+        let mut a = Adapter::new(student.clone(), identity(), config).unwrap();
+        let mut residuals = Vec::new();
+        for s in &samples {
+            if let Some(u) = a.push(s).unwrap() {
+                let mut m = student.clone();
+                m.set_params(&u.theta).unwrap();
+                residuals.push(m.stability_residual().unwrap());
+            }
+        }
+        (a.counters().guarded, residuals)
+    };
+    let (guarded, residuals) = run(true);
+    assert!(guarded > 0, "the guard never acted");
+    assert!(residuals.iter().all(|&r| r < 0.0));
+    let (unguarded, residuals) = run(false);
+    assert_eq!(unguarded, 0);
+    assert!(residuals.iter().any(|&r| r >= 0.0), "the test does not exercise the guard");
+}
