@@ -3,12 +3,12 @@
 
 use crate::dataset::LoadedDataset;
 use crate::eval::{read_model, SplitArg};
-use crate::plot::{line_chart, Curve, MODEL, TRUTH};
+use crate::plot::{line_chart, output_points, Curve, MODEL, TRUTH};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use lifelong::data::Split;
 use lifelong::evaluation::predict;
-use lifelong::plant::{Plant, OUTPUT_NAMES};
+use lifelong::plant::OUTPUT_NAMES;
 use std::path::PathBuf;
 
 /// Plot a model's open-loop prediction of every output against the ground truth on one
@@ -52,9 +52,7 @@ pub fn run(args: FiguresArgs) -> Result<()> {
     let washout = dataset.manifest.washout_samples;
     let family = lifelong::models::RecurrentModel::family(&file.model);
     for (i, name) in OUTPUT_NAMES.iter().enumerate() {
-        let points = |ys: &[lifelong::plant::State]| -> Vec<(f64, f64)> {
-            ys.iter().enumerate().skip(washout).map(|(k, y)| (Plant::sample_time(k), y[i])).collect()
-        };
+        let points = |ys: &[lifelong::plant::State]| output_points(ys, i, washout);
         let path = args.out.join(format!("{family}_{}_{:03}_{name}.png", split.name(), args.index));
         let curves = [
             Curve {

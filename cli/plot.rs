@@ -26,6 +26,16 @@ pub const MODEL: RGBColor = RGBColor(30, 90, 200);
 /// The adapted model.
 pub const TUNED: RGBColor = RGBColor(210, 40, 40);
 
+/// Output `i` of `outputs` against time, from sample `skip` on (the washout is not plotted).
+pub fn output_points(outputs: &[lifelong::plant::State], i: usize, skip: usize) -> Vec<(f64, f64)> {
+    outputs
+        .iter()
+        .enumerate()
+        .skip(skip)
+        .map(|(k, y)| (lifelong::plant::Plant::sample_time(k), y[i]))
+        .collect()
+}
+
 static FONT: Once = Once::new();
 
 fn ensure_font() {

@@ -2,7 +2,7 @@
 //! each μ and N), the baselines, the forgetting trade-off, and Figures 5 and 6.
 
 use crate::eval::read_model;
-use crate::plot::{line_chart, Curve, MODEL, TRUTH, TUNED};
+use crate::plot::{line_chart, output_points, Curve, MODEL, TRUTH, TUNED};
 use anyhow::{Context, Result};
 use clap::Args;
 use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample};
@@ -323,9 +323,7 @@ fn write_figures(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (before, after) = (predict(unadapted, sequence)?, predict(tuned, sequence)?);
     for (i, name) in [(1, "xA2"), (2, "xB2")] {
-        let points = |ys: &[lifelong::plant::State]| -> Vec<(f64, f64)> {
-            ys.iter().enumerate().skip(100).map(|(k, y)| (Plant::sample_time(k), y[i])).collect()
-        };
+        let points = |ys: &[lifelong::plant::State]| output_points(ys, i, lifelong::data::WASHOUT_SAMPLES);
         let curves = [
             Curve {
                 label: "ground truth".into(),

@@ -89,7 +89,7 @@ pub fn solve_readout(
         let row_theta = prior + scaled.transpose() * factor.solve(&innovation);
         theta[row].copy_from_slice(row_theta.as_slice());
     }
-    finish(model, problem, theta, cost_before, clock)
+    finish(model, theta, cost_before, clock, |model, _| problem.cost(model))
 }
 
 /// The same window problem with a full prior matrix M on every output's readout row instead of
@@ -142,33 +142,22 @@ pub fn solve_readout_with_information(
         let rhs = phi.transpose() * y + information * prior;
         theta[row].copy_from_slice(factor.solve(&rhs).as_slice());
     }
-    if theta.iter().any(|v| !v.is_finite()) {
-        return Err(ProblemError::NotFinite("readout solution"));
-    }
-    model.set_params(&theta)?;
-    let cost_after = metric_cost(model, &theta)?;
-    Ok(SolveOutcome {
-        theta,
-        cost_before,
-        cost_after,
-        iterations: 1,
-        termination: TerminationReason::ClosedForm,
-        seconds: clock.elapsed().as_secs_f64(),
-    })
+    finish(model, theta, cost_before, clock, |model, theta| metric_cost(model, theta))
 }
 
+/// Sets the solution on the model and reports it, with `cost` the problem's own metric.
 fn finish(
     model: &mut dyn RecurrentModel,
-    problem: &WindowProblem,
     theta: Vec<f64>,
     cost_before: f64,
     clock: Instant,
+    cost: impl Fn(&dyn RecurrentModel, &[f64]) -> Result<f64, ProblemError>,
 ) -> Result<SolveOutcome, ProblemError> {
     if theta.iter().any(|v| !v.is_finite()) {
         return Err(ProblemError::NotFinite("readout solution"));
     }
     model.set_params(&theta)?;
-    let cost_after = problem.cost(model)?;
+    let cost_after = cost(model, &theta)?;
     Ok(SolveOutcome {
         theta,
         cost_before,
