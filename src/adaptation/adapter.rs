@@ -90,62 +90,30 @@ pub struct AdapterCounters {
     pub guarded: u64,
 }
 
-/// Everything needed to resume an adapter where it stopped: Θ*, the version, the window, the
-/// state estimate and the accumulated curvature. Bounded in size like the adapter itself.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct AdapterCheckpoint {
-    /// Number of the last update.
-    pub version: u64,
-    /// Θ* in force.
-    pub theta: Vec<f64>,
-    /// Seq of the last sample used.
-    pub last_seq: Option<u64>,
-    /// The window's samples (normalised inputs and outputs), oldest first.
-    pub window: Vec<(Input, State)>,
-    /// State estimate at the window's first sample.
-    pub start_state: Vec<f64>,
-    /// Warm-up samples still to run.
-    pub warmup_left: usize,
-    /// Accumulated curvature of the curvature-weighted prior.
-    pub curvature: Vec<f64>,
-    /// The information prior's matrix, row-major, when that prior is used.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub information: Option<Vec<f64>>,
-    /// The observer's current estimate, when one runs (its covariance restarts on restore).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub estimator_state: Option<Vec<f64>>,
-}
-
-/// Why a checkpoint does not fit an adapter.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("checkpoint does not fit the model: {0}")]
-pub struct CheckpointMismatch(pub String);
-
 /// The adapter; see the module documentation.
 #[derive(Debug)]
 pub struct Adapter {
-    model: AnyModel,
-    normalisation: Normalisation,
-    config: AdapterConfig,
-    theta_star: Vec<f64>,
-    version: u64,
+    pub(super) model: AnyModel,
+    pub(super) normalisation: Normalisation,
+    pub(super) config: AdapterConfig,
+    pub(super) theta_star: Vec<f64>,
+    pub(super) version: u64,
     /// The current window's samples, normalised, oldest first; for NNARX preceded by `lag`
     /// samples from which the window's initial state is read.
-    recent: VecDeque<(Input, State)>,
+    pub(super) recent: VecDeque<(Input, State)>,
     /// State estimate at the first window sample (LSTM, GRU, ESN).
-    start_state: Vec<f64>,
-    warmup_left: usize,
-    updating: bool,
-    last_seq: Option<u64>,
-    curvature: Vec<f64>,
+    pub(super) start_state: Vec<f64>,
+    pub(super) warmup_left: usize,
+    pub(super) updating: bool,
+    pub(super) last_seq: Option<u64>,
+    pub(super) curvature: Vec<f64>,
     /// Prior matrix of the information prior (ESN only), features × features.
-    information: Option<DMatrix<f64>>,
+    pub(super) information: Option<DMatrix<f64>>,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
-    estimator: Option<AnyEstimator>,
-    last_problem: Option<WindowProblem>,
-    solver: LevenbergMarquardt,
-    counters: AdapterCounters,
+    pub(super) estimator: Option<AnyEstimator>,
+    pub(super) last_problem: Option<WindowProblem>,
+    pub(super) solver: LevenbergMarquardt,
+    pub(super) counters: AdapterCounters,
 }
 
 impl Adapter {
@@ -214,74 +182,6 @@ impl Adapter {
         self.last_problem.as_ref()
     }
 
-    /// A checkpoint of the whole adapter state.
-    pub fn checkpoint(&self) -> AdapterCheckpoint {
-        AdapterCheckpoint {
-            version: self.version,
-            theta: self.theta_star.clone(),
-            last_seq: self.last_seq,
-            window: self.recent.iter().copied().collect(),
-            start_state: self.start_state.clone(),
-            warmup_left: self.warmup_left,
-            curvature: self.curvature.clone(),
-            information: self.information.as_ref().map(|m| m.transpose().as_slice().to_vec()),
-            estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
-        }
-    }
-
-    /// Resumes from a checkpoint taken from an adapter of the same model family and sizes.
-    ///
-    /// # Errors
-    /// [`CheckpointMismatch`] if a length does not fit, a value is not finite, or the window is
-    /// longer than this adapter's; the adapter is then unchanged.
-    pub fn restore(&mut self, checkpoint: &AdapterCheckpoint) -> Result<(), CheckpointMismatch> {
-        let n = self.model.n_params();
-        let fits = |what: &str, v: &[f64], len: usize| {
-            if v.len() != len {
-                Err(CheckpointMismatch(format!("{what} has {} values, the model needs {len}", v.len())))
-            } else if v.iter().any(|x| !x.is_finite()) {
-                Err(CheckpointMismatch(format!("{what} has a non-finite value")))
-            } else {
-                Ok(())
-            }
-        };
-        fits("theta", &checkpoint.theta, n)?;
-        fits("curvature", &checkpoint.curvature, n)?;
-        fits("start_state", &checkpoint.start_state, self.model.n_states())?;
-        let capacity = self.nnarx_lag() + self.config.horizon + 1;
-        if checkpoint.window.len() > capacity {
-            return Err(CheckpointMismatch(format!(
-                "window of {} samples, this adapter holds at most {capacity}",
-                checkpoint.window.len()
-            )));
-        }
-        if checkpoint.window.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
-            return Err(CheckpointMismatch("window has a non-finite value".into()));
-        }
-        if let Some(x) = &checkpoint.estimator_state {
-            fits("estimator_state", x, self.model.n_states())?;
-        }
-        let features = self.model.n_states() + 1;
-        if let Some(m) = &checkpoint.information {
-            fits("information", m, features * features)?;
-        }
-        self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
-        if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
-            estimator.weights_changed(&self.model);
-            estimator.set_state(x);
-        }
-        self.theta_star = checkpoint.theta.clone();
-        self.version = checkpoint.version;
-        self.last_seq = checkpoint.last_seq;
-        self.recent = checkpoint.window.iter().copied().collect();
-        self.start_state = checkpoint.start_state.clone();
-        self.warmup_left = checkpoint.warmup_left;
-        self.curvature = checkpoint.curvature.clone();
-        self.information =
-            checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
-        Ok(())
-    }
-
     /// Samples held: the window (and the NNARX history); bounded by N + 1 + lag.
     pub fn held_samples(&self) -> usize {
         self.recent.len()
@@ -293,7 +193,7 @@ impl Adapter {
         self.updating = updating;
     }
 
-    fn nnarx_lag(&self) -> usize {
+    pub(super) fn nnarx_lag(&self) -> usize {
         self.model.as_nnarx().map_or(0, |m| m.config().lag)
     }
 

@@ -7,10 +7,12 @@
 //! * `solver`: [`LevenbergMarquardt`], Gauss-Newton with damping in residual space.
 //! * `config`: [`AdapterConfig`], horizon, μ, prior form, warm-up, guard, solver settings.
 //! * `adapter`: [`Adapter`], the state machine fed sample by sample.
+//! * `checkpoint`: [`AdapterCheckpoint`], its whole state, to resume it.
 //! * `readout`: [`solve_readout`], the ESN's update in closed form.
 //! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;
+mod checkpoint;
 mod config;
 mod problem;
 mod problem_file;
@@ -18,9 +20,8 @@ mod readout;
 mod reference;
 mod solver;
 
-pub use adapter::{
-    Adapter, AdapterCheckpoint, AdapterCounters, CheckpointMismatch, Sample, SampleRejection, Update,
-};
+pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
+pub use checkpoint::{AdapterCheckpoint, CheckpointMismatch};
 pub use config::{AdapterConfig, PriorWeighting};
 pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};

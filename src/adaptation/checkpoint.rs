@@ -1,0 +1,110 @@
+//! Checkpoints: the whole state of an adapter, to resume it where it stopped (after a restart
+//! of the service, say) with the same updates it would have produced.
+
+use super::adapter::Adapter;
+use crate::models::RecurrentModel;
+use crate::observer::StateEstimator;
+use crate::plant::{Input, State};
+use nalgebra::DMatrix;
+
+/// Everything needed to resume an adapter where it stopped: Θ*, the version, the window, the
+/// state estimate and the accumulated curvature. Bounded in size like the adapter itself.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AdapterCheckpoint {
+    /// Number of the last update.
+    pub version: u64,
+    /// Θ* in force.
+    pub theta: Vec<f64>,
+    /// Seq of the last sample used.
+    pub last_seq: Option<u64>,
+    /// The window's samples (normalised inputs and outputs), oldest first.
+    pub window: Vec<(Input, State)>,
+    /// State estimate at the window's first sample.
+    pub start_state: Vec<f64>,
+    /// Warm-up samples still to run.
+    pub warmup_left: usize,
+    /// Accumulated curvature of the curvature-weighted prior.
+    pub curvature: Vec<f64>,
+    /// The information prior's matrix, row-major, when that prior is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub information: Option<Vec<f64>>,
+    /// The observer's current estimate, when one runs (its covariance restarts on restore).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator_state: Option<Vec<f64>>,
+}
+
+/// Why a checkpoint does not fit an adapter.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("checkpoint does not fit the model: {0}")]
+pub struct CheckpointMismatch(pub String);
+
+impl Adapter {
+    /// A checkpoint of the whole adapter state.
+    pub fn checkpoint(&self) -> AdapterCheckpoint {
+        AdapterCheckpoint {
+            version: self.version,
+            theta: self.theta_star.clone(),
+            last_seq: self.last_seq,
+            window: self.recent.iter().copied().collect(),
+            start_state: self.start_state.clone(),
+            warmup_left: self.warmup_left,
+            curvature: self.curvature.clone(),
+            information: self.information.as_ref().map(|m| m.transpose().as_slice().to_vec()),
+            estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
+        }
+    }
+
+    /// Resumes from a checkpoint taken from an adapter of the same model family and sizes.
+    ///
+    /// # Errors
+    /// [`CheckpointMismatch`] if a length does not fit, a value is not finite, or the window is
+    /// longer than this adapter's; the adapter is then unchanged.
+    pub fn restore(&mut self, checkpoint: &AdapterCheckpoint) -> Result<(), CheckpointMismatch> {
+        let n = self.model.n_params();
+        let fits = |what: &str, v: &[f64], len: usize| {
+            if v.len() != len {
+                Err(CheckpointMismatch(format!("{what} has {} values, the model needs {len}", v.len())))
+            } else if v.iter().any(|x| !x.is_finite()) {
+                Err(CheckpointMismatch(format!("{what} has a non-finite value")))
+            } else {
+                Ok(())
+            }
+        };
+        fits("theta", &checkpoint.theta, n)?;
+        fits("curvature", &checkpoint.curvature, n)?;
+        fits("start_state", &checkpoint.start_state, self.model.n_states())?;
+        let capacity = self.nnarx_lag() + self.config.horizon + 1;
+        if checkpoint.window.len() > capacity {
+            return Err(CheckpointMismatch(format!(
+                "window of {} samples, this adapter holds at most {capacity}",
+                checkpoint.window.len()
+            )));
+        }
+        if checkpoint.window.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
+            return Err(CheckpointMismatch("window has a non-finite value".into()));
+        }
+        if let Some(x) = &checkpoint.estimator_state {
+            fits("estimator_state", x, self.model.n_states())?;
+        }
+        let features = self.model.n_states() + 1;
+        if let Some(m) = &checkpoint.information {
+            fits("information", m, features * features)?;
+        }
+        self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
+        if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
+            estimator.weights_changed(&self.model);
+            estimator.set_state(x);
+        }
+        self.theta_star = checkpoint.theta.clone();
+        self.version = checkpoint.version;
+        self.last_seq = checkpoint.last_seq;
+        self.recent = checkpoint.window.iter().copied().collect();
+        self.start_state = checkpoint.start_state.clone();
+        self.warmup_left = checkpoint.warmup_left;
+        self.curvature = checkpoint.curvature.clone();
+        self.information =
+            checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
+        Ok(())
+    }
+}
