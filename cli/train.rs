@@ -51,6 +51,9 @@ pub struct TrainArgs {
     /// Hidden units (LSTM, GRU: default 10; ESN reservoir: 300) or hidden layer width (NNARX: 32).
     #[arg(long)]
     hidden: Option<usize>,
+    /// NNARX only: number of past outputs and inputs in the state (default 3).
+    #[arg(long)]
+    lag: Option<usize>,
     /// Training settings file (TOML; the fields of TrainingConfig in schemas/model.schema.json).
     /// Flags override it.
     #[arg(long, value_name = "FILE.toml")]
@@ -119,7 +122,14 @@ impl Observer for Bar {
     }
 }
 
-fn apply_size(config: ModelConfig, hidden: Option<usize>) -> ModelConfig {
+fn apply_size(config: ModelConfig, hidden: Option<usize>, lag: Option<usize>) -> ModelConfig {
+    let config = match (config, lag) {
+        (ModelConfig::Nnarx(mut c), Some(lag)) => {
+            c.lag = lag;
+            ModelConfig::Nnarx(c)
+        }
+        (config, _) => config,
+    };
     let Some(h) = hidden else { return config };
     match config {
         ModelConfig::Lstm(mut c) => {
@@ -159,7 +169,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let series = sequences.iter().map(|s| to_series(s, &normalisation)).collect();
     let (training, validation) = split_validation(series, config.validation_fraction);
     let family = Family::from(args.model);
-    let model_config = apply_size(ModelConfig::default_for(family), args.hidden);
+    if args.lag.is_some() && family != Family::Nnarx {
+        anyhow::bail!("--lag applies to the NNARX only");
+    }
+    let model_config = apply_size(ModelConfig::default_for(family), args.hidden, args.lag);
     let mut model = AnyModel::new(model_config, N_INPUTS, N_OUTPUTS, config.seed)?;
     eprintln!(
         "training {family} ({} weights) on {} sequences, validating on {}",
