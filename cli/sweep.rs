@@ -53,6 +53,9 @@ pub struct SweepArgs {
     /// observer, LSTM only).
     #[arg(long, default_value = "open-loop", value_parser = parse_estimator)]
     estimator: EstimatorConfig,
+    /// Window length W ≥ N in samples (overlapping windows); default W = N, the paper's.
+    #[arg(long)]
+    window: Option<usize>,
     /// Solver iteration budget per window.
     #[arg(long)]
     max_iterations: Option<usize>,
@@ -144,6 +147,7 @@ impl Experiment<'_> {
             mu,
             prior,
             estimator: self.args.estimator.clone(),
+            window: self.args.window.map(|w| w.max(n)),
             ..AdapterConfig::default()
         };
         if let Some(m) = self.args.max_iterations {

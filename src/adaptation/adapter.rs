@@ -134,6 +134,9 @@ impl Adapter {
             }
             (chosen, _) => Some(chosen.build(&model).map_err(|e| format!("estimator: {e}"))?),
         };
+        if estimator.is_some() && config.window_len() != config.horizon {
+            return Err("a window longer than the horizon needs the open-loop state estimate".into());
+        }
         if matches!(config.prior, PriorWeighting::Information { .. }) && model.family() != Family::Esn {
             return Err("the information prior needs a linear readout (the ESN family)".into());
         }
@@ -240,7 +243,7 @@ impl Adapter {
             return Ok(None);
         }
         self.recent.push_back((u, y));
-        if self.recent.len() < lag + self.config.horizon + 1 {
+        if self.recent.len() < lag + self.config.window_len() + 1 {
             return Ok(None);
         }
         if !self.updating {
@@ -433,12 +436,16 @@ impl Adapter {
         }
     }
 
-    /// Moves the window start to its last sample: the estimate is the model's state there.
+    /// Moves the window start forward by N samples: the estimate there is the model's state
+    /// under the weights now in force.
     fn advance_window(&mut self) {
         let lag = self.nnarx_lag();
+        // Keep what the next window shares with this one: with the paper's window (= N) only
+        // the last sample; with a longer window W, its last W + 1 − N samples.
+        let keep = lag + self.config.window_len() + 1 - self.config.horizon;
+        let dropped = self.recent.len().saturating_sub(keep);
         if lag == 0 {
-            let inputs: Vec<f64> =
-                self.recent.iter().take(self.recent.len() - 1).flat_map(|(u, _)| *u).collect();
+            let inputs: Vec<f64> = self.recent.iter().take(dropped).flat_map(|(u, _)| *u).collect();
             let mut x = self.start_state.clone();
             let mut next = vec![0.0; x.len()];
             for u in inputs.chunks_exact(N_INPUTS) {
@@ -447,7 +454,6 @@ impl Adapter {
             }
             self.start_state = x;
         }
-        let keep = lag + 1;
         while self.recent.len() > keep {
             self.recent.pop_front();
         }

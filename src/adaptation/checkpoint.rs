@@ -74,7 +74,7 @@ impl Adapter {
         fits("theta", &checkpoint.theta, n)?;
         fits("curvature", &checkpoint.curvature, n)?;
         fits("start_state", &checkpoint.start_state, self.model.n_states())?;
-        let capacity = self.nnarx_lag() + self.config.horizon + 1;
+        let capacity = self.nnarx_lag() + self.config.window_len() + 1;
         if checkpoint.window.len() > capacity {
             return Err(CheckpointMismatch(format!(
                 "window of {} samples, this adapter holds at most {capacity}",

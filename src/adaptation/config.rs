@@ -36,6 +36,11 @@ pub enum PriorWeighting {
 pub struct AdapterConfig {
     /// N: a window holds N + 1 samples and an update is solved every N samples.
     pub horizon: usize,
+    /// W: samples back each window problem reaches (it holds W + 1 samples), at least N. The
+    /// paper's problem has W = N (absent); a longer W makes overlapping windows, each solved
+    /// every N samples with more data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<usize>,
     /// μ: weight of the prior ‖Θ − Θ*_{k-N}‖².
     pub mu: f64,
     /// The prior's form.
@@ -57,6 +62,7 @@ impl Default for AdapterConfig {
     fn default() -> Self {
         Self {
             horizon: 10,
+            window: None,
             mu: 0.1,
             prior: PriorWeighting::Scalar,
             warmup: crate::data::WASHOUT_SAMPLES,
@@ -68,10 +74,22 @@ impl Default for AdapterConfig {
 }
 
 impl AdapterConfig {
+    /// W, the window length in samples back from its last sample.
+    pub fn window_len(&self) -> usize {
+        self.window.unwrap_or(self.horizon)
+    }
+
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), String> {
         if self.horizon == 0 {
             return Err("horizon must be at least 1".into());
+        }
+        if self.window_len() < self.horizon {
+            return Err(format!(
+                "window ({}) must be at least the horizon ({})",
+                self.window_len(),
+                self.horizon
+            ));
         }
         if !(self.mu.is_finite() && self.mu >= 0.0) {
             return Err(format!("mu must be finite and >= 0, got {}", self.mu));

@@ -420,3 +420,25 @@ fn the_stability_guard_keeps_a_condition_that_held() {
     assert_eq!(unguarded, 0);
     assert!(residuals.iter().any(|&r| r >= 0.0), "the test does not exercise the guard");
 }
+
+#[test]
+fn overlapping_windows_update_every_n_samples_with_w_plus_one_held() {
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 500, 5);
+    let config =
+        AdapterConfig { horizon: 10, window: Some(25), mu: 0.1, warmup: 20, ..AdapterConfig::default() };
+    let mut a = Adapter::new(lstm(3, 2), identity(), config).unwrap();
+    let mut ends = Vec::new();
+    for s in &samples {
+        if let Some(u) = a.push(s).unwrap() {
+            ends.push(u.seq_end);
+            assert_eq!(a.last_problem().unwrap().outputs.len(), 26 * 4);
+        }
+        assert!(a.held_samples() <= 26);
+    }
+    // The first window is full at 19 + 25 = 44, then one every 10 samples.
+    assert_eq!(ends[0], 44);
+    assert!(ends.windows(2).all(|w| w[1] - w[0] == 10));
+    let bad = AdapterConfig { horizon: 10, window: Some(5), ..AdapterConfig::default() };
+    assert!(Adapter::new(lstm(3, 2), identity(), bad).is_err());
+}
