@@ -282,4 +282,7 @@ impl RecurrentModel for AnyModel {
     fn stability_residual(&self) -> Option<f64> {
         dispatch!(self, m => m.stability_residual())
     }
+    fn stability_residual_gradient(&self) -> Option<Vec<f64>> {
+        dispatch!(self, m => m.stability_residual_gradient())
+    }
 }

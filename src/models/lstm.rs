@@ -47,10 +47,10 @@ impl Default for LstmConfig {
 /// the parameter layout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lstm {
-    config: LstmConfig,
-    n_inputs: usize,
+    pub(super) config: LstmConfig,
+    pub(super) n_inputs: usize,
     n_outputs: usize,
-    theta: Vec<f64>,
+    pub(super) theta: Vec<f64>,
 }
 
 impl Lstm {
@@ -193,7 +193,7 @@ impl Lstm {
 
     /// δISS residual of Terzi et al. 2021: `ρ(A_δ) < 1` written as
     /// `−1 + σ̄_f + σ̄_o α + ¼ φ̄ ‖U_o‖₂ (1 − σ̄_f)` (negative = holds).
-    fn delta_iss_residual(&self) -> f64 {
+    pub(crate) fn delta_iss_residual(&self) -> f64 {
         let (nu, nh) = (self.n_inputs, self.config.hidden);
         let t = &self.theta;
         let bound = |g: usize| {
@@ -325,5 +325,9 @@ impl RecurrentModel for Lstm {
 
     fn stability_residual(&self) -> Option<f64> {
         Some(self.delta_iss_residual())
+    }
+
+    fn stability_residual_gradient(&self) -> Option<Vec<f64>> {
+        Some(self.delta_iss_gradient())
     }
 }

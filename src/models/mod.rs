@@ -33,6 +33,7 @@ mod linalg;
 mod lstm;
 mod lstm_grad;
 mod lstm_loss;
+mod lstm_stability;
 mod lstm_window;
 mod nnarx;
 mod nnarx_grad;

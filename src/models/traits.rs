@@ -258,6 +258,12 @@ pub trait RecurrentModel: Send + Sync {
     /// Residual of the family's sufficient δISS (or echo-state) condition:
     /// negative means the condition holds. `None` if the family has none.
     fn stability_residual(&self) -> Option<f64>;
+
+    /// Gradient of [`stability_residual`](Self::stability_residual) with respect to Θ, where
+    /// the family has it in closed form; `None` otherwise (callers then difference it).
+    fn stability_residual_gradient(&self) -> Option<Vec<f64>> {
+        None
+    }
 }
 
 /// Checks `x0` and `inputs` against the model and returns the number of samples.

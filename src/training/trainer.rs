@@ -265,8 +265,8 @@ fn cut_windows(series: &[Series], nu: usize, config: &TrainingConfig, rng: &mut 
 }
 
 /// Adds the gradient of `stability_penalty · max(0, r(Θ) + margin)²`, with r the family's δISS
-/// residual. The residual is built from norms and maxima, so its gradient is taken by central
-/// differences; it is only needed while the condition is violated or nearly so.
+/// residual: its closed-form gradient where the family has one (the LSTM), central differences
+/// otherwise; it is only needed while the condition is violated or nearly so.
 ///
 /// Returns the penalty's value.
 fn add_stability_penalty<M: RecurrentModel + Clone>(
@@ -282,6 +282,11 @@ fn add_stability_penalty<M: RecurrentModel + Clone>(
     if excess <= 0.0 {
         return 0.0;
     }
+    let scale = 2.0 * config.stability_penalty * excess;
+    if let Some(dr) = model.stability_residual_gradient() {
+        grad.iter_mut().zip(&dr).for_each(|(g, d)| *g += scale * d);
+        return config.stability_penalty * excess * excess;
+    }
     let mut probe = model.clone();
     let mut theta = model.params().to_vec();
     let h = 1e-6;
@@ -293,7 +298,7 @@ fn add_stability_penalty<M: RecurrentModel + Clone>(
         let down = probe.set_params(&theta).ok().and_then(|_| probe.stability_residual());
         theta[i] = original;
         if let (Some(up), Some(down)) = (up, down) {
-            grad[i] += 2.0 * config.stability_penalty * excess * (up - down) / (2.0 * h);
+            grad[i] += scale * (up - down) / (2.0 * h);
         }
     }
     config.stability_penalty * excess * excess
