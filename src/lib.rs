@@ -12,20 +12,28 @@
 //! * [`model_file`]: the trained-model file format.
 //! * [`evaluation`]: open-loop prediction and the table error measure.
 //! * [`scenario`]: plant runs described in TOML.
-//! * [`schemas`]: the JSON Schemas of the file formats.
+//! * [`schemas`]: the JSON Schemas of the file formats and messages.
+//! * [`messages`]: the messages the services exchange, with their checks.
+//! * [`topics`]: the Zenoh key expressions of those messages.
+//! * [`service`]: the services' logic without the network (adapter daemon, simulator).
+//! * [`recording`]: MCAP recordings of the messages, written and read.
 //!
-//! The library does no I/O: it parses and writes text it is handed. Files, processes and
-//! networks belong to the binaries.
+//! The library does no I/O: it parses and writes text it is handed (and recordings on any
+//! reader or writer it is handed). Files, processes and networks belong to the binaries.
 
 pub mod adaptation;
 pub mod convergence;
 pub mod data;
 pub mod evaluation;
 pub mod experiment;
+pub mod messages;
 pub mod model_file;
 pub mod models;
 pub mod plant;
+pub mod recording;
 pub mod rng;
 pub mod scenario;
 pub mod schemas;
+pub mod service;
+pub mod topics;
 pub mod training;

@@ -11,7 +11,26 @@ pub fn all() -> Vec<(&'static str, Schema)> {
         ("model.schema.json", schema_for!(crate::model_file::ModelFile)),
         ("scenario.schema.json", schema_for!(crate::scenario::Scenario)),
         ("window-problem.schema.json", schema_for!(crate::adaptation::WindowProblemFile)),
+        ("io.schema.json", schema_for!(crate::messages::IoSample)),
+        ("truth.schema.json", schema_for!(crate::messages::Truth)),
+        ("weights.schema.json", schema_for!(crate::messages::Weights)),
+        ("metrics.schema.json", schema_for!(crate::messages::Metrics)),
+        ("adapter-checkpoint.schema.json", schema_for!(crate::service::ServiceCheckpoint)),
+        ("adapter-service.schema.json", schema_for!(crate::service::AdapterServiceConfig)),
+        ("sim-service.schema.json", schema_for!(crate::service::SimConfig)),
     ]
+}
+
+/// The schema of a topic's messages, as recorded on its MCAP channel (`schemas/` holds the
+/// same text under [`Topic::schema_file`](crate::topics::Topic::schema_file)).
+pub fn for_topic(topic: crate::topics::Topic) -> Schema {
+    use crate::topics::Topic;
+    match topic {
+        Topic::Io => schema_for!(crate::messages::IoSample),
+        Topic::Truth => schema_for!(crate::messages::Truth),
+        Topic::Weights | Topic::WeightsLatest => schema_for!(crate::messages::Weights),
+        Topic::Metrics => schema_for!(crate::messages::Metrics),
+    }
 }
 
 /// A schema as written to its file: pretty JSON with a trailing newline.
@@ -32,6 +51,14 @@ mod tests {
                 on_disk == super::render(&schema),
                 "schemas/{name} is out of date: run `cargo run -- schemas --out schemas`"
             );
+        }
+    }
+
+    #[test]
+    fn every_topic_schema_is_a_file_in_the_list() {
+        for topic in crate::topics::Topic::ALL {
+            let listed = super::all().into_iter().find(|(name, _)| *name == topic.schema_file());
+            assert_eq!(listed.map(|(_, s)| s), Some(super::for_topic(topic)));
         }
     }
 }

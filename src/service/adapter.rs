@@ -1,0 +1,277 @@
+//! The adapter daemon's core: io payloads in, weight updates out. It decodes and checks every
+//! payload, feeds the moving-horizon [`Adapter`], counts what it refused and why, keeps the
+//! weights in force for the `latest` queryable, and never lets a non-finite weight out.
+
+use super::checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
+use crate::adaptation::{Adapter, AdapterConfig, SampleRejection, Update};
+use crate::messages::{decode, IoSample, Metrics, RejectReason, Rejections, Weights, PROTOCOL_VERSION};
+use crate::model_file::ModelFile;
+use crate::models::RecurrentModel;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// Solve times kept for the median in the metrics.
+const SOLVE_TIMES_KEPT: usize = 1000;
+
+/// What the daemon has seen since its first start (kept in the checkpoint).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CoreCounters {
+    /// Payloads received on io.
+    pub received: u64,
+    /// Samples used.
+    pub used: u64,
+    /// Samples refused, by reason.
+    pub rejected: Rejections,
+    /// Gaps in seq.
+    pub gaps: u64,
+    /// Windows solved.
+    pub windows: u64,
+    /// Updates whose solution was refused.
+    pub refused: u64,
+    /// Updates withheld because a weight was not finite (the adapter should never produce one).
+    pub withheld: u64,
+}
+
+/// A payload that was not used, with the reason it is counted under.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("sample refused ({reason}): {detail}")]
+pub struct Rejected {
+    /// The counter.
+    pub reason: RejectReason,
+    /// What was wrong, for the log.
+    pub detail: String,
+}
+
+/// Why the core could not be set up or resumed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CoreError {
+    /// The adapter settings are invalid.
+    #[error("adapter settings: {0}")]
+    Config(String),
+    /// The checkpoint belongs to another model, other settings or another format.
+    #[error("checkpoint does not fit: {0}")]
+    Checkpoint(String),
+}
+
+/// The core; see the module documentation.
+#[derive(Debug)]
+pub struct AdapterCore {
+    adapter: Adapter,
+    family: &'static str,
+    fingerprint: String,
+    config: AdapterConfig,
+    latest: Weights,
+    counters: CoreCounters,
+    solve_times: VecDeque<f64>,
+    last_solve_ms: Option<f64>,
+}
+
+impl AdapterCore {
+    /// A core starting from the weights of `file`.
+    ///
+    /// # Errors
+    /// [`CoreError::Config`] if the settings are invalid.
+    pub fn new(file: &ModelFile, config: AdapterConfig) -> Result<Self, CoreError> {
+        let adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())
+            .map_err(CoreError::Config)?;
+        let family = file.model.family().name();
+        let latest = Weights {
+            version: 0,
+            seq_end: 0,
+            t: 0.0,
+            model: family.to_string(),
+            theta: adapter.theta().to_vec(),
+            cost_before: None,
+            cost_after: None,
+            iterations: 0,
+            termination: None,
+            solve_ms: 0.0,
+            accepted: true,
+            guarded: false,
+        };
+        Ok(Self {
+            adapter,
+            family,
+            fingerprint: model_fingerprint(file),
+            config,
+            latest,
+            counters: CoreCounters::default(),
+            solve_times: VecDeque::new(),
+            last_solve_ms: None,
+        })
+    }
+
+    /// Decodes an io payload and feeds it; `Ok(Some(weights))` when it closed a window.
+    ///
+    /// # Errors
+    /// [`Rejected`] for a payload that was not used (it is counted).
+    pub fn handle_payload(&mut self, payload: &[u8]) -> Result<Option<Weights>, Rejected> {
+        self.counters.received += 1;
+        let sample = decode::<IoSample>(payload).map_err(|e| self.reject(e.reason(), e.to_string()))?;
+        self.feed(&sample)
+    }
+
+    /// Feeds a decoded sample; `Ok(Some(weights))` when it closed a window.
+    ///
+    /// # Errors
+    /// [`Rejected`] for a sample that was not used (it is counted).
+    pub fn handle_sample(&mut self, sample: &IoSample) -> Result<Option<Weights>, Rejected> {
+        self.counters.received += 1;
+        self.feed(sample)
+    }
+
+    fn feed(&mut self, sample: &IoSample) -> Result<Option<Weights>, Rejected> {
+        let gaps_before = self.adapter.counters().gaps;
+        let result = self.adapter.push(&sample.to_sample());
+        self.counters.gaps += self.adapter.counters().gaps - gaps_before;
+        let update = match result {
+            Ok(update) => update,
+            Err(rejection) => {
+                let (reason, detail) = match rejection {
+                    SampleRejection::Duplicate => (RejectReason::Duplicate, format!("seq {} again", sample.seq)),
+                    SampleRejection::OutOfOrder => (RejectReason::OutOfOrder, format!("seq {}", sample.seq)),
+                    // Decoding refuses non-finite values, so only a sample fed directly gets here.
+                    _ => (RejectReason::NonFinite, format!("seq {}", sample.seq)),
+                };
+                return Err(self.reject(reason, detail));
+            }
+        };
+        self.counters.used += 1;
+        Ok(update.and_then(|u| self.publishable(u, sample.t)))
+    }
+
+    /// The weights message of an update, or `None` (counted) if a weight is not finite.
+    fn publishable(&mut self, update: Update, t: f64) -> Option<Weights> {
+        self.counters.windows += 1;
+        self.counters.refused += u64::from(!update.accepted);
+        self.last_solve_ms = Some(update.solve_ms);
+        if self.solve_times.len() == SOLVE_TIMES_KEPT {
+            self.solve_times.pop_front();
+        }
+        self.solve_times.push_back(update.solve_ms);
+        if update.theta.iter().any(|v| !v.is_finite()) {
+            self.counters.withheld += 1;
+            return None;
+        }
+        let weights = Weights {
+            version: update.version,
+            seq_end: update.seq_end,
+            t,
+            model: self.family.to_string(),
+            theta: update.theta,
+            cost_before: Some(update.cost_before).filter(|c| c.is_finite()),
+            cost_after: Some(update.cost_after).filter(|c| c.is_finite()),
+            iterations: update.iterations as u64,
+            termination: Some(update.termination),
+            solve_ms: if update.solve_ms.is_finite() { update.solve_ms.max(0.0) } else { 0.0 },
+            accepted: update.accepted,
+            guarded: update.guarded,
+        };
+        self.latest = weights.clone();
+        Some(weights)
+    }
+
+    fn reject(&mut self, reason: RejectReason, detail: String) -> Rejected {
+        let r = &mut self.counters.rejected;
+        match reason {
+            RejectReason::Malformed => r.malformed += 1,
+            RejectReason::Dimension => r.dimension += 1,
+            RejectReason::NonFinite => r.non_finite += 1,
+            RejectReason::Duplicate => r.duplicate += 1,
+            RejectReason::OutOfOrder => r.out_of_order += 1,
+        }
+        Rejected { reason, detail }
+    }
+
+    /// The weights in force (version 0: the model file's), for the `latest` queryable.
+    pub fn latest(&self) -> &Weights {
+        &self.latest
+    }
+
+    /// The counters.
+    pub fn counters(&self) -> CoreCounters {
+        self.counters
+    }
+
+    /// The health message, `uptime_s` being the daemon's.
+    pub fn metrics(&self, uptime_s: f64, weights_published: u64) -> Metrics {
+        let median = if self.solve_times.is_empty() {
+            None
+        } else {
+            let mut sorted: Vec<f64> = self.solve_times.iter().copied().collect();
+            sorted.sort_by(f64::total_cmp);
+            Some(sorted[sorted.len() / 2])
+        };
+        let c = &self.counters;
+        Metrics {
+            protocol_version: PROTOCOL_VERSION,
+            uptime_s: if uptime_s.is_finite() { uptime_s } else { 0.0 },
+            samples_received: c.received,
+            samples_used: c.used,
+            rejected: c.rejected,
+            gaps: c.gaps,
+            windows_solved: c.windows,
+            updates_refused: c.refused,
+            weights_published,
+            last_solve_ms: self.last_solve_ms,
+            median_solve_ms: median,
+            version: self.latest.version,
+            last_seq: self.adapter.checkpoint().last_seq,
+        }
+    }
+
+    /// Everything needed to resume.
+    pub fn checkpoint(&self) -> ServiceCheckpoint {
+        ServiceCheckpoint {
+            format_version: CHECKPOINT_FORMAT_VERSION,
+            family: self.family.to_string(),
+            model_fingerprint: self.fingerprint.clone(),
+            config: self.config.clone(),
+            adapter: self.adapter.checkpoint(),
+            counters: self.counters,
+            latest: self.latest.clone(),
+        }
+    }
+
+    /// Resumes from a checkpoint written by a core of the same model and settings.
+    ///
+    /// # Errors
+    /// [`CoreError::Checkpoint`] naming what does not fit; the core is then unchanged.
+    pub fn restore(&mut self, checkpoint: &ServiceCheckpoint) -> Result<(), CoreError> {
+        let refuse = |what: String| Err(CoreError::Checkpoint(what));
+        if checkpoint.format_version != CHECKPOINT_FORMAT_VERSION {
+            return refuse(format!(
+                "format_version {} (expected {CHECKPOINT_FORMAT_VERSION})",
+                checkpoint.format_version
+            ));
+        }
+        if checkpoint.model_fingerprint != self.fingerprint || checkpoint.family != self.family {
+            return refuse(format!(
+                "written for another model ({} {}, this one is {} {})",
+                checkpoint.family, checkpoint.model_fingerprint, self.family, self.fingerprint
+            ));
+        }
+        if checkpoint.config != self.config {
+            return refuse("written with other adapter settings".into());
+        }
+        if checkpoint.latest.version != checkpoint.adapter.version
+            || checkpoint.latest.theta != checkpoint.adapter.theta
+        {
+            return refuse("its latest weights disagree with the adapter state".into());
+        }
+        self.adapter.restore(&checkpoint.adapter).map_err(|e| CoreError::Checkpoint(e.to_string()))?;
+        self.counters = checkpoint.counters;
+        self.latest = checkpoint.latest.clone();
+        Ok(())
+    }
+
+    /// The model file with the weights in force.
+    pub fn adapted(&self, file: &ModelFile) -> ModelFile {
+        let mut adapted = file.clone();
+        adapted.model = self.adapter.model().clone();
+        adapted
+    }
+}

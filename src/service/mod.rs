@@ -1,0 +1,25 @@
+//! The services' logic, free of any network: what the binaries under `services/` wrap in a
+//! Zenoh session. Each core is synchronous and fed one message at a time, so tests and the
+//! offline replay (`lifelong adapt-offline`) drive exactly the code that runs live.
+//!
+//! # Layout
+//! * `adapter`: [`AdapterCore`], io payloads in, weight updates out, with the metrics.
+//! * `checkpoint`: [`ServiceCheckpoint`], what the adapter daemon writes to resume.
+//! * `sim`: [`SimCore`], the scenario's plant run, one sample at a time.
+//! * `config`: [`AdapterServiceConfig`] and [`SimConfig`], the services' TOML files.
+//! * `log_limit`: [`LogLimiter`], at most one log line per kind per interval.
+
+mod adapter;
+mod checkpoint;
+mod config;
+mod log_limit;
+mod sim;
+
+pub use adapter::{AdapterCore, CoreCounters, CoreError, Rejected};
+pub use checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
+pub use config::{AdapterServiceConfig, ConfigError, SimConfig};
+pub use log_limit::LogLimiter;
+pub use sim::SimCore;
+
+#[cfg(test)]
+mod tests;

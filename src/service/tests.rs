@@ -1,0 +1,186 @@
+use super::*;
+use crate::adaptation::{Adapter, AdapterConfig};
+use crate::experiment::scenario_samples;
+use crate::messages::{encode, RejectReason};
+use crate::model_file::ModelFile;
+use crate::scenario::Scenario;
+
+fn model() -> ModelFile {
+    ModelFile::from_json(include_str!("../../models/lstm.json")).unwrap()
+}
+
+fn config() -> AdapterConfig {
+    AdapterConfig { warmup: 20, ..AdapterConfig::default() }
+}
+
+fn short_scenario(seconds: f64) -> Scenario {
+    Scenario { duration_s: seconds, ..Scenario::paper() }
+}
+
+#[test]
+fn sim_core_reproduces_the_scenario_samples() {
+    let scenario = short_scenario(30.0);
+    let expected = scenario_samples(&scenario);
+    let sim = SimCore::new(&scenario);
+    assert_eq!(sim.len(), 300);
+    let mut n = 0;
+    for ((io, truth), want) in sim.zip(&expected) {
+        assert_eq!(io.to_sample(), *want);
+        assert_eq!(truth.seq, io.seq);
+        assert_eq!(truth.params.len(), 1);
+        n += 1;
+    }
+    assert_eq!(n, 300);
+}
+
+#[test]
+fn sim_core_adds_the_scenario_noise_and_reports_the_drift() {
+    let mut scenario = Scenario { duration_s: 250.0, ..Scenario::paper() };
+    scenario.noise.t2 = 0.5;
+    let clean = scenario_samples(&scenario);
+    let noisy: Vec<_> = SimCore::new(&scenario).collect();
+    assert!(noisy.iter().zip(&clean).all(|((io, _), c)| io.u == c.u && io.y[0] == c.y[0]));
+    assert!(noisy.iter().zip(&clean).any(|((io, _), c)| io.y[3] != c.y[3]));
+    let ka = |k: usize| noisy[k].1.params[&crate::plant::ParameterName::KA];
+    assert_eq!(ka(0), 0.336);
+    assert!((ka(2499) - 0.326).abs() < 1e-12);
+}
+
+#[test]
+fn the_core_gives_the_adapters_updates_bit_for_bit() {
+    let file = model();
+    let samples: Vec<_> = SimCore::new(&short_scenario(20.0)).map(|(io, _)| io).collect();
+    let mut core = AdapterCore::new(&file, config()).unwrap();
+    let mut plain = Adapter::new(file.model.clone(), file.normalisation.clone(), config()).unwrap();
+    let mut n = 0;
+    for s in &samples {
+        let from_core = core.handle_payload(&encode(s).unwrap()).unwrap();
+        let from_plain = plain.push(&s.to_sample()).unwrap();
+        assert_eq!(from_core.is_some(), from_plain.is_some());
+        if let (Some(w), Some(u)) = (from_core, from_plain) {
+            assert_eq!(w.version, u.version);
+            assert_eq!(w.seq_end, u.seq_end);
+            assert!(w.theta.iter().zip(&u.theta).all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert_eq!(w.t, s.t);
+            n += 1;
+        }
+    }
+    // Warm-up on seq 0..19, whose last sample opens the first window: windows end at 29, 39, …, 199.
+    assert_eq!(n, 18);
+    assert_eq!(core.latest().version, n as u64);
+    let m = core.metrics(1.0, n as u64);
+    assert_eq!(m.samples_used, 200);
+    assert_eq!(m.windows_solved, n as u64);
+    assert!(m.median_solve_ms.is_some());
+}
+
+#[test]
+fn bad_payloads_are_counted_by_reason_and_change_nothing() {
+    let file = model();
+    let mut core = AdapterCore::new(&file, config()).unwrap();
+    let samples: Vec<_> = SimCore::new(&short_scenario(2.0)).map(|(io, _)| io).collect();
+    core.handle_sample(&samples[0]).unwrap();
+    core.handle_sample(&samples[1]).unwrap();
+    let before = core.checkpoint();
+    let bad: [(&[u8], RejectReason); 6] = [
+        (b"{", RejectReason::Malformed),
+        (br#"{"seq":2,"t":0.2,"u":[1,2,3],"y":[1,2,3,4]}"#, RejectReason::Dimension),
+        (br#"{"seq":2,"t":0.2,"u":[1,2,3,4,5,NaN],"y":[1,2,3,4]}"#, RejectReason::NonFinite),
+        (br#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,2,3,4]}"#, RejectReason::Duplicate),
+        (br#"{"seq":0,"t":0.0,"u":[1,2,3,4,5,6],"y":[1,2,3,4]}"#, RejectReason::OutOfOrder),
+        (b"\xff", RejectReason::Malformed),
+    ];
+    for (payload, reason) in bad {
+        assert_eq!(core.handle_payload(payload).unwrap_err().reason, reason);
+    }
+    let mut after = core.checkpoint();
+    assert_eq!(after.adapter, before.adapter);
+    let r = after.counters.rejected;
+    assert_eq!((r.malformed, r.dimension, r.non_finite, r.duplicate, r.out_of_order), (2, 1, 1, 1, 1));
+    assert_eq!(after.counters.received, 8);
+    let mut nan = samples[2];
+    nan.y[0] = f64::NAN;
+    assert_eq!(core.handle_sample(&nan).unwrap_err().reason, RejectReason::NonFinite);
+    after.counters = before.counters;
+    assert_eq!(after.counters.used, 2);
+}
+
+#[test]
+fn a_restored_core_continues_exactly() {
+    let file = model();
+    let samples: Vec<_> = SimCore::new(&short_scenario(25.0)).map(|(io, _)| io).collect();
+    let (head, tail) = samples.split_at(137);
+    let mut whole = AdapterCore::new(&file, config()).unwrap();
+    for s in head {
+        whole.handle_sample(s).unwrap();
+    }
+    let text = serde_json::to_string(&whole.checkpoint()).unwrap();
+    let checkpoint: ServiceCheckpoint = serde_json::from_str(&text).unwrap();
+    assert_eq!(checkpoint, whole.checkpoint());
+    let mut resumed = AdapterCore::new(&file, config()).unwrap();
+    resumed.restore(&checkpoint).unwrap();
+    assert_eq!(resumed.latest(), whole.latest());
+    for s in tail {
+        assert_eq!(whole.handle_sample(s).unwrap(), resumed.handle_sample(s).unwrap().map(|mut w| {
+            // Only the wall-clock solve time may differ.
+            w.solve_ms = whole.latest().solve_ms;
+            w
+        }));
+    }
+    assert!(resumed.latest().version > checkpoint.latest.version);
+    assert_eq!(resumed.counters().used, 250);
+
+    let mut other = AdapterCore::new(&file, AdapterConfig { mu: 0.5, ..config() }).unwrap();
+    assert!(matches!(other.restore(&checkpoint), Err(CoreError::Checkpoint(_))));
+    let gru = ModelFile::from_json(include_str!("../../models/gru.json")).unwrap();
+    let mut other = AdapterCore::new(&gru, config()).unwrap();
+    assert!(matches!(other.restore(&checkpoint), Err(CoreError::Checkpoint(_))));
+    let mut tampered = checkpoint.clone();
+    tampered.latest.version += 1;
+    assert!(AdapterCore::new(&file, config()).unwrap().restore(&tampered).is_err());
+}
+
+#[test]
+fn a_gap_resets_the_window_and_is_counted() {
+    let file = model();
+    let samples: Vec<_> = SimCore::new(&short_scenario(20.0)).map(|(io, _)| io).collect();
+    let mut core = AdapterCore::new(&file, config()).unwrap();
+    let mut versions = Vec::new();
+    for s in samples.iter().take(60).chain(samples.iter().skip(70)) {
+        if let Some(w) = core.handle_sample(s).unwrap() {
+            versions.push((w.version, w.seq_end));
+        }
+    }
+    assert_eq!(core.counters().gaps, 1);
+    // No window spans the gap: the first one after it ends a warm-up and a horizon later.
+    let after: Vec<u64> = versions.iter().map(|&(_, end)| end).filter(|&end| end >= 60).collect();
+    assert_eq!(after.first(), Some(&(70 + 20 + 9)));
+    assert!(versions.windows(2).all(|w| w[1].0 == w[0].0 + 1));
+}
+
+#[test]
+fn configs_are_checked() {
+    let c = AdapterServiceConfig::from_toml("plant = \"p1\"\n[adapter]\nhorizon = 5\n").unwrap();
+    assert_eq!(c.adapter.horizon, 5);
+    assert!(c.validate().is_ok());
+    assert!(AdapterServiceConfig::from_toml("plnt = 1").is_err());
+    let bad = AdapterServiceConfig { plant: "a/b".into(), ..AdapterServiceConfig::default() };
+    assert!(bad.validate().is_err());
+    let bad = AdapterServiceConfig::from_toml("[adapter]\nhorizon = 0\n").unwrap();
+    assert!(bad.validate().is_err());
+    let s = SimConfig::from_toml("speed = 0\nwait_for = [\"adapter\"]\n").unwrap().validate().unwrap();
+    assert_eq!(s.speed, 0.0);
+    assert!(SimConfig::from_toml("wait_for = [\"nobody\"]\n").unwrap().validate().is_err());
+    assert!(SimConfig::from_toml("speed = -1\n").unwrap().validate().is_err());
+}
+
+#[test]
+fn log_limiter_lets_one_line_per_kind_per_interval() {
+    let mut l = LogLimiter::new(1000);
+    assert_eq!(l.allow(&"a", 0), Some(0));
+    assert_eq!(l.allow(&"a", 10), None);
+    assert_eq!(l.allow(&"b", 10), Some(0));
+    assert_eq!(l.allow(&"a", 500), None);
+    assert_eq!(l.allow(&"a", 1000), Some(2));
+    assert_eq!(l.allow(&"a", 1001), None);
+}
