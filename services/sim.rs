@@ -1,1 +1,142 @@
-fn main() {}
+//! `lifelong-sim`: runs reactor 2 through a drift scenario and publishes one io sample per
+//! sampling period on `lifelong/<plant>/io`, and the true drifting parameters on
+//! `lifelong/<plant>/truth`.
+
+#[path = "common/mod.rs"]
+mod common;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use common::{Shutdown, ZenohArgs};
+use lifelong::messages::encode;
+use lifelong::scenario::Scenario;
+use lifelong::service::{SimConfig, SimCore};
+use lifelong::topics::{self, PlantId, Service};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+use zenoh::qos::CongestionControl;
+
+/// Default endpoint: adapters and recorders connect here.
+const LISTEN: &str = "tcp/127.0.0.1:7447";
+
+/// Simulate reactor 2 with a drift scenario and publish its samples over Zenoh.
+#[derive(Debug, Parser)]
+#[command(name = "lifelong-sim", version, about)]
+struct Args {
+    /// Settings file (TOML, schemas/sim-service.schema.json); flags override it.
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Scenario file (default: the paper's drift scenario).
+    #[arg(long, value_name = "FILE.toml")]
+    scenario: Option<PathBuf>,
+    /// Simulated seconds per second: 1 real time, 0 as fast as the subscribers take them.
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Simulated duration [s] (default: the scenario's).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Publish from this plant time on [s] (the run before it is simulated, not sent).
+    #[arg(long, value_name = "SECONDS")]
+    start: Option<f64>,
+    /// Seed of the excitation and noise (default: the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Plant id in the keys.
+    #[arg(long, value_name = "ID")]
+    plant: Option<String>,
+    /// Wait for these services' liveliness tokens before the first sample (adapter,recorder).
+    #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
+    wait_for: Option<Vec<String>>,
+    /// Longest wait for them [s].
+    #[arg(long, value_name = "SECONDS")]
+    wait_timeout: Option<f64>,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+fn settings(args: &Args) -> Result<(SimConfig, Scenario)> {
+    let mut c = match &args.config {
+        Some(path) => SimConfig::from_toml(&common::read_text(path)?).with_context(|| format!("{}", path.display()))?,
+        None => SimConfig::default(),
+    };
+    c.scenario = args.scenario.clone().or(c.scenario);
+    c.speed = args.speed.unwrap_or(c.speed);
+    c.duration_s = args.duration.or(c.duration_s);
+    c.start_s = args.start.unwrap_or(c.start_s);
+    c.plant = args.plant.clone().unwrap_or(c.plant);
+    c.wait_for = args.wait_for.clone().unwrap_or(c.wait_for);
+    c.wait_timeout_s = args.wait_timeout.unwrap_or(c.wait_timeout_s);
+    let c = c.validate()?;
+    let mut scenario = match &c.scenario {
+        Some(path) => toml::from_str::<Scenario>(&common::read_text(path)?)
+            .with_context(|| format!("{}", path.display()))?,
+        None => Scenario::paper(),
+    };
+    scenario.duration_s = c.duration_s.unwrap_or(scenario.duration_s);
+    scenario.seed = args.seed.unwrap_or(scenario.seed);
+    Ok((c, scenario.validate()?))
+}
+
+async fn run(args: Args) -> Result<()> {
+    let (config, scenario) = settings(&args)?;
+    let plant = PlantId::new(&config.plant)?;
+    let mut shutdown = Shutdown::on_signals();
+    let session = common::open(common::zenoh_config(&args.zenoh, &[LISTEN], &[])?).await?;
+    let block = |key: String| session.declare_publisher(key).congestion_control(CongestionControl::Block);
+    let io = block(topics::io_key(&plant)).await.map_err(|e| anyhow::anyhow!("io publisher: {e}"))?;
+    let truth = block(topics::truth_key(&plant)).await.map_err(|e| anyhow::anyhow!("truth publisher: {e}"))?;
+    let token = session.liveliness().declare_token(topics::liveliness_key(&plant, Service::Sim))
+        .await
+        .map_err(|e| anyhow::anyhow!("liveliness token: {e}"))?;
+    let waits: Vec<String> = config
+        .wait_for
+        .iter()
+        .filter_map(|s| s.parse::<Service>().ok())
+        .map(|s| topics::liveliness_key(&plant, s))
+        .collect();
+    common::wait_for_tokens(&session, &waits, Duration::from_secs_f64(config.wait_timeout_s), &shutdown).await?;
+    let core = SimCore::new(&scenario);
+    tracing::info!("{}: {} samples of scenario '{}' at speed {}", plant, core.len(), scenario.name, config.speed);
+    let start = tokio::time::Instant::now();
+    let mut published = 0u64;
+    let skip_until = config.start_s;
+    for (io_sample, truth_sample) in core.skip_while(|(io, _)| io.t < skip_until - 1e-9) {
+        if shutdown.requested() {
+            break;
+        }
+        if config.speed > 0.0 {
+            let due = start + Duration::from_secs_f64((io_sample.t - skip_until).max(0.0) / config.speed);
+            tokio::select! {
+                () = tokio::time::sleep_until(due) => {}
+                () = shutdown.wait() => break,
+            }
+        }
+        io.put(encode(&io_sample)?).await.map_err(|e| anyhow::anyhow!("publishing io: {e}"))?;
+        if io_sample.seq % config.truth_every == 0 {
+            truth.put(encode(&truth_sample)?).await.map_err(|e| anyhow::anyhow!("publishing truth: {e}"))?;
+        }
+        published += 1;
+        if published % 1000 == 0 {
+            tracing::debug!("t = {} s", io_sample.t);
+        }
+    }
+    tracing::info!("published {published} samples in {:.2} s", start.elapsed().as_secs_f64());
+    // Publications still queued in the session leave before it closes.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    drop(token);
+    common::close(session).await;
+    Ok(())
+}
+
+#[tokio::main]
+async fn main() -> ExitCode {
+    common::init_logging();
+    match run(Args::parse()).await {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

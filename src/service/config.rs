@@ -100,6 +100,9 @@ pub struct SimConfig {
     pub speed: f64,
     /// Simulated duration [s]; none: the scenario's.
     pub duration_s: Option<f64>,
+    /// Publish from this plant time on [s]: the run before it is simulated but not sent, so a
+    /// run can continue where an earlier one stopped (seq continues too).
+    pub start_s: f64,
     /// Publish the truth every this many samples.
     pub truth_every: u64,
     /// Services whose liveliness tokens must be seen before the first sample (sim, adapter,
@@ -116,6 +119,7 @@ impl Default for SimConfig {
             scenario: None,
             speed: 1.0,
             duration_s: None,
+            start_s: 0.0,
             truth_every: 1,
             wait_for: Vec::new(),
             wait_timeout_s: 30.0,
@@ -143,6 +147,9 @@ impl SimConfig {
         }
         if let Some(d) = self.duration_s {
             positive("duration_s", d)?;
+        }
+        if !(self.start_s.is_finite() && self.start_s >= 0.0) {
+            return Err(ConfigError::Invalid(format!("start_s must be finite and >= 0, got {}", self.start_s)));
         }
         if self.truth_every == 0 {
             return Err(ConfigError::Invalid("truth_every must be at least 1".into()));

@@ -1,0 +1,254 @@
+//! What every service binary shares: the Zenoh connection flags and the config they make,
+//! logging, the shutdown signal, liveliness waits and atomic files. Only the binaries compile
+//! this module, so the library stays free of Zenoh.
+
+#![allow(dead_code)] // each binary uses a different part
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, ValueEnum};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use tokio::sync::watch;
+
+/// How long closing a session may take before a service gives up on it.
+const CLOSE_TIMEOUT: Duration = Duration::from_secs(3);
+
+/// Zenoh's session modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Mode {
+    /// Talks to the peers it connects to or that connect to it (the default).
+    Peer,
+    /// Talks only through the router it connects to.
+    Client,
+    /// A router: clients meet through it (see the README's router topology).
+    Router,
+}
+
+impl Mode {
+    fn as_str(self) -> &'static str {
+        match self {
+            Mode::Peer => "peer",
+            Mode::Client => "client",
+            Mode::Router => "router",
+        }
+    }
+}
+
+/// The Zenoh flags of every service (zenoh's `CommonArgs`).
+#[derive(Debug, Clone, Args)]
+pub struct ZenohArgs {
+    /// A Zenoh config file (JSON5). When given it is the whole Zenoh config: --mode, --listen
+    /// and --connect are ignored.
+    #[arg(long, value_name = "FILE.json5")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Zenoh mode.
+    #[arg(long, value_enum, default_value_t = Mode::Peer)]
+    pub mode: Mode,
+    /// Endpoints to listen on, comma-separated (e.g. tcp/127.0.0.1:7447); "" for none.
+    /// Default: the service's own port in peer and router mode, none in client mode.
+    #[arg(long, value_delimiter = ',', value_name = "ENDPOINT,...")]
+    pub listen: Option<Vec<String>>,
+    /// Endpoints to connect to, comma-separated; "" for none. Default: the service's peers.
+    #[arg(long, value_delimiter = ',', value_name = "ENDPOINT,...")]
+    pub connect: Option<Vec<String>>,
+}
+
+fn endpoints(given: &Option<Vec<String>>, default: &[&str]) -> Vec<String> {
+    match given {
+        Some(list) => list.iter().map(|e| e.trim().to_string()).filter(|e| !e.is_empty()).collect(),
+        None => default.iter().map(|e| e.to_string()).collect(),
+    }
+}
+
+/// The Zenoh config of a service: the `--zenoh-config` file if given; otherwise the mode,
+/// endpoints (the service's defaults unless given), multicast scouting and gossip off (a
+/// session then opens no UDP socket and meets only the endpoints named), and timestamps on
+/// (the recorder's log times).
+pub fn zenoh_config(args: &ZenohArgs, default_listen: &[&str], default_connect: &[&str]) -> Result<zenoh::Config> {
+    if let Some(path) = &args.zenoh_config {
+        return zenoh::Config::from_file(path)
+            .map_err(|e| anyhow!("cannot read the Zenoh config {}: {e}", path.display()));
+    }
+    let listen = endpoints(&args.listen, if args.mode == Mode::Client { &[] } else { default_listen });
+    let connect = endpoints(&args.connect, default_connect);
+    if args.mode == Mode::Client && connect.is_empty() {
+        bail!("client mode needs a router to --connect to");
+    }
+    let mut config = zenoh::Config::default();
+    let json = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
+    let entries = [
+        ("mode", format!("\"{}\"", args.mode.as_str())),
+        ("scouting/multicast/enabled", "false".into()),
+        ("scouting/gossip/enabled", "false".into()),
+        ("timestamping/enabled", "true".into()),
+        ("listen/endpoints", json(&listen)),
+        ("connect/endpoints", json(&connect)),
+    ];
+    for (key, value) in entries {
+        config.insert_json5(key, &value).map_err(|e| anyhow!("zenoh config {key} = {value}: {e}"))?;
+    }
+    Ok(config)
+}
+
+/// Opens a session, saying where it listens and what it connects to.
+pub async fn open(config: zenoh::Config) -> Result<zenoh::Session> {
+    zenoh::open(config).await.map_err(|e| anyhow!("cannot open the Zenoh session: {e}"))
+}
+
+/// Closes a session, bounded in time.
+pub async fn close(session: zenoh::Session) {
+    match tokio::time::timeout(CLOSE_TIMEOUT, session.close()).await {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => tracing::warn!("closing the Zenoh session: {e}"),
+        Err(_) => tracing::warn!("closing the Zenoh session took longer than {CLOSE_TIMEOUT:?}"),
+    }
+}
+
+/// Logs to stderr, filtered by `RUST_LOG` (default: info, zenoh's own at warn, less its
+/// notices about gossip and scouting being off, which is how these services run).
+pub fn init_logging() {
+    const DEFAULT: &str = "info,zenoh=warn,zenoh::net::routing::hat=error,zenoh::net::runtime::orchestrator=error";
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT));
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+}
+
+/// Set once SIGINT or SIGTERM arrives.
+#[derive(Debug, Clone)]
+pub struct Shutdown(watch::Receiver<bool>);
+
+impl Shutdown {
+    /// Starts listening for SIGINT and SIGTERM.
+    pub fn on_signals() -> Self {
+        let (tx, rx) = watch::channel(false);
+        tokio::spawn(async move {
+            wait_for_signal().await;
+            tracing::info!("shutting down");
+            let _ = tx.send(true);
+        });
+        Self(rx)
+    }
+
+    /// True once a signal came.
+    pub fn requested(&self) -> bool {
+        *self.0.borrow()
+    }
+
+    /// Resolves when a signal comes.
+    pub async fn wait(&mut self) {
+        let _ = self.0.wait_for(|stop| *stop).await;
+    }
+}
+
+async fn wait_for_signal() {
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(e) => {
+                tracing::warn!("cannot listen for SIGTERM: {e}");
+                std::future::pending::<()>().await;
+            }
+        }
+    };
+    tokio::select! {
+        r = tokio::signal::ctrl_c() => {
+            if let Err(e) = r {
+                tracing::warn!("cannot listen for SIGINT: {e}");
+                std::future::pending::<()>().await;
+            }
+        }
+        () = terminate => {}
+    }
+}
+
+/// Waits until a liveliness token is seen on each of `keys`, querying every 100 ms, for at most
+/// `timeout`; stops early (Ok) on shutdown.
+pub async fn wait_for_tokens(
+    session: &zenoh::Session,
+    keys: &[String],
+    timeout: Duration,
+    shutdown: &Shutdown,
+) -> Result<()> {
+    let deadline = tokio::time::Instant::now() + timeout;
+    let mut missing: Vec<&String> = keys.iter().collect();
+    while !missing.is_empty() {
+        if shutdown.requested() {
+            return Ok(());
+        }
+        let mut still = Vec::new();
+        for key in missing {
+            let replies = session
+                .liveliness()
+                .get(key.as_str())
+                .timeout(Duration::from_millis(300))
+                .await
+                .map_err(|e| anyhow!("liveliness query {key}: {e}"))?;
+            let mut seen = false;
+            while let Ok(reply) = replies.recv_async().await {
+                seen |= reply.result().is_ok();
+            }
+            if seen {
+                tracing::info!("{key} is alive");
+            } else {
+                still.push(key);
+            }
+        }
+        missing = still;
+        if !missing.is_empty() {
+            if tokio::time::Instant::now() >= deadline {
+                bail!("gave up waiting for {missing:?} after {timeout:?}");
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+    Ok(())
+}
+
+/// Log time of a sample: its Zenoh timestamp in ns since the UNIX epoch, or now.
+pub fn log_time_ns(sample: &zenoh::sample::Sample) -> u64 {
+    match sample.timestamp() {
+        Some(ts) => ts.get_time().as_nanos(),
+        None => now_ns(),
+    }
+}
+
+/// Now in ns since the UNIX epoch.
+pub fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+/// Writes `contents` to `path` so that it is either the old or the new file after a crash: a
+/// temporary sibling, fsync, rename, fsync of the directory.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(format!(".tmp-{}", std::process::id()));
+    let tmp = path.with_file_name(name);
+    let result = (|| -> Result<()> {
+        let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        f.write_all(contents).with_context(|| format!("cannot write {}", tmp.display()))?;
+        f.sync_all().with_context(|| format!("cannot sync {}", tmp.display()))?;
+        std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
+        if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            // Makes the rename itself durable.
+            if let Ok(d) = std::fs::File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Reads a text file, naming it in the error.
+pub fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+}
