@@ -1,18 +1,25 @@
 //! `lifelong`: the offline command-line tool (simulate the plant, make datasets, train and
 //! evaluate models, solve window problems, run the paper's experiments).
 
+mod adapt_offline;
 mod compare;
 mod convergence;
 mod dataset;
+mod demo;
 mod eval;
 mod figures;
 mod files;
+mod inspect;
 mod mhe;
 mod plot;
+mod recover;
 mod schemas;
 mod simulate;
 mod sweep;
 mod train;
+// The services' Zenoh glue, which the demo uses to fetch the adapted weights.
+#[path = "../services/common/mod.rs"]
+mod zenoh_common;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -48,6 +55,15 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Write the JSON Schemas of every file format.
     Schemas(schemas::SchemasArgs),
+    /// The services on loopback through the paper's drift scenario: the drift table of the
+    /// daemon-adapted model, a recording and plots.
+    Demo(demo::DemoArgs),
+    /// A recording's channels, message counts and time span.
+    Inspect(inspect::InspectArgs),
+    /// The adapter run on a recording's io samples, checked against its recorded weights.
+    AdaptOffline(adapt_offline::AdaptOfflineArgs),
+    /// A finished copy of a recording that was cut off.
+    Recover(recover::RecoverArgs),
 }
 
 fn main() -> ExitCode {
@@ -63,6 +79,10 @@ fn main() -> ExitCode {
         Command::Mhe(args) => mhe::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Schemas(args) => schemas::run(args),
+        Command::Demo(args) => demo::run(args),
+        Command::Inspect(args) => inspect::run(args),
+        Command::AdaptOffline(args) => adapt_offline::run(args),
+        Command::Recover(args) => recover::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -120,14 +120,22 @@ async fn run(args: Args) -> Result<()> {
         .congestion_control(CongestionControl::Block)
         .await
         .map_err(zerr("weights publisher"))?;
-    let metrics = session.declare_publisher(topics::metrics_key(&plant)).await.map_err(zerr("metrics publisher"))?;
+    let metrics =
+        session.declare_publisher(topics::metrics_key(&plant)).await.map_err(zerr("metrics publisher"))?;
     let latest_key = topics::weights_latest_key(&plant);
     let queries = session.declare_queryable(&latest_key).await.map_err(zerr("latest queryable"))?;
     // Declared last: whoever sees the token also sees the subscriber.
-    let token = session.liveliness().declare_token(topics::liveliness_key(&plant, Service::Adapter))
+    let token = session
+        .liveliness()
+        .declare_token(topics::liveliness_key(&plant, Service::Adapter))
         .await
         .map_err(zerr("liveliness token"))?;
-    tracing::info!("{plant}: {} model, version {}, N = {}", file.model.family(), core.latest().version, config.adapter.horizon);
+    tracing::info!(
+        "{plant}: {} model, version {}, N = {}",
+        file.model.family(),
+        core.latest().version,
+        config.adapter.horizon
+    );
 
     let started = Instant::now();
     let mut published = 0u64;

@@ -54,11 +54,16 @@ struct Args {
 }
 
 async fn run(args: Args) -> Result<()> {
-    if !(args.rate.is_finite() && args.rate >= 0.0 && args.start_offset.is_finite() && args.start_offset >= 0.0) {
+    if !(args.rate.is_finite()
+        && args.rate >= 0.0
+        && args.start_offset.is_finite()
+        && args.start_offset >= 0.0)
+    {
         anyhow::bail!("--rate and --start-offset must be finite and >= 0");
     }
     let plant = PlantId::new(&args.plant)?;
-    let bytes = std::fs::read(&args.recording).with_context(|| format!("cannot read {}", args.recording.display()))?;
+    let bytes = std::fs::read(&args.recording)
+        .with_context(|| format!("cannot read {}", args.recording.display()))?;
     let recording = Recording::from_bytes(&bytes).with_context(|| format!("{}", args.recording.display()))?;
     let filters: Vec<KeyExpr<'static>> = args
         .topics
@@ -102,7 +107,8 @@ async fn run(args: Args) -> Result<()> {
 
     let bar = ProgressBar::new(last.saturating_sub(from) / 1_000_000);
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {msg} [{elapsed_precise}]").unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{bar:40} {msg} [{elapsed_precise}]")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut sent = 0u64;
     'passes: loop {

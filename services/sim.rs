@@ -57,7 +57,9 @@ struct Args {
 
 fn settings(args: &Args) -> Result<(SimConfig, Scenario)> {
     let mut c = match &args.config {
-        Some(path) => SimConfig::from_toml(&common::read_text(path)?).with_context(|| format!("{}", path.display()))?,
+        Some(path) => {
+            SimConfig::from_toml(&common::read_text(path)?).with_context(|| format!("{}", path.display()))?
+        }
         None => SimConfig::default(),
     };
     c.scenario = args.scenario.clone().or(c.scenario);
@@ -85,8 +87,11 @@ async fn run(args: Args) -> Result<()> {
     let session = common::open(common::zenoh_config(&args.zenoh, &[LISTEN], &[])?).await?;
     let block = |key: String| session.declare_publisher(key).congestion_control(CongestionControl::Block);
     let io = block(topics::io_key(&plant)).await.map_err(|e| anyhow::anyhow!("io publisher: {e}"))?;
-    let truth = block(topics::truth_key(&plant)).await.map_err(|e| anyhow::anyhow!("truth publisher: {e}"))?;
-    let token = session.liveliness().declare_token(topics::liveliness_key(&plant, Service::Sim))
+    let truth =
+        block(topics::truth_key(&plant)).await.map_err(|e| anyhow::anyhow!("truth publisher: {e}"))?;
+    let token = session
+        .liveliness()
+        .declare_token(topics::liveliness_key(&plant, Service::Sim))
         .await
         .map_err(|e| anyhow::anyhow!("liveliness token: {e}"))?;
     let waits: Vec<String> = config
@@ -95,9 +100,16 @@ async fn run(args: Args) -> Result<()> {
         .filter_map(|s| s.parse::<Service>().ok())
         .map(|s| topics::liveliness_key(&plant, s))
         .collect();
-    common::wait_for_tokens(&session, &waits, Duration::from_secs_f64(config.wait_timeout_s), &shutdown).await?;
+    common::wait_for_tokens(&session, &waits, Duration::from_secs_f64(config.wait_timeout_s), &shutdown)
+        .await?;
     let core = SimCore::new(&scenario);
-    tracing::info!("{}: {} samples of scenario '{}' at speed {}", plant, core.len(), scenario.name, config.speed);
+    tracing::info!(
+        "{}: {} samples of scenario '{}' at speed {}",
+        plant,
+        core.len(),
+        scenario.name,
+        config.speed
+    );
     let start = tokio::time::Instant::now();
     let mut published = 0u64;
     let skip_until = config.start_s;

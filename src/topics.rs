@@ -83,7 +83,8 @@ pub enum Topic {
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 5] = [Topic::Io, Topic::Truth, Topic::Weights, Topic::WeightsLatest, Topic::Metrics];
+    pub const ALL: [Topic; 5] =
+        [Topic::Io, Topic::Truth, Topic::Weights, Topic::WeightsLatest, Topic::Metrics];
 
     fn suffix(self) -> &'static str {
         match self {

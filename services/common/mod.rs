@@ -65,7 +65,11 @@ fn endpoints(given: &Option<Vec<String>>, default: &[&str]) -> Vec<String> {
 /// endpoints (the service's defaults unless given), multicast scouting and gossip off (a
 /// session then opens no UDP socket and meets only the endpoints named), and timestamps on
 /// (the recorder's log times).
-pub fn zenoh_config(args: &ZenohArgs, default_listen: &[&str], default_connect: &[&str]) -> Result<zenoh::Config> {
+pub fn zenoh_config(
+    args: &ZenohArgs,
+    default_listen: &[&str],
+    default_connect: &[&str],
+) -> Result<zenoh::Config> {
     if let Some(path) = &args.zenoh_config {
         return zenoh::Config::from_file(path)
             .map_err(|e| anyhow!("cannot read the Zenoh config {}: {e}", path.display()));
@@ -108,7 +112,8 @@ pub async fn close(session: zenoh::Session) {
 /// Logs to stderr, filtered by `RUST_LOG` (default: info, zenoh's own at warn, less its
 /// notices about gossip and scouting being off, which is how these services run).
 pub fn init_logging() {
-    const DEFAULT: &str = "info,zenoh=warn,zenoh::net::routing::hat=error,zenoh::net::runtime::orchestrator=error";
+    const DEFAULT: &str =
+        "info,zenoh=warn,zenoh::net::routing::hat=error,zenoh::net::runtime::orchestrator=error";
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT));
     tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
@@ -230,10 +235,12 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     name.push(format!(".tmp-{}", std::process::id()));
     let tmp = path.with_file_name(name);
     let result = (|| -> Result<()> {
-        let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        let mut f =
+            std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         f.write_all(contents).with_context(|| format!("cannot write {}", tmp.display()))?;
         f.sync_all().with_context(|| format!("cannot sync {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
+        std::fs::rename(&tmp, path)
+            .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
         if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             // Makes the rename itself durable.
             if let Ok(d) = std::fs::File::open(dir) {

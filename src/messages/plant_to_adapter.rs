@@ -38,12 +38,7 @@ impl Message for IoSample {
         let t = non_negative_time(wire.t)?;
         let u = finite_values("u", &wire.u, Some(N_INPUTS))?;
         let y = finite_values("y", &wire.y, Some(N_OUTPUTS))?;
-        Ok(Self {
-            seq: wire.seq,
-            t,
-            u: std::array::from_fn(|i| u[i]),
-            y: std::array::from_fn(|i| y[i]),
-        })
+        Ok(Self { seq: wire.seq, t, u: std::array::from_fn(|i| u[i]), y: std::array::from_fn(|i| y[i]) })
     }
 }
 

@@ -16,7 +16,7 @@ mod reader;
 mod split;
 mod writer;
 
-pub use reader::{ChannelSummary, Recording, RecordedMessage, RecordingSummary};
+pub use reader::{ChannelSummary, RecordedMessage, Recording, RecordingSummary};
 pub use split::{split_path, CountingWriter, SplitPolicy};
 pub use writer::RecordingWriter;
 

@@ -75,7 +75,9 @@ impl Recording {
         if !bytes.starts_with(mcap::MAGIC) {
             return Err(RecordingError::NotMcap("the file does not start with the MCAP magic".into()));
         }
-        let finished = bytes.len() >= 2 * mcap::MAGIC.len() && bytes.ends_with(mcap::MAGIC) && mcap::read::footer(bytes).is_ok();
+        let finished = bytes.len() >= 2 * mcap::MAGIC.len()
+            && bytes.ends_with(mcap::MAGIC)
+            && mcap::read::footer(bytes).is_ok();
         let stream = MessageStream::new_with_options(bytes, Options::IgnoreEndMagic.into())?;
         let mut messages = Vec::new();
         let mut channels = BTreeMap::new();
@@ -101,7 +103,13 @@ impl Recording {
                 }
             }
         }
-        Ok(Self { messages, channels, finished: finished && damage.is_none(), damage, metadata: read_metadata(bytes) })
+        Ok(Self {
+            messages,
+            channels,
+            finished: finished && damage.is_none(),
+            damage,
+            metadata: read_metadata(bytes),
+        })
     }
 
     /// Reads a recording from a reader.
@@ -148,9 +156,10 @@ impl Recording {
                 }
             })
             .collect();
-        let span = self.messages.iter().map(|m| m.log_time).fold(None, |acc: Option<(u64, u64)>, t| {
-            Some(acc.map_or((t, t), |(a, b)| (a.min(t), b.max(t))))
-        });
+        let span =
+            self.messages.iter().map(|m| m.log_time).fold(None, |acc: Option<(u64, u64)>, t| {
+                Some(acc.map_or((t, t), |(a, b)| (a.min(t), b.max(t))))
+            });
         RecordingSummary {
             channels,
             messages: self.messages.len() as u64,

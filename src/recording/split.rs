@@ -37,7 +37,8 @@ pub fn split_path(base: &Path, index: usize, splitting: bool) -> PathBuf {
     if !splitting {
         return base.to_path_buf();
     }
-    let stem = base.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "recording".into());
+    let stem =
+        base.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "recording".into());
     base.with_file_name(format!("{stem}_{index}.mcap"))
 }
 

@@ -62,7 +62,8 @@ impl<W: Write + Seek> RecordingWriter<W> {
         let id = match Topic::parse(topic) {
             Some((_, known)) => {
                 let schema = crate::schemas::render(&crate::schemas::for_topic(known));
-                let schema_id = self.writer.add_schema(known.schema_name(), "jsonschema", schema.as_bytes())?;
+                let schema_id =
+                    self.writer.add_schema(known.schema_name(), "jsonschema", schema.as_bytes())?;
                 self.writer.add_channel(schema_id, topic, "json", &no_metadata)?
             }
             None => {
@@ -91,7 +92,12 @@ impl<W: Write + Seek> RecordingWriter<W> {
     ) -> Result<(), RecordingError> {
         let channel_id = self.channel(topic, payload)?;
         let sequence = self.sequences.entry(channel_id).or_insert(0);
-        let header = MessageHeader { channel_id, sequence: *sequence, log_time: log_time_ns, publish_time: publish_time_ns };
+        let header = MessageHeader {
+            channel_id,
+            sequence: *sequence,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
         *sequence = sequence.wrapping_add(1);
         self.writer.write_to_known_channel(&header, payload)?;
         self.messages += 1;

@@ -131,7 +131,9 @@ impl AdapterCore {
             Ok(update) => update,
             Err(rejection) => {
                 let (reason, detail) = match rejection {
-                    SampleRejection::Duplicate => (RejectReason::Duplicate, format!("seq {} again", sample.seq)),
+                    SampleRejection::Duplicate => {
+                        (RejectReason::Duplicate, format!("seq {} again", sample.seq))
+                    }
                     SampleRejection::OutOfOrder => (RejectReason::OutOfOrder, format!("seq {}", sample.seq)),
                     // Decoding refuses non-finite values, so only a sample fed directly gets here.
                     _ => (RejectReason::NonFinite, format!("seq {}", sample.seq)),

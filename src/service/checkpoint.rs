@@ -46,8 +46,14 @@ pub fn model_fingerprint(file: &ModelFile) -> String {
     };
     feed(file.model.family().name().as_bytes());
     let n = &file.normalisation;
-    let values =
-        file.model.params().iter().chain(&n.input_min).chain(&n.input_max).chain(&n.output_min).chain(&n.output_max);
+    let values = file
+        .model
+        .params()
+        .iter()
+        .chain(&n.input_min)
+        .chain(&n.input_max)
+        .chain(&n.output_min)
+        .chain(&n.output_max);
     for v in values {
         feed(&v.to_bits().to_le_bytes());
     }

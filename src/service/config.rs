@@ -149,7 +149,10 @@ impl SimConfig {
             positive("duration_s", d)?;
         }
         if !(self.start_s.is_finite() && self.start_s >= 0.0) {
-            return Err(ConfigError::Invalid(format!("start_s must be finite and >= 0, got {}", self.start_s)));
+            return Err(ConfigError::Invalid(format!(
+                "start_s must be finite and >= 0, got {}",
+                self.start_s
+            )));
         }
         if self.truth_every == 0 {
             return Err(ConfigError::Invalid("truth_every must be at least 1".into()));

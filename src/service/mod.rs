@@ -7,18 +7,21 @@
 //! * `checkpoint`: [`ServiceCheckpoint`], what the adapter daemon writes to resume.
 //! * `sim`: [`SimCore`], the scenario's plant run, one sample at a time.
 //! * `config`: [`AdapterServiceConfig`] and [`SimConfig`], the services' TOML files.
+//! * `offline`: [`adapt_recording`], the core run on a recording, compared with it.
 //! * `log_limit`: [`LogLimiter`], at most one log line per kind per interval.
 
 mod adapter;
 mod checkpoint;
 mod config;
 mod log_limit;
+mod offline;
 mod sim;
 
 pub use adapter::{AdapterCore, CoreCounters, CoreError, Rejected};
 pub use checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
 pub use config::{AdapterServiceConfig, ConfigError, SimConfig};
 pub use log_limit::LogLimiter;
+pub use offline::{adapt_recording, update_difference, OfflineReport};
 pub use sim::SimCore;
 
 #[cfg(test)]

@@ -121,11 +121,14 @@ fn a_restored_core_continues_exactly() {
     resumed.restore(&checkpoint).unwrap();
     assert_eq!(resumed.latest(), whole.latest());
     for s in tail {
-        assert_eq!(whole.handle_sample(s).unwrap(), resumed.handle_sample(s).unwrap().map(|mut w| {
-            // Only the wall-clock solve time may differ.
-            w.solve_ms = whole.latest().solve_ms;
-            w
-        }));
+        assert_eq!(
+            whole.handle_sample(s).unwrap(),
+            resumed.handle_sample(s).unwrap().map(|mut w| {
+                // Only the wall-clock solve time may differ.
+                w.solve_ms = whole.latest().solve_ms;
+                w
+            })
+        );
     }
     assert!(resumed.latest().version > checkpoint.latest.version);
     assert_eq!(resumed.counters().used, 250);

@@ -1,0 +1,391 @@
+//! `lifelong demo`: the whole system on this machine. Starts the simulator, the adapter daemon
+//! and the recorder as separate processes talking Zenoh on loopback, runs the paper's drift
+//! scenario as fast as they take it, fetches the final weights from `weights/latest`, and
+//! prints the drift table of the adapted model; writes the recording and plots.
+
+use crate::eval::read_model;
+use crate::plot::{line_chart, Curve, MODEL, TRUTH, TUNED};
+use crate::zenoh_common as common;
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Args;
+use lifelong::data::{generate_dataset, DatasetConfig, OutputErrors, Split};
+use lifelong::evaluation::{evaluate, predict};
+use lifelong::messages::{decode, IoSample, Metrics, Truth, Weights};
+use lifelong::models::RecurrentModel;
+use lifelong::plant::{ParameterName, Plant};
+use lifelong::recording::Recording;
+use lifelong::topics::{self, PlantId};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Run simulator, adapter and recorder as separate processes on loopback through the paper's
+/// drift scenario, then print the before / after drift table of the adapted model.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Model the adapter starts from.
+    #[arg(long, default_value = "models/lstm.json", value_name = "FILE")]
+    model: PathBuf,
+    /// The recording.
+    #[arg(long, default_value = "recordings/demo.mcap", value_name = "FILE.mcap")]
+    out: PathBuf,
+    /// Directory of the plots.
+    #[arg(long, default_value = "recordings/demo-figures", value_name = "DIR")]
+    figures: PathBuf,
+    /// Simulated duration [s].
+    #[arg(long, default_value_t = 300.0)]
+    duration: f64,
+    /// Simulator speed: 0 as fast as the subscribers take the samples, 1 real time.
+    #[arg(long, default_value_t = 0.0)]
+    speed: f64,
+    /// Give up after this many seconds.
+    #[arg(long, default_value_t = 110.0)]
+    timeout: f64,
+}
+
+/// A service process, killed if still running when dropped.
+struct Service {
+    name: &'static str,
+    child: std::process::Child,
+    log: PathBuf,
+}
+
+impl Service {
+    fn spawn(dir: &Path, work: &Path, name: &'static str, args: &[String]) -> Result<Self> {
+        let exe = dir.join(format!("lifelong-{name}"));
+        if !exe.exists() {
+            bail!("{} not found: build the services first (cargo build --release)", exe.display());
+        }
+        let log = work.join(format!("{name}.log"));
+        let child = Command::new(&exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&log)?)
+            .spawn()
+            .with_context(|| format!("cannot start {}", exe.display()))?;
+        Ok(Self { name, child, log })
+    }
+
+    fn fail(&self, what: &str) -> anyhow::Error {
+        let log = std::fs::read_to_string(&self.log).unwrap_or_default();
+        let tail: Vec<&str> = log.lines().rev().take(8).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        anyhow!("lifelong-{} {what}; its log ends:\n{}", self.name, tail.join("\n"))
+    }
+
+    async fn wait(&mut self, timeout: Duration) -> Result<()> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait()? {
+                return if status.success() {
+                    Ok(())
+                } else {
+                    Err(self.fail(&format!("exited with {status}")))
+                };
+            }
+            if Instant::now() >= deadline {
+                return Err(self.fail("did not finish in time"));
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    /// SIGTERM, then wait for a clean exit.
+    async fn stop(&mut self) -> Result<()> {
+        let _ = Command::new("kill").arg("-TERM").arg(self.child.id().to_string()).status();
+        self.wait(Duration::from_secs(10)).await
+    }
+}
+
+impl Drop for Service {
+    fn drop(&mut self) {
+        if matches!(self.child.try_wait(), Ok(None)) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn free_port() -> Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
+}
+
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// The final weights, after the adapter has taken all `samples`.
+async fn final_weights(
+    session: &zenoh::Session,
+    plant: &PlantId,
+    samples: u64,
+) -> Result<(Weights, Metrics)> {
+    let metrics = session
+        .declare_subscriber(topics::metrics_key(plant))
+        .await
+        .map_err(|e| anyhow!("metrics subscriber: {e}"))?;
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let last = loop {
+        let m = tokio::time::timeout(Duration::from_secs(5), metrics.recv_async())
+            .await
+            .map_err(|_| anyhow!("no metrics from the adapter"))?
+            .map_err(|e| anyhow!("metrics: {e}"))?;
+        let m: Metrics = decode(&m.payload().to_bytes())?;
+        if m.samples_received >= samples {
+            break m;
+        }
+        if Instant::now() >= deadline {
+            bail!("the adapter received {} of {samples} samples", m.samples_received);
+        }
+    };
+    let replies = session
+        .get(topics::weights_latest_key(plant))
+        .timeout(Duration::from_secs(3))
+        .await
+        .map_err(|e| anyhow!("query latest: {e}"))?;
+    while let Ok(reply) = replies.recv_async().await {
+        if let Ok(sample) = reply.result() {
+            return Ok((decode(&sample.payload().to_bytes())?, last));
+        }
+    }
+    bail!("no answer from {}", topics::weights_latest_key(plant))
+}
+
+fn cells(e: &OutputErrors) -> String {
+    let v = e.per_output().map(|x| format!("{:.2}", x * 1e5));
+    format!("{} | {} | {} | {} | {:.2}", v[0], v[1], v[2], v[3], e.avg * 1e5)
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    sorted.get(((sorted.len().max(1) - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
+}
+
+pub fn run(args: DemoArgs) -> Result<()> {
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    runtime.block_on(demo(args))
+}
+
+async fn demo(args: DemoArgs) -> Result<()> {
+    let started = Instant::now();
+    let file = read_model(&args.model)?;
+    let plant = PlantId::default();
+    let exe = std::env::current_exe()?;
+    let bin_dir = exe.parent().ok_or_else(|| anyhow!("no directory for {}", exe.display()))?.to_path_buf();
+    let work = std::env::temp_dir().join(format!("lifelong-demo-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&work);
+    std::fs::create_dir_all(work.join("checkpoint"))?;
+    if let Some(dir) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    let (sim_port, adapter_port) = (free_port()?, free_port()?);
+    let s = |v: &str| v.to_string();
+    let mut adapter = Service::spawn(
+        &bin_dir,
+        &work,
+        "adapter",
+        &[
+            s("--model"),
+            args.model.display().to_string(),
+            s("--checkpoint-dir"),
+            work.join("checkpoint").display().to_string(),
+            s("--listen"),
+            endpoint(adapter_port),
+            s("--connect"),
+            endpoint(sim_port),
+            s("--metrics-interval"),
+            s("0.25"),
+        ],
+    )?;
+    let mut recorder = Service::spawn(
+        &bin_dir,
+        &work,
+        "recorder",
+        &[
+            s("--out"),
+            args.out.display().to_string(),
+            s("--connect"),
+            format!("{},{}", endpoint(sim_port), endpoint(adapter_port)),
+        ],
+    )?;
+    let mut sim = Service::spawn(
+        &bin_dir,
+        &work,
+        "sim",
+        &[
+            s("--listen"),
+            endpoint(sim_port),
+            s("--speed"),
+            args.speed.to_string(),
+            s("--duration"),
+            args.duration.to_string(),
+            s("--wait-for"),
+            s("adapter,recorder"),
+        ],
+    )?;
+    let config = common::zenoh_config(
+        &common::ZenohArgs {
+            zenoh_config: None,
+            mode: common::Mode::Peer,
+            listen: Some(vec![]),
+            connect: Some(vec![endpoint(adapter_port)]),
+        },
+        &[],
+        &[],
+    )?;
+    let session = common::open(config).await?;
+    let samples = (args.duration * 10.0).round() as u64;
+    eprintln!("demo: simulator, adapter and recorder running ({samples} samples, speed {})", args.speed);
+    sim.wait(Duration::from_secs_f64(args.timeout)).await?;
+    let simulated = started.elapsed();
+    let (latest, metrics) = final_weights(&session, &plant, samples).await?;
+    common::close(session).await;
+    adapter.stop().await?;
+    recorder.stop().await?;
+    let _ = std::fs::remove_dir_all(&work);
+    let run_time = started.elapsed();
+
+    let mut adapted = file.clone();
+    adapted
+        .model
+        .set_params(&latest.theta)
+        .map_err(|e| anyhow!("the latest weights do not fit the model: {e}"))?;
+    let dataset = generate_dataset(&DatasetConfig::paper(file.provenance.data_seed));
+    let measure = &dataset.manifest.normalisation;
+    let washout = dataset.manifest.washout_samples;
+    let (test, drift) = (&dataset.sequences[Split::Test as usize], &dataset.sequences[Split::Drift as usize]);
+    println!(
+        "Drift table (MSE [1e-5] of the normalised outputs, {} model, μ = 0.1, N = 10)",
+        file.model.family()
+    );
+    println!("| model | scenario | H2 | xA2 | xB2 | T2 | average |\n| --- | --- | ---: | ---: | ---: | ---: | ---: |");
+    println!("| unadapted | before drift | {} |", cells(&evaluate(&file, test, measure, washout)?));
+    println!("| unadapted | after drift | {} |", cells(&evaluate(&file, drift, measure, washout)?));
+    println!(
+        "| adapted (version {}) | after drift | {} |",
+        latest.version,
+        cells(&evaluate(&adapted, drift, measure, washout)?)
+    );
+    println!(
+        "| adapted (version {}) | before drift | {} |",
+        latest.version,
+        cells(&evaluate(&adapted, test, measure, washout)?)
+    );
+
+    let recording = Recording::from_bytes(&std::fs::read(&args.out)?)?;
+    let summary = recording.summary();
+    let count = |key: String| summary.channels.iter().find(|c| c.topic == key).map_or(0, |c| c.messages);
+    let io_recorded = count(topics::io_key(&plant));
+    let io_times: HashMap<u64, u64> = recording
+        .on_topic(&topics::io_key(&plant))
+        .filter_map(|m| decode::<IoSample>(&m.data).ok().map(|io| (io.seq, m.log_time)))
+        .collect();
+    let updates: Vec<(u64, Weights)> = recording
+        .on_topic(&topics::weights_key(&plant))
+        .filter_map(|m| decode(&m.data).ok().map(|w| (m.log_time, w)))
+        .collect();
+    let mut latency: Vec<f64> = updates
+        .iter()
+        .filter_map(|(t, w)| io_times.get(&w.seq_end).map(|t0| t.saturating_sub(*t0) as f64 * 1e-6))
+        .collect();
+    latency.sort_by(f64::total_cmp);
+    println!();
+    println!(
+        "{samples} samples simulated and taken by the adapter in {:.1} s; {} updates (median solve {:.2} ms); whole demo {:.1} s",
+        simulated.as_secs_f64(),
+        metrics.windows_solved,
+        metrics.median_solve_ms.unwrap_or(f64::NAN),
+        run_time.as_secs_f64() + 0.0,
+    );
+    println!(
+        "io sample to weight update (Zenoh timestamps): median {:.2} ms, p99 {:.2} ms",
+        percentile(&latency, 0.5),
+        percentile(&latency, 0.99)
+    );
+    println!(
+        "recorded {} ({} messages; {io_recorded} io of {samples} published, {} weight updates)",
+        args.out.display(),
+        summary.messages,
+        updates.len()
+    );
+    write_figures(&args.figures, &file, &adapted, &drift[0], &recording, &updates)?;
+    eprintln!("demo finished in {:.1} s", started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn write_figures(
+    dir: &Path,
+    unadapted: &lifelong::model_file::ModelFile,
+    adapted: &lifelong::model_file::ModelFile,
+    sequence: &lifelong::data::Sequence,
+    recording: &Recording,
+    updates: &[(u64, Weights)],
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (before, after) = (predict(unadapted, sequence)?, predict(adapted, sequence)?);
+    for (i, name) in [(1, "xA2"), (2, "xB2")] {
+        let points = |ys: &[lifelong::plant::State]| -> Vec<(f64, f64)> {
+            ys.iter().enumerate().skip(100).map(|(k, y)| (Plant::sample_time(k), y[i])).collect()
+        };
+        let curves = [
+            Curve {
+                label: "ground truth".into(),
+                color: TRUTH,
+                dashed: false,
+                points: points(&sequence.outputs),
+            },
+            Curve { label: "unadapted".into(), color: MODEL, dashed: true, points: points(&before) },
+            Curve {
+                label: "adapted by the daemon".into(),
+                color: TUNED,
+                dashed: true,
+                points: points(&after),
+            },
+        ];
+        let path = dir.join(format!("demo_drift_000_{name}.png"));
+        line_chart(&path, &format!("{name}: drifted plant, drift sequence 0"), "t [s]", name, &curves)?;
+    }
+    let plant = PlantId::default();
+    let ka: Vec<(f64, f64)> = recording
+        .on_topic(&topics::truth_key(&plant))
+        .filter_map(|m| decode::<Truth>(&m.data).ok())
+        .filter_map(|t| t.params.get(&ParameterName::KA).map(|v| (t.t, *v)))
+        .collect();
+    if !ka.is_empty() {
+        let curve = [Curve { label: "kA (truth topic)".into(), color: MODEL, dashed: false, points: ka }];
+        line_chart(
+            &dir.join("demo_ka.png"),
+            "kA as published by the simulator",
+            "t [s]",
+            "kA [1/s]",
+            &curve,
+        )?;
+    }
+    let cost = |f: fn(&Weights) -> Option<f64>| -> Vec<(f64, f64)> {
+        updates.iter().filter_map(|(_, w)| f(w).map(|c| (w.t, c.max(1e-12).log10()))).collect()
+    };
+    let curves = [
+        Curve {
+            label: "before the update".into(),
+            color: MODEL,
+            dashed: false,
+            points: cost(|w| w.cost_before),
+        },
+        Curve {
+            label: "after the update".into(),
+            color: TUNED,
+            dashed: false,
+            points: cost(|w| w.cost_after),
+        },
+    ];
+    line_chart(
+        &dir.join("demo_window_cost.png"),
+        "Window cost of each update",
+        "t [s]",
+        "log10 cost",
+        &curves,
+    )?;
+    eprintln!("wrote the plots into {}", dir.display());
+    Ok(())
+}
