@@ -181,6 +181,22 @@ async fn demo(args: DemoArgs) -> Result<()> {
     }
     let (sim_port, adapter_port) = (free_port()?, free_port()?);
     let s = |v: &str| v.to_string();
+    // The simulator first: it listens, and the others connect to it at once.
+    let mut sim = Service::spawn(
+        &bin_dir,
+        &work,
+        "sim",
+        &[
+            s("--listen"),
+            endpoint(sim_port),
+            s("--speed"),
+            args.speed.to_string(),
+            s("--duration"),
+            args.duration.to_string(),
+            s("--wait-for"),
+            s("adapter,recorder"),
+        ],
+    )?;
     let mut adapter = Service::spawn(
         &bin_dir,
         &work,
@@ -207,21 +223,6 @@ async fn demo(args: DemoArgs) -> Result<()> {
             args.out.display().to_string(),
             s("--connect"),
             format!("{},{}", endpoint(sim_port), endpoint(adapter_port)),
-        ],
-    )?;
-    let mut sim = Service::spawn(
-        &bin_dir,
-        &work,
-        "sim",
-        &[
-            s("--listen"),
-            endpoint(sim_port),
-            s("--speed"),
-            args.speed.to_string(),
-            s("--duration"),
-            args.duration.to_string(),
-            s("--wait-for"),
-            s("adapter,recorder"),
         ],
     )?;
     let config = common::zenoh_config(

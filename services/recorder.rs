@@ -109,6 +109,8 @@ async fn run(args: Args) -> Result<()> {
         });
     }
     drop(tx);
+    // The token tells a waiting simulator that every publisher named is heard.
+    common::wait_connected(&session, common::connect_count(&args.zenoh, &CONNECT), Duration::from_secs(10)).await;
     let token = session
         .liveliness()
         .declare_token(topics::liveliness_key(&plant, Service::Recorder))

@@ -103,7 +103,12 @@ async fn run(args: Args) -> Result<()> {
         .iter()
         .map(|s| s.parse::<Service>().map(|s| topics::liveliness_key(&plant, s)).map_err(|e| anyhow!(e)))
         .collect::<Result<_>>()?;
-    common::wait_for_tokens(&session, &waits, Duration::from_secs_f64(args.wait_timeout), &shutdown).await?;
+    let wait = Duration::from_secs_f64(args.wait_timeout);
+    common::wait_for_tokens(&session, &waits, wait, &shutdown).await?;
+    if !waits.is_empty() {
+        let all: Vec<_> = publishers.values().collect();
+        common::wait_for_subscribers(&all, wait).await?;
+    }
 
     let bar = ProgressBar::new(last.saturating_sub(from) / 1_000_000);
     bar.set_style(

@@ -212,6 +212,56 @@ pub async fn wait_for_tokens(
     Ok(())
 }
 
+/// Waits until the session is connected to at least `expected` peers or routers, for at most
+/// `timeout` (then goes on with a warning: a peer keeps retrying its connects). A service
+/// declares its liveliness token after this, so that whoever sees the token can count on the
+/// service hearing the endpoints it was told to connect to.
+pub async fn wait_connected(session: &zenoh::Session, expected: usize, timeout: Duration) {
+    let deadline = tokio::time::Instant::now() + timeout;
+    loop {
+        let info = session.info();
+        let connected = info.peers_zid().await.count() + info.routers_zid().await.count();
+        if connected >= expected {
+            return;
+        }
+        if tokio::time::Instant::now() >= deadline {
+            tracing::warn!("connected to {connected} of {expected} endpoints after {timeout:?}; going on");
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// The number of endpoints a session was told to connect to (0 with a --zenoh-config file,
+/// whose topology is its own).
+pub fn connect_count(args: &ZenohArgs, default_connect: &[&str]) -> usize {
+    if args.zenoh_config.is_some() {
+        0
+    } else {
+        endpoints(&args.connect, default_connect).len()
+    }
+}
+
+/// After the awaited tokens are seen: waits until one of `publishers` has a matching
+/// subscriber, then a short grace. A token can be seen (by query) slightly before the
+/// subscriber its service declared first has reached this session; a sample put in between
+/// would go nowhere.
+pub async fn wait_for_subscribers(publishers: &[&zenoh::pubsub::Publisher<'_>], timeout: Duration) -> Result<()> {
+    let deadline = tokio::time::Instant::now() + timeout;
+    loop {
+        for p in publishers {
+            if p.matching_status().await.map_err(|e| anyhow!("matching status: {e}"))?.matching() {
+                tokio::time::sleep(Duration::from_millis(250)).await;
+                return Ok(());
+            }
+        }
+        if tokio::time::Instant::now() >= deadline {
+            bail!("no subscriber after {timeout:?}");
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
 /// Log time of a sample: its Zenoh timestamp in ns since the UNIX epoch, or now.
 pub fn log_time_ns(sample: &zenoh::sample::Sample) -> u64 {
     match sample.timestamp() {

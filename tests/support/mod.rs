@@ -1,0 +1,158 @@
+//! Helpers of the service tests: service processes that are killed when dropped, free
+//! loopback ports, and a Zenoh session configured like the services' (loopback endpoints only,
+//! no multicast scouting, no gossip).
+
+#![allow(dead_code)]
+
+use lifelong::messages::{decode, Message, Weights};
+use lifelong::topics::{self, PlantId};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::sample::Sample;
+
+/// The path of a shipped file.
+pub fn shipped(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// A port nobody listens on now.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// `tcp/127.0.0.1:PORT`.
+pub fn ep(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// A service process with its log in a file; killed on drop.
+pub struct Proc {
+    pub name: String,
+    child: Child,
+    log: PathBuf,
+}
+
+impl Proc {
+    pub fn spawn(exe: &str, args: &[&str], dir: &Path) -> Proc {
+        let name = Path::new(exe).file_name().unwrap().to_string_lossy().into_owned();
+        let log = dir.join(format!("{name}-{}.log", next_id()));
+        let child = Command::new(exe)
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env("RUST_LOG", "info,zenoh=warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap();
+        Proc { name, child, log }
+    }
+
+    pub fn log(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    pub fn running(&mut self) -> bool {
+        self.child.try_wait().unwrap().is_none()
+    }
+
+    /// Waits for the process to exit by itself.
+    pub async fn exit(&mut self, timeout: Duration) -> ExitStatus {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(Instant::now() < deadline, "{} did not exit; log:\n{}", self.name, self.log());
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    /// Sends a signal and waits for the exit.
+    pub async fn signal(&mut self, signal: &str) -> ExitStatus {
+        let ok = Command::new("kill").arg(signal).arg(self.child.id().to_string()).status().unwrap();
+        assert!(ok.success());
+        self.exit(Duration::from_secs(15)).await
+    }
+
+    /// SIGTERM, and checks the exit is clean.
+    pub async fn stop(&mut self) {
+        let status = self.signal("-TERM").await;
+        assert!(status.success(), "{} exited with {status}; log:\n{}", self.name, self.log());
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("--- log of {} ---\n{}", self.name, self.log());
+        }
+        if matches!(self.child.try_wait(), Ok(None)) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn next_id() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    N.fetch_add(1, Ordering::Relaxed)
+}
+
+/// A session like the services': `mode`, no listening, the given connects.
+pub async fn session(mode: &str, connect: &[String]) -> zenoh::Session {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", &format!("\"{mode}\"")).unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+    c.insert_json5("scouting/gossip/enabled", "false").unwrap();
+    c.insert_json5("listen/endpoints", "[]").unwrap();
+    c.insert_json5("connect/endpoints", &serde_json::to_string(connect).unwrap()).unwrap();
+    zenoh::open(c).await.unwrap()
+}
+
+/// Waits until a liveliness token is alive on `key`.
+pub async fn wait_token(session: &zenoh::Session, key: &str, timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let replies = session.liveliness().get(key).timeout(Duration::from_millis(300)).await.unwrap();
+        while let Ok(reply) = replies.recv_async().await {
+            if reply.result().is_ok() {
+                return;
+            }
+        }
+        assert!(Instant::now() < deadline, "no liveliness token on {key}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+/// The next `n` messages of a subscriber, decoded.
+pub async fn take<M: Message>(sub: &zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>, n: usize, timeout: Duration) -> Vec<M> {
+    let deadline = tokio::time::Instant::now() + timeout;
+    let mut got = Vec::new();
+    while got.len() < n {
+        let sample = tokio::time::timeout_at(deadline, sub.recv_async())
+            .await
+            .unwrap_or_else(|_| panic!("{} of {n} messages after {timeout:?}", got.len()))
+            .unwrap();
+        got.push(decode::<M>(&sample.payload().to_bytes()).unwrap());
+    }
+    got
+}
+
+/// The adapter's answer on `weights/latest`.
+pub async fn latest(session: &zenoh::Session, plant: &PlantId) -> Weights {
+    for _ in 0..50 {
+        let replies =
+            session.get(topics::weights_latest_key(plant)).timeout(Duration::from_secs(2)).await.unwrap();
+        while let Ok(reply) = replies.recv_async().await {
+            if let Ok(sample) = reply.result() {
+                return decode(&sample.payload().to_bytes()).unwrap();
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    panic!("no answer from weights/latest");
+}
