@@ -125,7 +125,8 @@ async fn run(args: Args) -> Result<()> {
     let latest_key = topics::weights_latest_key(&plant);
     let queries = session.declare_queryable(&latest_key).await.map_err(zerr("latest queryable"))?;
     // Declared last: whoever sees the token also sees the subscriber.
-    common::wait_connected(&session, common::connect_count(&args.zenoh, &[CONNECT]), Duration::from_secs(3)).await;
+    common::wait_connected(&session, common::connect_count(&args.zenoh, &[CONNECT]), Duration::from_secs(3))
+        .await;
     let token = session
         .liveliness()
         .declare_token(topics::liveliness_key(&plant, Service::Adapter))

@@ -110,7 +110,8 @@ async fn run(args: Args) -> Result<()> {
     }
     drop(tx);
     // The token tells a waiting simulator that every publisher named is heard.
-    common::wait_connected(&session, common::connect_count(&args.zenoh, &CONNECT), Duration::from_secs(10)).await;
+    common::wait_connected(&session, common::connect_count(&args.zenoh, &CONNECT), Duration::from_secs(10))
+        .await;
     let token = session
         .liveliness()
         .declare_token(topics::liveliness_key(&plant, Service::Recorder))
@@ -160,7 +161,6 @@ async fn run(args: Args) -> Result<()> {
     while let Ok(sample) = rx.try_recv() {
         record(&mut out, &mut index, sample)?;
     }
-    drop(record);
     finish(out)?;
     for (key, n) in &counts {
         tracing::info!("{key}: {n} messages");

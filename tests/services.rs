@@ -47,7 +47,8 @@ fn assert_same(got: &[Weights], want: &[Weights]) {
 }
 
 fn adapter_args<'a>(listen: &'a str, connect: &'a str, model: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec!["--listen", listen, "--connect", connect, "--model", model, "--metrics-interval", "0.2"];
+    let mut args =
+        vec!["--listen", listen, "--connect", connect, "--model", model, "--metrics-interval", "0.2"];
     args.extend_from_slice(extra);
     args
 }
@@ -61,7 +62,7 @@ async fn adapter_publishes_answers_counts_bad_samples_and_resumes_after_a_restar
     let model = model_path();
     let args = adapter_args(&adapter_ep, &sim_ep, &model, &["--checkpoint-dir", &checkpoints]);
     let mut adapter = Proc::spawn(ADAPTER, &args, dir.path());
-    let zs = session("peer", &[adapter_ep.clone()]).await;
+    let zs = session("peer", &adapter_ep).await;
     let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
     let metrics = zs.declare_subscriber(topics::metrics_key(&plant)).with(RingChannel::new(4)).await.unwrap();
     // Seeing the token, this session is connected to the adapter: no update can pass it by.
@@ -69,7 +70,11 @@ async fn adapter_publishes_answers_counts_bad_samples_and_resumes_after_a_restar
     let sim_args = ["--listen", &sim_ep, "--speed", "0", "--duration", "30", "--wait-for", "adapter"];
     let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
     let io = zs.declare_publisher(topics::io_key(&plant)).await.unwrap();
-    for bad in [&b"{\"seq\": 1,"[..], br#"{"seq":1,"t":0.1,"u":[1,2,3],"y":[1,2,3,4]}"#, br#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,NaN,3,4]}"#] {
+    for bad in [
+        &b"{\"seq\": 1,"[..],
+        br#"{"seq":1,"t":0.1,"u":[1,2,3],"y":[1,2,3,4]}"#,
+        br#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,NaN,3,4]}"#,
+    ] {
         io.put(bad.to_vec()).await.unwrap();
     }
 
@@ -81,12 +86,18 @@ async fn adapter_publishes_answers_counts_bad_samples_and_resumes_after_a_restar
     assert_eq!(latest(&zs, &plant).await, first[19]);
 
     // A duplicate and an out-of-order sample, valid otherwise.
-    let old = |seq: u64| IoSample { seq, t: seq as f64 / 10.0, u: [25.0, 0.6, 0.35, 420.0, 5.0, 0.0], y: [35.0, 0.55, 0.38, 400.0] };
+    let old = |seq: u64| IoSample {
+        seq,
+        t: seq as f64 / 10.0,
+        u: [25.0, 0.6, 0.35, 420.0, 5.0, 0.0],
+        y: [35.0, 0.55, 0.38, 400.0],
+    };
     io.put(encode(&old(299)).unwrap()).await.unwrap();
     io.put(encode(&old(5)).unwrap()).await.unwrap();
     let deadline = tokio::time::Instant::now() + LONG;
     let counted = loop {
-        let sample = tokio::time::timeout_at(deadline, metrics.recv_async()).await.expect("no metrics").unwrap();
+        let sample =
+            tokio::time::timeout_at(deadline, metrics.recv_async()).await.expect("no metrics").unwrap();
         let m: Metrics = lifelong::messages::decode(&sample.payload().to_bytes()).unwrap();
         if m.rejected.total() == 5 {
             break m;
@@ -103,7 +114,8 @@ async fn adapter_publishes_answers_counts_bad_samples_and_resumes_after_a_restar
     let mut adapter = Proc::spawn(ADAPTER, &args, dir.path());
     wait_token(&zs, &topics::liveliness_key(&plant, Service::Adapter), LONG).await;
     assert_eq!(latest(&zs, &plant).await.version, 20);
-    let sim_args = ["--listen", &sim_ep, "--speed", "0", "--duration", "60", "--start", "30", "--wait-for", "adapter"];
+    let sim_args =
+        ["--listen", &sim_ep, "--speed", "0", "--duration", "60", "--start", "30", "--wait-for", "adapter"];
     let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
     assert!(sim.exit(LONG).await.success(), "{}", sim.log());
     let second: Vec<Weights> = take(&weights, 30, LONG).await;
@@ -125,13 +137,14 @@ async fn the_recording_holds_every_sample_and_reproduces_offline() {
     let out = dir.path().join("run.mcap");
     let out_s = out.display().to_string();
     let model = model_path();
-    let sim_args = ["--listen", &sim_ep, "--speed", "0", "--duration", "30", "--wait-for", "adapter,recorder"];
+    let sim_args =
+        ["--listen", &sim_ep, "--speed", "0", "--duration", "30", "--wait-for", "adapter,recorder"];
     let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
     let mut adapter = Proc::spawn(ADAPTER, &adapter_args(&adapter_ep, &sim_ep, &model, &[]), dir.path());
     let both = format!("{sim_ep},{adapter_ep}");
     let mut recorder = Proc::spawn(RECORDER, &["--out", &out_s, "--connect", &both], dir.path());
     assert!(sim.exit(LONG).await.success(), "{}", sim.log());
-    let zs = session("peer", &[adapter_ep.clone()]).await;
+    let zs = session("peer", &adapter_ep).await;
     let deadline = tokio::time::Instant::now() + LONG;
     while latest(&zs, &plant).await.version < 20 {
         assert!(tokio::time::Instant::now() < deadline);
@@ -150,13 +163,18 @@ async fn the_recording_holds_every_sample_and_reproduces_offline() {
     assert_eq!(count(topics::weights_key(&plant)), 20);
     assert!(count(topics::metrics_key(&plant)) >= 1);
 
-    let offline = Command::new(CLI).args(["adapt-offline", "--recording", &out_s, "--model", &model]).output().unwrap();
+    let offline =
+        Command::new(CLI).args(["adapt-offline", "--recording", &out_s, "--model", &model]).output().unwrap();
     let text = String::from_utf8_lossy(&offline.stdout);
     assert!(offline.status.success(), "{text}{}", String::from_utf8_lossy(&offline.stderr));
     assert!(text.contains("20 of 20 recorded versions reproduced bit for bit"), "{text}");
     let inspect = Command::new(CLI).args(["inspect", &out_s]).output().unwrap();
     let text = String::from_utf8_lossy(&inspect.stdout);
-    assert!(inspect.status.success() && text.contains("| lifelong/reactor2/io | lifelong.IoSample (jsonschema) | json | 300 |"), "{text}");
+    assert!(
+        inspect.status.success()
+            && text.contains("| lifelong/reactor2/io | lifelong.IoSample (jsonschema) | json | 300 |"),
+        "{text}"
+    );
     zs.close().await.unwrap();
 }
 
@@ -174,9 +192,19 @@ async fn replaying_the_reference_recording_through_a_fresh_adapter_gives_its_wei
     let (replay_ep, adapter_ep) = (ep(free_port()), ep(free_port()));
     let model = model_path();
     let reference_s = reference.display().to_string();
-    let replay_args = ["--listen", &replay_ep, "--rate", "0", "--topics", "lifelong/*/io", "--wait-for", "adapter", &reference_s];
+    let replay_args = [
+        "--listen",
+        &replay_ep,
+        "--rate",
+        "0",
+        "--topics",
+        "lifelong/*/io",
+        "--wait-for",
+        "adapter",
+        &reference_s,
+    ];
     let mut adapter = Proc::spawn(ADAPTER, &adapter_args(&adapter_ep, &replay_ep, &model, &[]), dir.path());
-    let zs = session("peer", &[adapter_ep.clone()]).await;
+    let zs = session("peer", &adapter_ep).await;
     let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
     wait_token(&zs, &topics::liveliness_key(&plant, Service::Adapter), LONG).await;
     let mut replay = Proc::spawn(REPLAY, &replay_args, dir.path());
@@ -194,19 +222,31 @@ async fn router_topology_clients_meet_through_the_simulator_in_router_mode() {
     let router = ep(free_port());
     let out = dir.path().join("router.mcap").display().to_string();
     let model = model_path();
-    let sim_args = ["--mode", "router", "--listen", &router, "--speed", "0", "--duration", "20", "--wait-for", "adapter,recorder"];
+    let sim_args = [
+        "--mode",
+        "router",
+        "--listen",
+        &router,
+        "--speed",
+        "0",
+        "--duration",
+        "20",
+        "--wait-for",
+        "adapter,recorder",
+    ];
     let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
     // A client needs its router at open.
     let zs = loop {
         if std::net::TcpStream::connect(router.trim_start_matches("tcp/")).is_ok() {
-            break session("client", &[router.clone()]).await;
+            break session("client", &router).await;
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     };
     let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
     let mut adapter =
         Proc::spawn(ADAPTER, &["--mode", "client", "--connect", &router, "--model", &model], dir.path());
-    let mut recorder = Proc::spawn(RECORDER, &["--mode", "client", "--connect", &router, "--out", &out], dir.path());
+    let mut recorder =
+        Proc::spawn(RECORDER, &["--mode", "client", "--connect", &router, "--out", &out], dir.path());
     assert!(sim.exit(LONG).await.success(), "{}", sim.log());
     let got: Vec<Weights> = take(&weights, 10, LONG).await;
     assert_same(&got, &expected_updates(&run_of(20.0)));

@@ -246,7 +246,10 @@ pub fn connect_count(args: &ZenohArgs, default_connect: &[&str]) -> usize {
 /// subscriber, then a short grace. A token can be seen (by query) slightly before the
 /// subscriber its service declared first has reached this session; a sample put in between
 /// would go nowhere.
-pub async fn wait_for_subscribers(publishers: &[&zenoh::pubsub::Publisher<'_>], timeout: Duration) -> Result<()> {
+pub async fn wait_for_subscribers(
+    publishers: &[&zenoh::pubsub::Publisher<'_>],
+    timeout: Duration,
+) -> Result<()> {
     let deadline = tokio::time::Instant::now() + timeout;
     loop {
         for p in publishers {

@@ -102,14 +102,14 @@ fn next_id() -> u64 {
     N.fetch_add(1, Ordering::Relaxed)
 }
 
-/// A session like the services': `mode`, no listening, the given connects.
-pub async fn session(mode: &str, connect: &[String]) -> zenoh::Session {
+/// A session like the services': `mode`, no listening, connected to `endpoint`.
+pub async fn session(mode: &str, endpoint: &str) -> zenoh::Session {
     let mut c = zenoh::Config::default();
     c.insert_json5("mode", &format!("\"{mode}\"")).unwrap();
     c.insert_json5("scouting/multicast/enabled", "false").unwrap();
     c.insert_json5("scouting/gossip/enabled", "false").unwrap();
     c.insert_json5("listen/endpoints", "[]").unwrap();
-    c.insert_json5("connect/endpoints", &serde_json::to_string(connect).unwrap()).unwrap();
+    c.insert_json5("connect/endpoints", &serde_json::to_string(&[endpoint]).unwrap()).unwrap();
     zenoh::open(c).await.unwrap()
 }
 
@@ -129,7 +129,11 @@ pub async fn wait_token(session: &zenoh::Session, key: &str, timeout: Duration) 
 }
 
 /// The next `n` messages of a subscriber, decoded.
-pub async fn take<M: Message>(sub: &zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>, n: usize, timeout: Duration) -> Vec<M> {
+pub async fn take<M: Message>(
+    sub: &zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
+    n: usize,
+    timeout: Duration,
+) -> Vec<M> {
     let deadline = tokio::time::Instant::now() + timeout;
     let mut got = Vec::new();
     while got.len() < n {
