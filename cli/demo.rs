@@ -293,7 +293,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     latency.sort_by(f64::total_cmp);
     println!();
     println!(
-        "{samples} samples simulated and taken by the adapter in {:.1} s; {} updates (median solve {:.2} ms); whole demo {:.1} s",
+        "{samples} samples simulated and taken by the adapter in {:.1} s; {} updates (median solve {:.2} ms); services stopped after {:.1} s",
         simulated.as_secs_f64(),
         metrics.windows_solved,
         metrics.median_solve_ms.unwrap_or(f64::NAN),
