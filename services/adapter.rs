@@ -28,7 +28,7 @@ const IO_QUEUE: usize = 16_384;
 
 /// Adapt a plant model online from the samples published over Zenoh.
 #[derive(Debug, Parser)]
-#[command(name = "lifelong-adapter", version, about)]
+#[command(name = "lifelong-adapter", version)]
 struct Args {
     /// Settings file (TOML, schemas/adapter-service.schema.json); flags override it.
     #[arg(long, value_name = "FILE.toml")]
@@ -152,8 +152,10 @@ async fn run(args: Args) -> Result<()> {
                 match core.handle_payload(&sample.payload().to_bytes()) {
                     Ok(Some(update)) => match encode(&update) {
                         Ok(bytes) => {
-                            weights.put(bytes).await.map_err(zerr("publishing weights"))?;
-                            published += 1;
+                            match weights.put(bytes).await {
+                                Ok(()) => published += 1,
+                                Err(e) => tracing::error!("update {} not published: {e}", update.version),
+                            }
                             save(&core, checkpoint.as_deref());
                         }
                         Err(e) => tracing::error!("update {} not published: {e}", update.version),

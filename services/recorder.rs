@@ -27,7 +27,7 @@ const QUEUE: usize = 65_536;
 
 /// Record Zenoh messages into an MCAP file.
 #[derive(Debug, Parser)]
-#[command(name = "lifelong-recorder", version, about)]
+#[command(name = "lifelong-recorder", version)]
 struct Args {
     /// Output file (with splitting: <stem>_0.mcap, <stem>_1.mcap, … beside it).
     #[arg(long, value_name = "FILE.mcap")]

@@ -23,7 +23,7 @@ const LISTEN: &str = "tcp/127.0.0.1:7447";
 
 /// Republish a recording over Zenoh.
 #[derive(Debug, Parser)]
-#[command(name = "lifelong-replay", version, about)]
+#[command(name = "lifelong-replay", version)]
 struct Args {
     /// The recording.
     #[arg(value_name = "FILE.mcap")]

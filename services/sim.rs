@@ -22,7 +22,7 @@ const LISTEN: &str = "tcp/127.0.0.1:7447";
 
 /// Simulate reactor 2 with a drift scenario and publish its samples over Zenoh.
 #[derive(Debug, Parser)]
-#[command(name = "lifelong-sim", version, about)]
+#[command(name = "lifelong-sim", version)]
 struct Args {
     /// Settings file (TOML, schemas/sim-service.schema.json); flags override it.
     #[arg(long, value_name = "FILE.toml")]
