@@ -203,7 +203,19 @@ async fn replaying_the_reference_recording_through_a_fresh_adapter_gives_its_wei
         "adapter",
         &reference_s,
     ];
-    let mut adapter = Proc::spawn(ADAPTER, &adapter_args(&adapter_ep, &replay_ep, &model, &[]), dir.path());
+    // This adapter gets its whole Zenoh config from a file.
+    let zenoh_config = dir.path().join("adapter.json5");
+    std::fs::write(
+        &zenoh_config,
+        format!(
+            "{{ mode: 'peer', listen: {{ endpoints: ['{adapter_ep}'] }}, connect: {{ endpoints: ['{replay_ep}'] }},\n  \
+             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }}, timestamping: {{ enabled: true }} }}\n"
+        ),
+    )
+    .unwrap();
+    let zenoh_config = zenoh_config.display().to_string();
+    let adapter_args = ["--zenoh-config", &zenoh_config, "--model", &model];
+    let mut adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
     let zs = session("peer", &adapter_ep).await;
     let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
     wait_token(&zs, &topics::liveliness_key(&plant, Service::Adapter), LONG).await;
