@@ -187,3 +187,37 @@ fn log_limiter_lets_one_line_per_kind_per_interval() {
     assert_eq!(l.allow(&"a", 1000), Some(2));
     assert_eq!(l.allow(&"a", 1001), None);
 }
+
+#[test]
+fn an_offline_run_reproduces_a_recording_and_spots_a_changed_bit() {
+    use crate::recording::{Recording, RecordingWriter};
+    use crate::topics::{io_key, weights_key, PlantId};
+    let file = model();
+    let plant = PlantId::default();
+    let mut core = AdapterCore::new(&file, config()).unwrap();
+    let mut w = RecordingWriter::new(std::io::Cursor::new(Vec::new()), &Default::default()).unwrap();
+    for (io, _) in SimCore::new(&short_scenario(8.0)) {
+        let payload = encode(&io).unwrap();
+        w.write(&io_key(&plant), io.seq, io.seq, &payload).unwrap();
+        if io.seq == 40 {
+            w.write(&io_key(&plant), io.seq, io.seq, b"{\"seq\":").unwrap();
+        }
+        if let Some(mut update) = core.handle_payload(&payload).unwrap() {
+            if update.version == 3 {
+                update.theta[7] = f64::from_bits(update.theta[7].to_bits() ^ 1);
+            }
+            w.write(&weights_key(&plant), io.seq, io.seq, &encode(&update).unwrap()).unwrap();
+        }
+    }
+    let recording = Recording::from_bytes(&w.finish().unwrap().into_inner()).unwrap();
+    let report = adapt_recording(&recording, &file, config(), &plant).unwrap();
+    // 80 samples after a 20-sample warm-up: windows end at 29, 39, …, 79.
+    assert_eq!((report.io_messages, report.rejected.malformed), (81, 1));
+    assert_eq!((report.recorded, report.matched, report.produced.len()), (6, 5, 6));
+    assert_eq!(report.mismatches.len(), 1);
+    assert_eq!(report.mismatches[0].0, 3);
+    assert!(report.mismatches[0].1.contains("theta[7]"), "{}", report.mismatches[0].1);
+    assert!(!report.reproduced());
+    let other = AdapterConfig { mu: 0.2, ..config() };
+    assert_eq!(adapt_recording(&recording, &file, other, &plant).unwrap().matched, 0);
+}
