@@ -28,6 +28,10 @@ pub struct AdaptOfflineArgs {
     /// Plant id (default: the config's, reactor2).
     #[arg(long, value_name = "ID")]
     plant: Option<String>,
+    /// The recorded adapter's --adapt-between FROM:UNTIL (seconds), if it had one (the demo's
+    /// is 100:200).
+    #[arg(long, value_name = "FROM:UNTIL", value_parser = lifelong::service::parse_seconds_interval)]
+    adapt_between: Option<[f64; 2]>,
     /// Write every update produced here, one JSON message per line.
     #[arg(long, value_name = "FILE.jsonl")]
     out: Option<PathBuf>,
@@ -41,6 +45,7 @@ pub fn run(args: AdaptOfflineArgs) -> Result<()> {
     };
     config.model = args.model.clone().unwrap_or(config.model);
     config.plant = args.plant.clone().unwrap_or(config.plant);
+    config.adapter.adapt_between_s = args.adapt_between.or(config.adapter.adapt_between_s);
     let config = config.validate()?;
     let plant = PlantId::new(&config.plant)?;
     let file = ModelFile::from_json(&read_text(&config.model)?)

@@ -36,6 +36,10 @@ pub struct DemoArgs {
     /// Simulated duration [s].
     #[arg(long, default_value_t = 300.0)]
     duration: f64,
+    /// The adapter updates for t in [FROM, UNTIL) seconds: the paper adapts during the drift.
+    /// `0:inf` adapts all along.
+    #[arg(long, default_value = "100:200", value_name = "FROM:UNTIL")]
+    adapt_between: String,
     /// Simulator speed: 0 as fast as the subscribers take the samples, 1 real time.
     #[arg(long, default_value_t = 0.0)]
     speed: f64,
@@ -212,6 +216,8 @@ async fn demo(args: DemoArgs) -> Result<()> {
             endpoint(sim_port),
             s("--metrics-interval"),
             s("0.25"),
+            s("--adapt-between"),
+            args.adapt_between.clone(),
         ],
     )?;
     let mut recorder = Service::spawn(

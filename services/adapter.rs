@@ -48,6 +48,10 @@ struct Args {
     /// μ: weight of the prior.
     #[arg(long)]
     mu: Option<f64>,
+    /// Update only for samples at t in [FROM, UNTIL) seconds (e.g. 100:200, the paper's drift);
+    /// default: always.
+    #[arg(long, value_name = "FROM:UNTIL", value_parser = lifelong::service::parse_seconds_interval)]
+    adapt_between: Option<[f64; 2]>,
     /// Period of the metrics [s].
     #[arg(long, value_name = "SECONDS")]
     metrics_interval: Option<f64>,
@@ -66,6 +70,7 @@ fn settings(args: &Args) -> Result<AdapterServiceConfig> {
     c.plant = args.plant.clone().unwrap_or(c.plant);
     c.adapter.horizon = args.horizon.unwrap_or(c.adapter.horizon);
     c.adapter.mu = args.mu.unwrap_or(c.adapter.mu);
+    c.adapter.adapt_between_s = args.adapt_between.or(c.adapter.adapt_between_s);
     c.metrics_interval_s = args.metrics_interval.unwrap_or(c.metrics_interval_s);
     Ok(c.validate()?)
 }

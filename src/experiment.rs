@@ -31,7 +31,7 @@ pub struct AdaptationRun {
 }
 
 /// Feeds `samples` to an adapter started from `file`'s model, with updates enabled for samples
-/// whose time is in `[t_start, t_end)`.
+/// whose time is in `[t_start, t_end)` (the config's `adapt_between_s` is replaced).
 ///
 /// # Errors
 /// A message if the adapter settings are invalid.
@@ -42,11 +42,10 @@ pub fn run_adaptation(
     t_start: f64,
     t_end: f64,
 ) -> Result<AdaptationRun, String> {
-    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())?;
+    let config = AdapterConfig { adapt_between_s: Some([t_start, t_end]), ..config.clone() };
+    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config)?;
     let mut updates = Vec::new();
     for sample in samples {
-        let t = Plant::sample_time(sample.seq as usize);
-        adapter.set_updating(t >= t_start && t < t_end);
         if let Ok(Some(update)) = adapter.push(sample) {
             updates.push(update);
         }

@@ -191,7 +191,8 @@ impl Adapter {
     }
 
     /// Turns the updates on or off. While off, windows still roll and the state estimate
-    /// follows the plant, so updates can resume at any sample.
+    /// follows the plant, so updates can resume at any sample. A configured
+    /// `adapt_between_s` decides instead, sample by sample.
     pub fn set_updating(&mut self, updating: bool) {
         self.updating = updating;
     }
@@ -225,6 +226,10 @@ impl Adapter {
         }
         self.last_seq = Some(sample.seq);
         self.counters.samples += 1;
+        if let Some([from, until]) = self.config.adapt_between_s {
+            let t = sample.seq as f64 * crate::plant::TAU;
+            self.updating = t >= from && t < until;
+        }
         let u = self.normalisation.input(&sample.u);
         let y = self.normalisation.output(&sample.y);
         if self.estimator.is_some() {

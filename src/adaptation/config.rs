@@ -51,6 +51,11 @@ pub struct AdapterConfig {
     /// Check the δISS residual of every new Θ; a step that would break a condition that held
     /// is shrunk, and rejected if shrinking does not help.
     pub stability_guard: bool,
+    /// Updates run only for samples whose time seq·τ is in [from, until) seconds; outside,
+    /// windows still roll and the state estimate follows the plant. Absent: always (a service
+    /// beside a plant). The paper adapts during the drift only: [100, 200].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adapt_between_s: Option<[f64; 2]>,
     /// The state estimate at each window's start: the model run open loop with the weights in
     /// force (the default), or an observer that corrects it with the measured outputs.
     pub estimator: EstimatorConfig,
@@ -67,6 +72,7 @@ impl Default for AdapterConfig {
             prior: PriorWeighting::Scalar,
             warmup: crate::data::WASHOUT_SAMPLES,
             stability_guard: true,
+            adapt_between_s: None,
             estimator: EstimatorConfig::OpenLoop,
             solver: SolverSettings::default(),
         }
@@ -90,6 +96,11 @@ impl AdapterConfig {
                 self.window_len(),
                 self.horizon
             ));
+        }
+        if let Some([from, until]) = self.adapt_between_s {
+            if !(from.is_finite() && from < until) {
+                return Err(format!("adapt_between_s needs a finite from < until, got [{from}, {until}]"));
+            }
         }
         if !(self.mu.is_finite() && self.mu >= 0.0) {
             return Err(format!("mu must be finite and >= 0, got {}", self.mu));

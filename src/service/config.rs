@@ -172,3 +172,14 @@ fn positive(field: &str, value: f64) -> Result<(), ConfigError> {
         Err(ConfigError::Invalid(format!("{field} must be finite and > 0, got {value}")))
     }
 }
+
+/// Parses `FROM:UNTIL` seconds (e.g. `100:200`; `inf` for no end), the form of every
+/// `--adapt-between` flag.
+///
+/// # Errors
+/// A message naming the part that is not a number.
+pub fn parse_seconds_interval(text: &str) -> Result<[f64; 2], String> {
+    let (a, b) = text.split_once(':').ok_or_else(|| format!("'{text}' is not FROM:UNTIL"))?;
+    let parse = |v: &str| v.trim().parse::<f64>().map_err(|_| format!("'{v}' is not a number"));
+    Ok([parse(a)?, parse(b)?])
+}

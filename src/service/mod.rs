@@ -19,7 +19,7 @@ mod sim;
 
 pub use adapter::{AdapterCore, CoreCounters, CoreError, Rejected};
 pub use checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
-pub use config::{AdapterServiceConfig, ConfigError, SimConfig};
+pub use config::{parse_seconds_interval, AdapterServiceConfig, ConfigError, SimConfig};
 pub use log_limit::LogLimiter;
 pub use offline::{adapt_recording, update_difference, OfflineReport};
 pub use sim::SimCore;
