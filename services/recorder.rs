@@ -27,8 +27,12 @@ const QUEUE: usize = 65_536;
 
 /// Record Zenoh messages into an MCAP file.
 #[derive(Debug, Parser)]
-#[command(name = "lifelong-recorder", version)]
+#[command(name = "lifelong-recorder", version, args_override_self = true)]
 struct Args {
+    /// Settings file (TOML): the flags below by name, e.g. `max_size = 100000000`; flags given
+    /// on the command line win.
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
     /// Output file (with splitting: <stem>_0.mcap, <stem>_1.mcap, … beside it).
     #[arg(long, value_name = "FILE.mcap")]
     out: PathBuf,
@@ -176,7 +180,11 @@ async fn run(args: Args) -> Result<()> {
 #[tokio::main]
 async fn main() -> ExitCode {
     common::init_logging();
-    match run(Args::parse()).await {
+    let args: Args = common::parse_with_config();
+    if let Some(path) = &args.config {
+        tracing::info!("settings from {}", path.display());
+    }
+    match run(args).await {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");

@@ -23,8 +23,12 @@ const LISTEN: &str = "tcp/127.0.0.1:7447";
 
 /// Republish a recording over Zenoh.
 #[derive(Debug, Parser)]
-#[command(name = "lifelong-replay", version)]
+#[command(name = "lifelong-replay", version, args_override_self = true)]
 struct Args {
+    /// Settings file (TOML): the flags below by name, e.g. `max_size = 100000000`; flags given
+    /// on the command line win.
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
     /// The recording.
     #[arg(value_name = "FILE.mcap")]
     recording: PathBuf,
@@ -154,7 +158,11 @@ async fn run(args: Args) -> Result<()> {
 #[tokio::main]
 async fn main() -> ExitCode {
     common::init_logging();
-    match run(Args::parse()).await {
+    let args: Args = common::parse_with_config();
+    if let Some(path) = &args.config {
+        tracing::info!("settings from {}", path.display());
+    }
+    match run(args).await {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");

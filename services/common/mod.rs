@@ -314,3 +314,46 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
 pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
 }
+
+/// Parses the command line of a service whose settings file holds its flags by name: each
+/// `key = value` of the `--config FILE.toml` becomes `--key value` ahead of the command line, so
+/// a flag given there wins (the `Args` set `args_override_self`). Arrays become comma-separated
+/// lists, `true` a bare flag. An unknown key is refused as an unknown flag would be.
+pub fn parse_with_config<A: clap::Parser>() -> A {
+    let argv: Vec<String> = std::env::args().collect();
+    let path = argv
+        .windows(2)
+        .find(|w| w[0] == "--config")
+        .map(|w| w[1].clone())
+        .or_else(|| argv.iter().find_map(|a| a.strip_prefix("--config=").map(String::from)));
+    let Some(path) = path else { return A::parse() };
+    let table: toml::Table = match std::fs::read_to_string(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|text| toml::from_str(&text).map_err(|e| e.to_string()))
+    {
+        Ok(table) => table,
+        Err(e) => {
+            eprintln!("error: {path}: {e}");
+            std::process::exit(2);
+        }
+    };
+    let mut full = vec![argv[0].clone()];
+    for (key, value) in table {
+        let flag = format!("--{}", key.replace('_', "-"));
+        match value {
+            toml::Value::Boolean(true) => full.push(flag),
+            toml::Value::Boolean(false) => {}
+            toml::Value::String(s) => full.extend([flag, s]),
+            toml::Value::Array(items) => {
+                let list: Vec<String> = items
+                    .iter()
+                    .map(|v| v.as_str().map(String::from).unwrap_or_else(|| v.to_string()))
+                    .collect();
+                full.extend([flag, list.join(",")]);
+            }
+            other => full.extend([flag, other.to_string()]),
+        }
+    }
+    full.extend(argv.into_iter().skip(1));
+    A::parse_from(full)
+}
