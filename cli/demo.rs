@@ -4,15 +4,15 @@
 //! prints the drift table of the adapted model; writes the recording and plots.
 
 use crate::eval::read_model;
-use crate::plot::{line_chart, Curve, MODEL, TRUTH, TUNED};
+use crate::plot::{adaptation_figures, line_chart, Curve, MODEL, TUNED};
 use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use lifelong::data::{generate_dataset, DatasetConfig, OutputErrors, Split};
-use lifelong::evaluation::{evaluate, predict};
+use lifelong::evaluation::evaluate;
 use lifelong::messages::{decode, IoSample, Metrics, Truth, Weights};
 use lifelong::models::RecurrentModel;
-use lifelong::plant::{ParameterName, Plant};
+use lifelong::plant::ParameterName;
 use lifelong::recording::Recording;
 use lifelong::topics::{self, PlantId};
 use std::collections::HashMap;
@@ -329,30 +329,7 @@ fn write_figures(
     recording: &Recording,
     updates: &[(u64, Weights)],
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let (before, after) = (predict(unadapted, sequence)?, predict(adapted, sequence)?);
-    for (i, name) in [(1, "xA2"), (2, "xB2")] {
-        let points = |ys: &[lifelong::plant::State]| -> Vec<(f64, f64)> {
-            ys.iter().enumerate().skip(100).map(|(k, y)| (Plant::sample_time(k), y[i])).collect()
-        };
-        let curves = [
-            Curve {
-                label: "ground truth".into(),
-                color: TRUTH,
-                dashed: false,
-                points: points(&sequence.outputs),
-            },
-            Curve { label: "unadapted".into(), color: MODEL, dashed: true, points: points(&before) },
-            Curve {
-                label: "adapted by the daemon".into(),
-                color: TUNED,
-                dashed: true,
-                points: points(&after),
-            },
-        ];
-        let path = dir.join(format!("demo_drift_000_{name}.png"));
-        line_chart(&path, &format!("{name}: drifted plant, drift sequence 0"), "t [s]", name, &curves)?;
-    }
+    adaptation_figures(dir, "demo_drift_000", unadapted, adapted, "adapted by the daemon", sequence)?;
     let plant = PlantId::default();
     let ka: Vec<(f64, f64)> = recording
         .on_topic(&topics::truth_key(&plant))

@@ -101,3 +101,36 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, curves
     }
     std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }
+
+/// Figures 5 and 6 of the paper: xA2 and xB2 on one drift sequence, the ground truth against the
+/// unadapted and the adapted model, into `dir/<prefix>_<output>.png`. Returns the files written.
+pub fn adaptation_figures(
+    dir: &Path,
+    prefix: &str,
+    unadapted: &lifelong::model_file::ModelFile,
+    adapted: &lifelong::model_file::ModelFile,
+    adapted_label: &str,
+    sequence: &lifelong::data::Sequence,
+) -> Result<Vec<std::path::PathBuf>> {
+    use lifelong::evaluation::predict;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (before, after) = (predict(unadapted, sequence)?, predict(adapted, sequence)?);
+    let mut written = Vec::new();
+    for (i, name) in [(1, "xA2"), (2, "xB2")] {
+        let points = |ys: &[lifelong::plant::State]| output_points(ys, i, lifelong::data::WASHOUT_SAMPLES);
+        let curves = [
+            Curve {
+                label: "ground truth".into(),
+                color: TRUTH,
+                dashed: false,
+                points: points(&sequence.outputs),
+            },
+            Curve { label: "unadapted".into(), color: MODEL, dashed: true, points: points(&before) },
+            Curve { label: adapted_label.into(), color: TUNED, dashed: true, points: points(&after) },
+        ];
+        let path = dir.join(format!("{prefix}_{name}.png"));
+        line_chart(&path, &format!("{name}: drifted plant, drift sequence 0"), "t [s]", name, &curves)?;
+        written.push(path);
+    }
+    Ok(written)
+}

@@ -2,12 +2,12 @@
 //! each μ and N), the baselines, the forgetting trade-off, and Figures 5 and 6.
 
 use crate::eval::read_model;
-use crate::plot::{line_chart, output_points, Curve, MODEL, TRUTH, TUNED};
-use anyhow::{Context, Result};
+use crate::plot::{adaptation_figures, line_chart, Curve, MODEL};
+use anyhow::Result;
 use clap::Args;
 use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample};
 use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, Sequence, Split};
-use lifelong::evaluation::{evaluate, predict};
+use lifelong::evaluation::evaluate;
 use lifelong::experiment::{run_adaptation, scenario_samples, AdaptationRun};
 use lifelong::model_file::ModelFile;
 use lifelong::observer::EstimatorConfig;
@@ -324,27 +324,9 @@ fn write_figures(
     sequence: &Sequence,
     scenario: &Scenario,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let (before, after) = (predict(unadapted, sequence)?, predict(tuned, sequence)?);
-    for (i, name) in [(1, "xA2"), (2, "xB2")] {
-        let points = |ys: &[lifelong::plant::State]| output_points(ys, i, lifelong::data::WASHOUT_SAMPLES);
-        let curves = [
-            Curve {
-                label: "ground truth".into(),
-                color: TRUTH,
-                dashed: false,
-                points: points(&sequence.outputs),
-            },
-            Curve { label: "unadapted LSTM".into(), color: MODEL, dashed: true, points: points(&before) },
-            Curve {
-                label: "tuned LSTM (μ = 0.1, N = 10)".into(),
-                color: TUNED,
-                dashed: true,
-                points: points(&after),
-            },
-        ];
-        let path = dir.join(format!("adapted_drift_000_{name}.png"));
-        line_chart(&path, &format!("{name}: drifted plant, drift sequence 0"), "t [s]", name, &curves)?;
+    for path in
+        adaptation_figures(dir, "adapted_drift_000", unadapted, tuned, "tuned (μ = 0.1, N = 10)", sequence)?
+    {
         eprintln!("wrote {}", path.display());
     }
     let plant = scenario.plant();
