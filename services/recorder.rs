@@ -184,11 +184,5 @@ async fn main() -> ExitCode {
     if let Some(path) = &args.config {
         tracing::info!("settings from {}", path.display());
     }
-    match run(args).await {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    common::exit_code(run(args).await)
 }

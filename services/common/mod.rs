@@ -357,3 +357,15 @@ pub fn parse_with_config<A: clap::Parser>() -> A {
     full.extend(argv.into_iter().skip(1));
     A::parse_from(full)
 }
+
+/// A service's exit status: 0 when `run` returned, 1 (with the error and its causes logged)
+/// when it failed.
+pub fn exit_code(result: Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
