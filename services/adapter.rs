@@ -1,30 +1,40 @@
-//! `lifelong-adapter`: the long-running adapter. Subscribes to `lifelong/<plant>/io`, solves
-//! the moving-horizon problem every N samples, publishes each update on
-//! `lifelong/<plant>/weights`, answers `lifelong/<plant>/weights/latest`, publishes its health
-//! on `lifelong/<plant>/metrics`, and checkpoints with each update so a restart resumes.
+//! `lifelong-adapter`: the long-running adapter. Subscribes to `lifelong/<plant>/io` of one plant
+//! or of every plant matching `--plants`, solves each plant's moving-horizon problem every N
+//! samples on a bounded pool of workers, publishes each update on `lifelong/<plant>/weights`,
+//! answers `lifelong/<plant>/weights/latest`, publishes each plant's health on
+//! `lifelong/<plant>/metrics` and its own on `lifelong/<name>/fleet`, and checkpoints each plant
+//! before publishing its update, so a restart (even after SIGKILL) resumes where it stopped.
 
 #[path = "common/mod.rs"]
 mod common;
 
+#[path = "adapter/plant_state.rs"]
+mod plant_state;
+
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use common::{Shutdown, ZenohArgs};
-use lifelong::messages::{encode, RejectReason};
+use lifelong::messages::{encode, FleetStatus, RejectReason, PROTOCOL_VERSION};
 use lifelong::model_file::ModelFile;
 use lifelong::models::RecurrentModel;
-use lifelong::service::{AdapterCore, AdapterServiceConfig, LogLimiter, ServiceCheckpoint};
-use lifelong::topics::{self, PlantId, Service};
-use std::path::{Path, PathBuf};
+use lifelong::service::{AdapterServiceConfig, Fleet, FleetEvent, FleetSettings, LogLimiter};
+use lifelong::topics::{self, PlantId, PlantPattern, Service, Topic};
+use plant_state::PlantStates;
+use std::collections::HashMap;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
-use zenoh::handlers::FifoChannel;
+use tokio::sync::mpsc;
+use zenoh::key_expr::KeyExpr;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Publisher;
 use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
 
 /// Default endpoints: listen for recorders and subscribers, connect to the simulator.
 const LISTEN: &str = "tcp/127.0.0.1:7448";
 const CONNECT: &str = "tcp/127.0.0.1:7447";
-/// Samples buffered between Zenoh and the solver; beyond it Zenoh holds back the publisher.
-const IO_QUEUE: usize = 16_384;
 
 /// Adapt a plant model online from the samples published over Zenoh.
 #[derive(Debug, Parser)]
@@ -39,9 +49,23 @@ struct Args {
     /// Directory of the checkpoint, written with every update and resumed from at start.
     #[arg(long, value_name = "DIR")]
     checkpoint_dir: Option<PathBuf>,
-    /// Plant id in the keys.
-    #[arg(long, value_name = "ID")]
+    /// Plant id in the keys, for one plant.
+    #[arg(long, value_name = "ID", conflicts_with = "plants")]
     plant: Option<String>,
+    /// Serve every plant matching this pattern, '*' standing for any characters
+    /// (e.g. 'reactor2-*'); several adapters share a fleet by disjoint patterns.
+    #[arg(long, value_name = "PATTERN")]
+    plants: Option<String>,
+    /// Name of this adapter: the key of its fleet status, lifelong/<NAME>/fleet.
+    #[arg(long, value_name = "NAME")]
+    name: Option<String>,
+    /// Worker threads solving windows (default: one per core).
+    #[arg(long, value_name = "W")]
+    workers: Option<usize>,
+    /// Write checkpoints without fsync: they survive the adapter being killed, not a power
+    /// loss (for large fleets).
+    #[arg(long)]
+    no_fsync: bool,
     /// N: samples per window.
     #[arg(long)]
     horizon: Option<usize>,
@@ -68,6 +92,10 @@ fn settings(args: &Args) -> Result<AdapterServiceConfig> {
     c.model = args.model.clone().unwrap_or(c.model);
     c.checkpoint_dir = args.checkpoint_dir.clone().or(c.checkpoint_dir);
     c.plant = args.plant.clone().unwrap_or(c.plant);
+    c.plants = args.plants.clone().or(c.plants);
+    c.name = args.name.clone().unwrap_or(c.name);
+    c.workers = args.workers.unwrap_or(c.workers);
+    c.checkpoint_fsync &= !args.no_fsync;
     c.adapter.horizon = args.horizon.unwrap_or(c.adapter.horizon);
     c.adapter.mu = args.mu.unwrap_or(c.adapter.mu);
     c.adapter.adapt_between_s = args.adapt_between.or(c.adapter.adapt_between_s);
@@ -75,139 +103,271 @@ fn settings(args: &Args) -> Result<AdapterServiceConfig> {
     Ok(c.validate()?)
 }
 
-fn resume(core: &mut AdapterCore, path: &Path) -> Result<()> {
-    if !path.exists() {
-        tracing::info!("no checkpoint at {}: starting from the model file", path.display());
-        return Ok(());
-    }
-    let checkpoint: ServiceCheckpoint = serde_json::from_str(&common::read_text(path)?)
-        .with_context(|| format!("{} is not a checkpoint", path.display()))?;
-    core.restore(&checkpoint).with_context(|| format!("{} (remove it to start afresh)", path.display()))?;
-    tracing::info!("resumed from {} at version {}", path.display(), checkpoint.latest.version);
-    Ok(())
+/// A plant's side of the session: its publishers, its liveliness token, what it published.
+struct PlantOutlet {
+    weights: Publisher<'static>,
+    metrics: Publisher<'static>,
+    latest_key: KeyExpr<'static>,
+    _token: LivelinessToken,
+    published: u64,
 }
 
-fn save(core: &AdapterCore, path: Option<&Path>) {
-    let Some(path) = path else { return };
-    let written = serde_json::to_vec(&core.checkpoint())
-        .map_err(anyhow::Error::from)
-        .and_then(|bytes| common::write_atomic(path, &bytes));
-    if let Err(e) = written {
-        tracing::error!("checkpoint not written: {e:#}");
+/// The daemon's state in the event loop.
+struct Daemon {
+    session: zenoh::Session,
+    fleet: Arc<Fleet>,
+    states: PlantStates,
+    outlets: HashMap<PlantId, PlantOutlet>,
+    name: PlantId,
+    pattern: PlantPattern,
+    workers: usize,
+    started: Instant,
+    published: u64,
+    limiter: LogLimiter<RejectReason>,
+}
+
+impl Daemon {
+    async fn handle(&mut self, event: FleetEvent) -> Result<()> {
+        match event {
+            FleetEvent::Joined { plant, version } => self.joined(plant, version).await?,
+            FleetEvent::Refused { plant, reason } => {
+                tracing::error!("{plant}: refused, its samples are ignored: {reason}");
+            }
+            FleetEvent::Update { plant, weights, arrived } => {
+                let Some(outlet) = self.outlets.get_mut(&plant) else { return Ok(()) };
+                match encode(&weights) {
+                    Ok(bytes) => match outlet.weights.put(bytes).await {
+                        Ok(()) => {
+                            outlet.published += 1;
+                            self.published += 1;
+                            self.fleet.record_latency(arrived.elapsed());
+                        }
+                        Err(e) => tracing::error!("{plant}: update {} not published: {e}", weights.version),
+                    },
+                    Err(e) => tracing::error!("{plant}: update {} not published: {e}", weights.version),
+                }
+            }
+            FleetEvent::Rejected { plant, rejected } => {
+                let now_ms = self.started.elapsed().as_millis() as u64;
+                if let Some(more) = self.limiter.allow(&rejected.reason, now_ms) {
+                    tracing::warn!("{plant}: {rejected} ({more} more of this kind since the last report)");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A new plant: its publishers and token; a resumed plant's weights in force are published
+    /// again, so that a subscriber sees every version even if the adapter stopped between
+    /// checkpointing an update and publishing it.
+    async fn joined(&mut self, plant: PlantId, version: u64) -> Result<()> {
+        let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
+        let weights = self
+            .session
+            .declare_publisher(topics::weights_key(&plant))
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(zerr("weights publisher"))?;
+        let metrics = self
+            .session
+            .declare_publisher(topics::metrics_key(&plant))
+            .await
+            .map_err(zerr("metrics publisher"))?;
+        let latest_key = KeyExpr::try_from(topics::weights_latest_key(&plant)).map_err(zerr("latest key"))?;
+        let token = self
+            .session
+            .liveliness()
+            .declare_token(topics::liveliness_key(&plant, Service::Adapter))
+            .await
+            .map_err(zerr("liveliness token"))?;
+        if version > 0 {
+            let latest = self.fleet.with_core(&plant, |core| encode(core.latest()));
+            if let Some(Ok(bytes)) = latest {
+                if let Err(e) = weights.put(bytes).await {
+                    tracing::warn!("{plant}: version {version} not published again: {e}");
+                }
+            }
+        }
+        if self.outlets.len() < 4 {
+            tracing::info!("{plant}: serving, version {version}");
+        }
+        self.outlets.insert(plant, PlantOutlet { weights, metrics, latest_key, _token: token, published: 0 });
+        Ok(())
+    }
+
+    async fn answer(&self, query: zenoh::query::Query) {
+        for (plant, outlet) in &self.outlets {
+            if !query.key_expr().intersects(&outlet.latest_key) {
+                continue;
+            }
+            match self.fleet.with_core(plant, |core| encode(core.latest())) {
+                Some(Ok(bytes)) => {
+                    if let Err(e) = query.reply(&outlet.latest_key, bytes).await {
+                        tracing::warn!("{plant}: latest not sent: {e}");
+                    }
+                }
+                Some(Err(e)) => tracing::error!("{plant}: latest not encoded: {e}"),
+                None => {}
+            }
+        }
+    }
+
+    async fn publish_metrics(&self) {
+        let uptime = self.started.elapsed().as_secs_f64();
+        for (plant, outlet) in &self.outlets {
+            if let Some(Ok(bytes)) =
+                self.fleet.with_core(plant, |core| encode(&core.metrics(uptime, outlet.published)))
+            {
+                if let Err(e) = outlet.metrics.put(bytes).await {
+                    tracing::warn!("{plant}: metrics not sent: {e}");
+                }
+            }
+        }
+        let stats = self.fleet.stats();
+        let latency = |i: usize| stats.latency_ms.map(|l| l[i]);
+        let status = FleetStatus {
+            protocol_version: PROTOCOL_VERSION,
+            adapter: self.name.to_string(),
+            plants_pattern: self.pattern.to_string(),
+            uptime_s: uptime,
+            workers: self.workers as u64,
+            plants: stats.plants as u64,
+            plants_refused: stats.refused as u64,
+            samples_received: stats.received,
+            backlog: stats.backlog,
+            windows_solved: stats.windows,
+            weights_published: self.published,
+            window_latency_ms_median: latency(0),
+            window_latency_ms_p99: latency(1),
+            window_latency_ms_max: latency(2),
+        };
+        if let Ok(bytes) = encode(&status) {
+            if let Err(e) = self.session.put(topics::fleet_key(&self.name), bytes).await {
+                tracing::warn!("fleet status not sent: {e}");
+            }
+        }
     }
 }
 
 async fn run(args: Args) -> Result<()> {
     let config = settings(&args)?;
-    let plant = PlantId::new(&config.plant)?;
+    let pattern = config.pattern()?;
+    let name = PlantId::new(&config.name)?;
     let file = ModelFile::from_json(&common::read_text(&config.model)?)
         .with_context(|| format!("{}", config.model.display()))?;
-    let mut core = AdapterCore::new(&file, config.adapter.clone())?;
-    let checkpoint = match &config.checkpoint_dir {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-            let path = dir.join(format!("{plant}.checkpoint.json"));
-            resume(&mut core, &path)?;
-            Some(path)
-        }
-        None => None,
+    let family = file.model.family();
+    let states = PlantStates::new(file, config.clone())?;
+    let (events_tx, mut events) = mpsc::unbounded_channel();
+    let fleet = {
+        let (open, save) = (states.clone(), states.clone());
+        Arc::new(Fleet::new(
+            FleetSettings { workers: config.worker_count(), backlog: config.backlog },
+            Box::new(move |plant| open.open(plant).map_err(|e| format!("{e:#}"))),
+            Box::new(move |plant, core| save.save(plant, core)),
+            Box::new(move |event| {
+                let _ = events_tx.send(event);
+            }),
+        ))
     };
+    // One plant named: its checkpoint is read now, and one that does not fit fails the start.
+    if let Some(plant) = pattern.single() {
+        fleet.join(&plant).map_err(|e| anyhow!(e))?;
+    }
     let mut shutdown = Shutdown::on_signals();
     let session = common::open(common::zenoh_config(&args.zenoh, &[LISTEN], &[CONNECT])?).await?;
     let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
-    let samples = session
-        .declare_subscriber(topics::io_key(&plant))
-        .with(FifoChannel::new(IO_QUEUE))
+    let samples = {
+        let (fleet, pattern) = (Arc::clone(&fleet), pattern.clone());
+        session
+            .declare_subscriber(pattern.key_expr(Topic::Io))
+            .callback(move |sample| {
+                let arrived = Instant::now();
+                if let Some((plant, Topic::Io)) = Topic::parse(sample.key_expr().as_str()) {
+                    if pattern.matches(&plant) {
+                        fleet.submit(&plant, sample.payload().to_bytes().into_owned(), arrived);
+                    }
+                }
+            })
+            .await
+            .map_err(zerr("io subscriber"))?
+    };
+    // A simulator announces its plants: their states are made before their first sample, and
+    // their tokens show the simulator it can start.
+    let discovery = {
+        let (fleet, pattern) = (Arc::clone(&fleet), pattern.clone());
+        session
+            .liveliness()
+            .declare_subscriber(pattern.liveliness_key_expr(Service::Sim))
+            .history(true)
+            .callback(move |sample| {
+                if sample.kind() != SampleKind::Put {
+                    return;
+                }
+                if let Some((plant, Service::Sim)) = topics::parse_liveliness_key(sample.key_expr().as_str())
+                {
+                    if pattern.matches(&plant) {
+                        let _ = fleet.join(&plant);
+                    }
+                }
+            })
+            .await
+            .map_err(zerr("liveliness subscriber"))?
+    };
+    let queries = session
+        .declare_queryable(pattern.key_expr(Topic::WeightsLatest))
         .await
-        .map_err(zerr("io subscriber"))?;
-    let weights = session
-        .declare_publisher(topics::weights_key(&plant))
-        .congestion_control(CongestionControl::Block)
-        .await
-        .map_err(zerr("weights publisher"))?;
-    let metrics =
-        session.declare_publisher(topics::metrics_key(&plant)).await.map_err(zerr("metrics publisher"))?;
-    let latest_key = topics::weights_latest_key(&plant);
-    let queries = session.declare_queryable(&latest_key).await.map_err(zerr("latest queryable"))?;
-    // Declared last: whoever sees the token also sees the subscriber.
+        .map_err(zerr("latest queryable"))?;
+    // Tokens come after: whoever sees one also sees the subscriber.
     common::wait_connected(&session, common::connect_count(&args.zenoh, &[CONNECT]), Duration::from_secs(3))
         .await;
-    let token = session
-        .liveliness()
-        .declare_token(topics::liveliness_key(&plant, Service::Adapter))
-        .await
-        .map_err(zerr("liveliness token"))?;
-    tracing::info!(
-        "{plant}: {} model, version {}, N = {}",
-        file.model.family(),
-        core.latest().version,
-        config.adapter.horizon
-    );
-
-    let started = Instant::now();
-    let mut published = 0u64;
-    let mut limiter: LogLimiter<RejectReason> = LogLimiter::new((config.log_interval_s * 1e3) as u64);
+    let workers = config.worker_count();
+    tracing::info!("{pattern}: {family} model, N = {}, {workers} workers", config.adapter.horizon);
+    let mut daemon = Daemon {
+        session: session.clone(),
+        fleet: Arc::clone(&fleet),
+        states,
+        outlets: HashMap::new(),
+        name,
+        pattern,
+        workers,
+        started: Instant::now(),
+        published: 0,
+        limiter: LogLimiter::new((config.log_interval_s * 1e3) as u64),
+    };
     let mut tick = tokio::time::interval(Duration::from_secs_f64(config.metrics_interval_s));
     loop {
         tokio::select! {
             biased;
             () = shutdown.wait() => break,
-            sample = samples.recv_async() => {
-                let Ok(sample) = sample else { break };
-                match core.handle_payload(&sample.payload().to_bytes()) {
-                    Ok(Some(update)) => match encode(&update) {
-                        Ok(bytes) => {
-                            match weights.put(bytes).await {
-                                Ok(()) => published += 1,
-                                Err(e) => tracing::error!("update {} not published: {e}", update.version),
-                            }
-                            save(&core, checkpoint.as_deref());
-                        }
-                        Err(e) => tracing::error!("update {} not published: {e}", update.version),
-                    },
-                    Ok(None) => {}
-                    Err(rejected) => {
-                        let now_ms = started.elapsed().as_millis() as u64;
-                        if let Some(more) = limiter.allow(&rejected.reason, now_ms) {
-                            tracing::warn!("{rejected} ({more} more of this kind since the last report)");
-                        }
-                    }
-                }
-            }
+            Some(event) = events.recv() => daemon.handle(event).await?,
             query = queries.recv_async() => {
                 let Ok(query) = query else { break };
-                match encode(core.latest()) {
-                    Ok(bytes) => {
-                        if let Err(e) = query.reply(&latest_key, bytes).await {
-                            tracing::warn!("latest not sent: {e}");
-                        }
-                    }
-                    Err(e) => tracing::error!("latest not encoded: {e}"),
-                }
+                daemon.answer(query).await;
             }
-            _ = tick.tick() => {
-                let m = core.metrics(started.elapsed().as_secs_f64(), published);
-                if let Ok(bytes) = encode(&m) {
-                    if let Err(e) = metrics.put(bytes).await {
-                        tracing::warn!("metrics not sent: {e}");
-                    }
-                }
-            }
+            _ = tick.tick() => daemon.publish_metrics().await,
         }
     }
-    save(&core, checkpoint.as_deref());
-    let m = core.metrics(started.elapsed().as_secs_f64(), published);
-    if let Ok(bytes) = encode(&m) {
-        let _ = metrics.put(bytes).await;
+    // No more samples in; what was received is solved and published, then every plant saved.
+    let _ = samples.undeclare().await;
+    let _ = discovery.undeclare().await;
+    let stopping = Arc::clone(&fleet);
+    tokio::task::spawn_blocking(move || stopping.shutdown()).await.context("stopping the workers")?;
+    while let Ok(event) = events.try_recv() {
+        daemon.handle(event).await?;
     }
+    for plant in fleet.plants() {
+        fleet.with_core(&plant, |core| daemon.states.save(&plant, core));
+    }
+    daemon.publish_metrics().await;
+    let stats = fleet.stats();
     tracing::info!(
-        "stopped at version {}: {} samples used, {} refused, {} updates published",
-        m.version,
-        m.samples_used,
-        m.rejected.total(),
-        published
+        "stopped: {} plant(s), {} samples received, {} windows, {} updates published",
+        stats.plants,
+        stats.received,
+        stats.windows,
+        daemon.published
     );
-    drop(token);
+    drop(daemon);
     common::close(session).await;
     Ok(())
 }

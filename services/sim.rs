@@ -1,11 +1,12 @@
 //! `lifelong-sim`: runs reactor 2 through a drift scenario and publishes one io sample per
 //! sampling period on `lifelong/<plant>/io`, and the true drifting parameters on
-//! `lifelong/<plant>/truth`.
+//! `lifelong/<plant>/truth`; with `--plants M`, a fleet of M such plants, each with its own
+//! seed (and drift, with `--drift-spread`), in lockstep.
 
 #[path = "common/mod.rs"]
 mod common;
 
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use common::{Shutdown, ZenohArgs};
 use lifelong::messages::encode;
@@ -15,6 +16,7 @@ use lifelong::topics::{self, PlantId, Service};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
+use zenoh::pubsub::Publisher;
 use zenoh::qos::CongestionControl;
 
 /// Default endpoint: adapters and recorders connect here.
@@ -42,9 +44,18 @@ struct Args {
     /// Seed of the excitation and noise (default: the scenario's).
     #[arg(long)]
     seed: Option<u64>,
-    /// Plant id in the keys.
+    /// Plant id in the keys; with --plants, the prefix of the fleet's ids.
     #[arg(long, value_name = "ID")]
     plant: Option<String>,
+    /// Simulate M plants, <plant>-0000 ... (plant i with seed + i).
+    #[arg(long, value_name = "M")]
+    plants: Option<usize>,
+    /// With --plants: scale each plant's drift by a factor drawn in [1 - SPREAD, 1 + SPREAD].
+    #[arg(long, value_name = "SPREAD")]
+    drift_spread: Option<f64>,
+    /// Publish the truth every this many samples.
+    #[arg(long, value_name = "K")]
+    truth_every: Option<u64>,
     /// Wait for these services' liveliness tokens before the first sample (adapter,recorder).
     #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
     wait_for: Option<Vec<String>>,
@@ -67,6 +78,9 @@ fn settings(args: &Args) -> Result<(SimConfig, Scenario)> {
     c.duration_s = args.duration.or(c.duration_s);
     c.start_s = args.start.unwrap_or(c.start_s);
     c.plant = args.plant.clone().unwrap_or(c.plant);
+    c.plants = args.plants.or(c.plants);
+    c.drift_spread = args.drift_spread.unwrap_or(c.drift_spread);
+    c.truth_every = args.truth_every.unwrap_or(c.truth_every);
     c.wait_for = args.wait_for.clone().unwrap_or(c.wait_for);
     c.wait_timeout_s = args.wait_timeout.unwrap_or(c.wait_timeout_s);
     let c = c.validate()?;
@@ -80,63 +94,98 @@ fn settings(args: &Args) -> Result<(SimConfig, Scenario)> {
     Ok((c, scenario.validate()?))
 }
 
+/// One simulated plant: its run and its publishers.
+struct SimulatedPlant<'a> {
+    id: PlantId,
+    run: std::iter::Peekable<SimCore>,
+    io: Publisher<'a>,
+    truth: Publisher<'a>,
+}
+
 async fn run(args: Args) -> Result<()> {
     let (config, scenario) = settings(&args)?;
-    let plant = PlantId::new(&config.plant)?;
+    let ids = config.plant_ids()?;
     let mut shutdown = Shutdown::on_signals();
     let session = common::open(common::zenoh_config(&args.zenoh, &[LISTEN], &[])?).await?;
-    let block = |key: String| session.declare_publisher(key).congestion_control(CongestionControl::Block);
-    let io = block(topics::io_key(&plant)).await.map_err(|e| anyhow::anyhow!("io publisher: {e}"))?;
-    let truth =
-        block(topics::truth_key(&plant)).await.map_err(|e| anyhow::anyhow!("truth publisher: {e}"))?;
-    let token = session
-        .liveliness()
-        .declare_token(topics::liveliness_key(&plant, Service::Sim))
-        .await
-        .map_err(|e| anyhow::anyhow!("liveliness token: {e}"))?;
+    // A new id at every start: an adapter that sees seq start again knows the plant restarted.
+    let run_id = common::now_ns();
+    let mut plants = Vec::with_capacity(ids.len());
+    let mut tokens = Vec::with_capacity(ids.len());
+    for (i, id) in ids.iter().enumerate() {
+        let member = if config.plants.is_some() {
+            scenario.fleet_member(i as u64, config.drift_spread)
+        } else {
+            scenario.clone()
+        };
+        let block = |key: String| session.declare_publisher(key).congestion_control(CongestionControl::Block);
+        let io = block(topics::io_key(id)).await.map_err(|e| anyhow!("io publisher: {e}"))?;
+        let truth = block(topics::truth_key(id)).await.map_err(|e| anyhow!("truth publisher: {e}"))?;
+        let skip_until = config.start_s;
+        let mut run = SimCore::new(&member).with_run(run_id).peekable();
+        while run.next_if(|(io, _)| io.t < skip_until - 1e-9).is_some() {}
+        plants.push(SimulatedPlant { id: id.clone(), run, io, truth });
+        let token = session
+            .liveliness()
+            .declare_token(topics::liveliness_key(id, Service::Sim))
+            .await
+            .map_err(|e| anyhow!("liveliness token: {e}"))?;
+        tokens.push(token);
+    }
     let waits: Vec<String> = config
         .wait_for
         .iter()
         .filter_map(|s| s.parse::<Service>().ok())
-        .map(|s| topics::liveliness_key(&plant, s))
+        .flat_map(|s| ids.iter().map(move |id| topics::liveliness_key(id, s)))
         .collect();
     common::wait_for_tokens(&session, &waits, Duration::from_secs_f64(config.wait_timeout_s), &shutdown)
         .await?;
-    let core = SimCore::new(&scenario);
+    let samples = SimCore::new(&scenario).len();
     tracing::info!(
-        "{}: {} samples of scenario '{}' at speed {}",
-        plant,
-        core.len(),
+        "{} plant(s) from {}: {} samples each of scenario '{}' at speed {}",
+        plants.len(),
+        ids[0],
+        samples,
         scenario.name,
         config.speed
     );
     let start = tokio::time::Instant::now();
     let mut published = 0u64;
-    let skip_until = config.start_s;
-    for (io_sample, truth_sample) in core.skip_while(|(io, _)| io.t < skip_until - 1e-9) {
-        if shutdown.requested() {
-            break;
-        }
+    'run: while let Some(t) = plants[0].run.peek().map(|(io, _)| io.t) {
         if config.speed > 0.0 {
-            let due = start + Duration::from_secs_f64((io_sample.t - skip_until).max(0.0) / config.speed);
+            let due = start + Duration::from_secs_f64((t - config.start_s).max(0.0) / config.speed);
             tokio::select! {
                 () = tokio::time::sleep_until(due) => {}
-                () = shutdown.wait() => break,
+                () = shutdown.wait() => break 'run,
             }
         }
-        io.put(encode(&io_sample)?).await.map_err(|e| anyhow::anyhow!("publishing io: {e}"))?;
-        if io_sample.seq % config.truth_every == 0 {
-            truth.put(encode(&truth_sample)?).await.map_err(|e| anyhow::anyhow!("publishing truth: {e}"))?;
+        for plant in &mut plants {
+            if shutdown.requested() {
+                break 'run;
+            }
+            let Some((io_sample, truth_sample)) = plant.run.next() else { break 'run };
+            plant
+                .io
+                .put(encode(&io_sample)?)
+                .await
+                .map_err(|e| anyhow!("publishing io of {}: {e}", plant.id))?;
+            if io_sample.seq % config.truth_every == 0 {
+                plant
+                    .truth
+                    .put(encode(&truth_sample)?)
+                    .await
+                    .map_err(|e| anyhow!("publishing truth of {}: {e}", plant.id))?;
+            }
+            published += 1;
         }
-        published += 1;
-        if published % 1000 == 0 {
-            tracing::debug!("t = {} s", io_sample.t);
+        if published % 10_000 < plants.len() as u64 {
+            tracing::debug!("t = {t} s");
         }
     }
     tracing::info!("published {published} samples in {:.2} s", start.elapsed().as_secs_f64());
     // Publications still queued in the session leave before it closes.
     tokio::time::sleep(Duration::from_millis(500)).await;
-    drop(token);
+    drop(tokens);
+    drop(plants);
     common::close(session).await;
     Ok(())
 }

@@ -20,7 +20,7 @@
 
 use crate::data::Excitation;
 use crate::plant::{
-    Change, DriftError, DriftSchedule, ParameterName, Parameters, Plant, State, DEFAULT_INITIAL_STATE,
+    Change, DriftError, DriftSchedule, ParameterName, Parameters, Plant, Shape, State, DEFAULT_INITIAL_STATE,
     N_OUTPUTS,
 };
 use schemars::JsonSchema;
@@ -171,6 +171,34 @@ impl Scenario {
             base.set(name, value);
         }
         Plant { base, drift: DriftSchedule { drift: self.drift.clone() } }
+    }
+
+    /// Plant `index` of a simulated fleet: the same scenario with seed `seed + index` (so plant
+    /// 0 is this scenario itself), and, when `drift_spread` > 0, every drift change's size
+    /// scaled by a factor drawn uniformly in [1 − spread, 1 + spread] from that seed, so the
+    /// plants drift apart.
+    pub fn fleet_member(&self, index: u64, drift_spread: f64) -> Self {
+        let mut member = self.clone();
+        member.seed = self.seed.wrapping_add(index);
+        if drift_spread > 0.0 {
+            let mut rng = crate::rng::Rng::for_stream(member.seed, &[2]);
+            let factor = rng.uniform_in(1.0 - drift_spread, 1.0 + drift_spread);
+            let base = self.plant().base;
+            for change in &mut member.drift {
+                let parameter = change.parameter;
+                let from_base = |to: f64, from: Option<f64>| {
+                    let origin = from.unwrap_or_else(|| base.get(parameter));
+                    origin + (to - origin) * factor
+                };
+                change.shape = match change.shape {
+                    Shape::Ramp { t_start, t_end, from, to } => {
+                        Shape::Ramp { t_start, t_end, from, to: from_base(to, from) }
+                    }
+                    Shape::Step { t, to } => Shape::Step { t, to: from_base(to, None) },
+                };
+            }
+        }
+        member
     }
 
     /// Number of samples in `duration_s`.

@@ -15,6 +15,7 @@ pub fn all() -> Vec<(&'static str, Schema)> {
         ("truth.schema.json", schema_for!(crate::messages::Truth)),
         ("weights.schema.json", schema_for!(crate::messages::Weights)),
         ("metrics.schema.json", schema_for!(crate::messages::Metrics)),
+        ("fleet.schema.json", schema_for!(crate::messages::FleetStatus)),
         ("adapter-checkpoint.schema.json", schema_for!(crate::service::ServiceCheckpoint)),
         ("adapter-service.schema.json", schema_for!(crate::service::AdapterServiceConfig)),
         ("sim-service.schema.json", schema_for!(crate::service::SimConfig)),
@@ -30,6 +31,7 @@ pub fn for_topic(topic: crate::topics::Topic) -> Schema {
         Topic::Truth => schema_for!(crate::messages::Truth),
         Topic::Weights | Topic::WeightsLatest => schema_for!(crate::messages::Weights),
         Topic::Metrics => schema_for!(crate::messages::Metrics),
+        Topic::Fleet => schema_for!(crate::messages::FleetStatus),
     }
 }
 

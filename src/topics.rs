@@ -8,6 +8,7 @@
 //! | `lifelong/<plant>/weights` | [`Weights`](crate::messages::Weights) | `schemas/weights.schema.json` |
 //! | `lifelong/<plant>/weights/latest` | queryable answering [`Weights`](crate::messages::Weights) | same |
 //! | `lifelong/<plant>/metrics` | [`Metrics`](crate::messages::Metrics) | `schemas/metrics.schema.json` |
+//! | `lifelong/<adapter>/fleet` | [`FleetStatus`](crate::messages::FleetStatus) of an adapter process | `schemas/fleet.schema.json` |
 //! | `lifelong/<plant>/alive/<service>` | liveliness token of a service | none |
 
 /// First chunk of every key.
@@ -79,12 +80,14 @@ pub enum Topic {
     WeightsLatest,
     /// Adapter health.
     Metrics,
+    /// An adapter process's status over its whole fleet; the id is the adapter's name.
+    Fleet,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 5] =
-        [Topic::Io, Topic::Truth, Topic::Weights, Topic::WeightsLatest, Topic::Metrics];
+    pub const ALL: [Topic; 6] =
+        [Topic::Io, Topic::Truth, Topic::Weights, Topic::WeightsLatest, Topic::Metrics, Topic::Fleet];
 
     fn suffix(self) -> &'static str {
         match self {
@@ -93,6 +96,7 @@ impl Topic {
             Topic::Weights => "weights",
             Topic::WeightsLatest => "weights/latest",
             Topic::Metrics => "metrics",
+            Topic::Fleet => "fleet",
         }
     }
 
@@ -108,6 +112,7 @@ impl Topic {
             Topic::Truth => "truth.schema.json",
             Topic::Weights | Topic::WeightsLatest => "weights.schema.json",
             Topic::Metrics => "metrics.schema.json",
+            Topic::Fleet => "fleet.schema.json",
         }
     }
 
@@ -118,6 +123,7 @@ impl Topic {
             Topic::Truth => "lifelong.Truth",
             Topic::Weights | Topic::WeightsLatest => "lifelong.Weights",
             Topic::Metrics => "lifelong.Metrics",
+            Topic::Fleet => "lifelong.FleetStatus",
         }
     }
 
@@ -154,6 +160,11 @@ pub fn weights_latest_key(plant: &PlantId) -> String {
 /// `lifelong/<plant>/metrics`.
 pub fn metrics_key(plant: &PlantId) -> String {
     Topic::Metrics.key(plant)
+}
+
+/// `lifelong/<adapter>/fleet`.
+pub fn fleet_key(adapter: &PlantId) -> String {
+    Topic::Fleet.key(adapter)
 }
 
 /// Everything of every plant: what the recorder subscribes to by default.
@@ -199,6 +210,117 @@ impl std::str::FromStr for Service {
     }
 }
 
+/// The ids of a simulated fleet: `<prefix>-0000`, `<prefix>-0001`, ... (four digits at least).
+///
+/// # Errors
+/// [`InvalidPlantId`] if the prefix makes an invalid id.
+pub fn fleet_member(prefix: &PlantId, index: usize) -> Result<PlantId, InvalidPlantId> {
+    PlantId::new(&format!("{prefix}-{index:04}"))
+}
+
+/// A set of plant ids, written as an id in which `*` stands for any run of characters
+/// (`reactor2-*`, `*`): what one adapter process serves. Several
+/// adapters share a fleet by disjoint patterns (`reactor2-0*`, `reactor2-1*`).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct PlantPattern(String);
+
+/// Why a plant pattern was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("plant pattern '{0}' is not valid: a plant id in which '*' stands for any characters")]
+pub struct InvalidPlantPattern(pub String);
+
+impl PlantPattern {
+    /// Checks a pattern: a plant id, but for `*`s (never two in a row).
+    ///
+    /// # Errors
+    /// [`InvalidPlantPattern`] otherwise.
+    pub fn new(pattern: &str) -> Result<Self, InvalidPlantPattern> {
+        let literal_parts_ok = pattern.split('*').all(|part| part.is_empty() || PlantId::new(part).is_ok());
+        if pattern.is_empty() || pattern.len() > 64 || pattern.contains("**") || !literal_parts_ok {
+            return Err(InvalidPlantPattern(pattern.to_string()));
+        }
+        Ok(Self(pattern.to_string()))
+    }
+
+    /// The pattern as given.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The plant id this pattern names, when it has no `*`.
+    pub fn single(&self) -> Option<PlantId> {
+        PlantId::new(&self.0).ok()
+    }
+
+    /// True if `plant` is in the set.
+    pub fn matches(&self, plant: &PlantId) -> bool {
+        glob_match(self.0.as_bytes(), plant.as_str().as_bytes())
+    }
+
+    /// The chunk as a Zenoh key expression: `*` alone is Zenoh's one-chunk wildcard, a `*`
+    /// inside a chunk is Zenoh's `$*`.
+    fn chunk(&self) -> String {
+        if self.0 == "*" {
+            "*".into()
+        } else {
+            self.0.replace('*', "$*")
+        }
+    }
+
+    /// The key expression of `topic` for every plant in the set.
+    pub fn key_expr(&self, topic: Topic) -> String {
+        format!("{ROOT}/{}/{}", self.chunk(), topic.suffix())
+    }
+
+    /// The key expression of every plant's liveliness token of `service`.
+    pub fn liveliness_key_expr(&self, service: Service) -> String {
+        format!("{ROOT}/{}/alive/{}", self.chunk(), service.as_str())
+    }
+}
+
+impl std::fmt::Display for PlantPattern {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::str::FromStr for PlantPattern {
+    type Err = InvalidPlantPattern;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::new(s)
+    }
+}
+
+/// `*` matches any run of bytes, everything else itself (iterative, with one backtrack point).
+fn glob_match(pattern: &[u8], text: &[u8]) -> bool {
+    let (mut p, mut t) = (0, 0);
+    let mut star: Option<(usize, usize)> = None;
+    while t < text.len() {
+        if p < pattern.len() && pattern[p] == b'*' {
+            star = Some((p, t));
+            p += 1;
+        } else if p < pattern.len() && pattern[p] == text[t] {
+            p += 1;
+            t += 1;
+        } else if let Some((sp, st)) = star {
+            p = sp + 1;
+            t = st + 1;
+            star = Some((sp, st + 1));
+        } else {
+            return false;
+        }
+    }
+    pattern[p..].iter().all(|&c| c == b'*')
+}
+
+/// The plant and service of a concrete liveliness key, if it is one of ours.
+pub fn parse_liveliness_key(key: &str) -> Option<(PlantId, Service)> {
+    let rest = key.strip_prefix(ROOT)?.strip_prefix('/')?;
+    let (plant, rest) = rest.split_once('/')?;
+    let service = rest.strip_prefix("alive/")?.parse().ok()?;
+    Some((PlantId::new(plant).ok()?, service))
+}
+
 /// `lifelong/<plant>/alive/<service>`: the liveliness token of `service` for `plant`.
 pub fn liveliness_key(plant: &PlantId, service: Service) -> String {
     format!("{ROOT}/{plant}/alive/{}", service.as_str())
@@ -231,6 +353,28 @@ mod tests {
         for t in Topic::ALL {
             assert_ne!(t.key(&a), t.key(&b));
         }
+    }
+
+    #[test]
+    fn patterns_match_like_globs_and_become_zenoh_key_expressions() {
+        let p = PlantPattern::new("reactor2-*").unwrap();
+        let id = |s: &str| PlantId::new(s).unwrap();
+        assert!(p.matches(&id("reactor2-0000")) && p.matches(&id("reactor2-")));
+        assert!(!p.matches(&id("reactor2")) && !p.matches(&id("reactor3-0001")));
+        assert_eq!(p.key_expr(Topic::Io), "lifelong/reactor2-$*/io");
+        assert_eq!(PlantPattern::new("*").unwrap().key_expr(Topic::Io), "lifelong/*/io");
+        let inner = PlantPattern::new("r*-1*").unwrap();
+        assert!(inner.matches(&id("reactor2-1234")) && !inner.matches(&id("reactor2-0234")));
+        assert!(inner.matches(&id("r-1")));
+        assert_eq!(PlantPattern::new("reactor2").unwrap().single(), Some(id("reactor2")));
+        assert_eq!(p.single(), None);
+        for bad in ["", "a/*", "**", "a**b", "a b*", "$*"] {
+            assert!(PlantPattern::new(bad).is_err(), "{bad}");
+        }
+        assert_eq!(fleet_member(&id("reactor2"), 7).unwrap(), id("reactor2-0007"));
+        let key = liveliness_key(&id("reactor2-0003"), Service::Sim);
+        assert_eq!(parse_liveliness_key(&key), Some((id("reactor2-0003"), Service::Sim)));
+        assert_eq!(parse_liveliness_key("lifelong/x/io"), None);
     }
 
     #[test]

@@ -91,6 +91,7 @@ async fn adapter_publishes_answers_counts_bad_samples_and_resumes_after_a_restar
         t: seq as f64 / 10.0,
         u: [25.0, 0.6, 0.35, 420.0, 5.0, 0.0],
         y: [35.0, 0.55, 0.38, 400.0],
+        run: None,
     };
     io.put(encode(&old(299)).unwrap()).await.unwrap();
     io.put(encode(&old(5)).unwrap()).await.unwrap();
@@ -118,7 +119,9 @@ async fn adapter_publishes_answers_counts_bad_samples_and_resumes_after_a_restar
         ["--listen", &sim_ep, "--speed", "0", "--duration", "60", "--start", "30", "--wait-for", "adapter"];
     let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
     assert!(sim.exit(LONG).await.success(), "{}", sim.log());
-    let second: Vec<Weights> = take(&weights, 30, LONG).await;
+    // The weights in force are published again on resuming, then the next updates.
+    let mut second: Vec<Weights> = take(&weights, 31, LONG).await;
+    assert_eq!(second.remove(0), first[19]);
     assert_eq!(second[0].version, 21);
     // The same updates, bit for bit, as one uninterrupted adapter fed both runs (the second
     // run's excitation is drawn for its 60 s, so it is not the first one continued).

@@ -171,8 +171,9 @@ async fn wait_for_signal() {
     }
 }
 
-/// Waits until a liveliness token is seen on each of `keys`, querying every 100 ms, for at most
-/// `timeout`; stops early (Ok) on shutdown.
+/// Waits until a liveliness token is seen on each of `keys` (one query for every token of
+/// every plant, every 100 ms, so a fleet of thousands waits no longer than one plant), for at
+/// most `timeout`; stops early (Ok) on shutdown.
 pub async fn wait_for_tokens(
     session: &zenoh::Session,
     keys: &[String],
@@ -180,36 +181,35 @@ pub async fn wait_for_tokens(
     shutdown: &Shutdown,
 ) -> Result<()> {
     let deadline = tokio::time::Instant::now() + timeout;
-    let mut missing: Vec<&String> = keys.iter().collect();
+    let mut missing: std::collections::BTreeSet<&str> = keys.iter().map(String::as_str).collect();
+    let every_token = format!("{}/*/alive/*", lifelong::topics::ROOT);
     while !missing.is_empty() {
         if shutdown.requested() {
             return Ok(());
         }
-        let mut still = Vec::new();
-        for key in missing {
-            let replies = session
-                .liveliness()
-                .get(key.as_str())
-                .timeout(Duration::from_millis(300))
-                .await
-                .map_err(|e| anyhow!("liveliness query {key}: {e}"))?;
-            let mut seen = false;
-            while let Ok(reply) = replies.recv_async().await {
-                seen |= reply.result().is_ok();
-            }
-            if seen {
-                tracing::info!("{key} is alive");
-            } else {
-                still.push(key);
+        let replies = session
+            .liveliness()
+            .get(every_token.as_str())
+            .timeout(Duration::from_millis(300))
+            .await
+            .map_err(|e| anyhow!("liveliness query {every_token}: {e}"))?;
+        while let Ok(reply) = replies.recv_async().await {
+            if let Ok(sample) = reply.result() {
+                if missing.remove(sample.key_expr().as_str()) && keys.len() <= 4 {
+                    tracing::info!("{} is alive", sample.key_expr());
+                }
             }
         }
-        missing = still;
         if !missing.is_empty() {
             if tokio::time::Instant::now() >= deadline {
-                bail!("gave up waiting for {missing:?} after {timeout:?}");
+                let some: Vec<&&str> = missing.iter().take(5).collect();
+                bail!("gave up after {timeout:?} waiting for {} token(s): {some:?}...", missing.len());
             }
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
+    }
+    if keys.len() > 4 {
+        tracing::info!("all {} awaited tokens are alive", keys.len());
     }
     Ok(())
 }
@@ -286,6 +286,12 @@ pub fn now_ns() -> u64 {
 /// Writes `contents` to `path` so that it is either the old or the new file after a crash: a
 /// temporary sibling, fsync, rename, fsync of the directory.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    write_atomic_synced(path, contents, true)
+}
+
+/// [`write_atomic`], with the fsyncs only if `sync`: without them the file still survives the
+/// process being killed (the kernel has it), not a power loss, and costs far less.
+pub fn write_atomic_synced(path: &Path, contents: &[u8], sync: bool) -> Result<()> {
     let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
     name.push(format!(".tmp-{}", std::process::id()));
     let tmp = path.with_file_name(name);
@@ -293,10 +299,12 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
         let mut f =
             std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         f.write_all(contents).with_context(|| format!("cannot write {}", tmp.display()))?;
-        f.sync_all().with_context(|| format!("cannot sync {}", tmp.display()))?;
+        if sync {
+            f.sync_all().with_context(|| format!("cannot sync {}", tmp.display()))?;
+        }
         std::fs::rename(&tmp, path)
             .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))?;
-        if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if let Some(dir) = path.parent().filter(|p| sync && !p.as_os_str().is_empty()) {
             // Makes the rename itself durable.
             if let Ok(d) = std::fs::File::open(dir) {
                 let _ = d.sync_all();

@@ -185,6 +185,11 @@ impl Adapter {
         self.last_problem.as_ref()
     }
 
+    /// Seq of the last sample used.
+    pub fn last_seq(&self) -> Option<u64> {
+        self.last_seq
+    }
+
     /// Samples held: the window (and the NNARX history); bounded by N + 1 + lag.
     pub fn held_samples(&self) -> usize {
         self.recent.len()
@@ -298,6 +303,14 @@ impl Adapter {
 
     /// Forgets the window after a gap: the state estimate starts again from the model's initial
     /// state and runs a warm-up before the next window; Θ* and the version are kept.
+    /// Starts over after the plant restarted: the next sample may have any seq. The window and
+    /// the state estimate restart as after a gap (counted as one); Θ* and the version stay.
+    pub fn restart_stream(&mut self) {
+        self.last_seq = None;
+        self.counters.gaps += 1;
+        self.reset_window();
+    }
+
     fn reset_window(&mut self) {
         self.recent.clear();
         self.start_state = self.model.initial_state();

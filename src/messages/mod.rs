@@ -6,6 +6,8 @@
 //!   (`lifelong/<plant>/truth`), published by the simulator (or a real plant).
 //! * `adapter_to_subscribers`: [`Weights`] (`lifelong/<plant>/weights` and the
 //!   `weights/latest` queryable) and [`Metrics`] (`lifelong/<plant>/metrics`).
+//! * `fleet_status`: [`FleetStatus`] (`lifelong/<adapter>/fleet`), an adapter process's view of
+//!   every plant it serves.
 //! * `json`: tolerant number reading, so a NaN or an infinity is reported as such and not as
 //!   a syntax error.
 //!
@@ -14,10 +16,12 @@
 //! counter a service increments. Encoding checks the same, so nothing invalid is ever sent.
 
 mod adapter_to_subscribers;
+mod fleet_status;
 mod json;
 mod plant_to_adapter;
 
 pub use adapter_to_subscribers::{Metrics, Rejections, Weights};
+pub use fleet_status::FleetStatus;
 pub use plant_to_adapter::{IoSample, Truth};
 
 use serde::de::DeserializeOwned;

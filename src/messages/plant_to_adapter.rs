@@ -19,6 +19,11 @@ pub struct IoSample {
     pub u: Input,
     /// Output, four finite values.
     pub y: State,
+    /// Identifies one run of the plant's publisher (the simulator draws a new one at every
+    /// start): when it changes, the plant restarted, and seq may start again from anywhere.
+    /// Optional; without it a seq lower than the last one is refused as out of order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<u64>,
 }
 
 #[derive(Deserialize)]
@@ -29,6 +34,8 @@ pub struct IoSampleWire {
     t: Option<f64>,
     u: Vec<Option<f64>>,
     y: Vec<Option<f64>>,
+    #[serde(default)]
+    run: Option<u64>,
 }
 
 impl Message for IoSample {
@@ -38,7 +45,13 @@ impl Message for IoSample {
         let t = non_negative_time(wire.t)?;
         let u = finite_values("u", &wire.u, Some(N_INPUTS))?;
         let y = finite_values("y", &wire.y, Some(N_OUTPUTS))?;
-        Ok(Self { seq: wire.seq, t, u: std::array::from_fn(|i| u[i]), y: std::array::from_fn(|i| y[i]) })
+        Ok(Self {
+            seq: wire.seq,
+            t,
+            u: std::array::from_fn(|i| u[i]),
+            y: std::array::from_fn(|i| y[i]),
+            run: wire.run,
+        })
     }
 }
 

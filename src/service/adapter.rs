@@ -32,6 +32,9 @@ pub struct CoreCounters {
     pub refused: u64,
     /// Updates withheld because a weight was not finite (the adapter should never produce one).
     pub withheld: u64,
+    /// Restarts of the plant (a new run id), each of which reset the window.
+    #[serde(default)]
+    pub restarts: u64,
 }
 
 /// A payload that was not used, with the reason it is counted under.
@@ -67,6 +70,8 @@ pub struct AdapterCore {
     counters: CoreCounters,
     solve_times: VecDeque<f64>,
     last_solve_ms: Option<f64>,
+    /// Run id of the plant's last sample that had one.
+    run: Option<u64>,
 }
 
 impl AdapterCore {
@@ -101,6 +106,7 @@ impl AdapterCore {
             counters: CoreCounters::default(),
             solve_times: VecDeque::new(),
             last_solve_ms: None,
+            run: None,
         })
     }
 
@@ -124,6 +130,17 @@ impl AdapterCore {
     }
 
     fn feed(&mut self, sample: &IoSample) -> Result<Option<Weights>, Rejected> {
+        if let Some(run) = sample.run {
+            // A new run may start seq again; one that continues seq is the same stream.
+            let restarted = self.run.is_some_and(|last| last != run)
+                && self.adapter.last_seq().is_some_and(|last| sample.seq <= last);
+            if restarted {
+                self.adapter.restart_stream();
+                self.counters.restarts += 1;
+                self.counters.gaps += 1;
+            }
+            self.run = Some(run);
+        }
         let gaps_before = self.adapter.counters().gaps;
         let result = self.adapter.push(&sample.to_sample());
         self.counters.gaps += self.adapter.counters().gaps - gaps_before;
@@ -235,6 +252,7 @@ impl AdapterCore {
             adapter: self.adapter.checkpoint(),
             counters: self.counters,
             latest: self.latest.clone(),
+            run: self.run,
         }
     }
 
@@ -267,6 +285,7 @@ impl AdapterCore {
         self.adapter.restore(&checkpoint.adapter).map_err(|e| CoreError::Checkpoint(e.to_string()))?;
         self.counters = checkpoint.counters;
         self.latest = checkpoint.latest.clone();
+        self.run = checkpoint.run;
         Ok(())
     }
 

@@ -32,6 +32,9 @@ pub struct ServiceCheckpoint {
     pub counters: CoreCounters,
     /// The weights in force, as last published.
     pub latest: Weights,
+    /// Run id of the plant's last sample, to tell a restarted plant from a late sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<u64>,
 }
 
 /// A short fingerprint of a model file's family, weights and normalisation (FNV-1a, 64 bits,

@@ -2,7 +2,7 @@
 //! applies its flags on top, then validates the result once at startup.
 
 use crate::adaptation::AdapterConfig;
-use crate::topics::{PlantId, Service};
+use crate::topics::{fleet_member, PlantId, PlantPattern, Service};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -32,12 +32,26 @@ pub enum ConfigError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct AdapterServiceConfig {
-    /// Plant id of the keys.
+    /// Plant id of the keys, when the adapter serves one plant.
     pub plant: String,
+    /// The plants to serve, as a pattern in which `*` stands for any characters
+    /// (`reactor2-*`); overrides `plant`. A plant gets its adapter state at its first sample
+    /// (or when its simulator's liveliness token appears).
+    pub plants: Option<String>,
+    /// The adapter's name: the key of its fleet status, `lifelong/<name>/fleet`.
+    pub name: String,
+    /// Worker threads solving windows; 0: one per core.
+    pub workers: usize,
+    /// Samples waiting per plant before the adapter holds back the publisher.
+    pub backlog: usize,
     /// The model file to start from.
     pub model: PathBuf,
-    /// Directory of the checkpoint; none: no checkpoint, no resume.
+    /// Directory of the checkpoints, one per plant; none: no checkpoint, no resume.
     pub checkpoint_dir: Option<PathBuf>,
+    /// Flush every checkpoint to the disk (fsync) before the update it holds is published, so
+    /// it survives a power loss; false: it survives the adapter being killed, not a power
+    /// loss, and costs far less (what a fleet of hundreds of plants wants).
+    pub checkpoint_fsync: bool,
     /// Period of the metrics [s].
     pub metrics_interval_s: f64,
     /// Shortest interval between two log lines about the same kind of bad sample [s].
@@ -50,8 +64,13 @@ impl Default for AdapterServiceConfig {
     fn default() -> Self {
         Self {
             plant: crate::topics::DEFAULT_PLANT.into(),
+            plants: None,
+            name: "adapter".into(),
+            workers: 0,
+            backlog: 4096,
             model: PathBuf::from("models/lstm.json"),
             checkpoint_dir: None,
+            checkpoint_fsync: true,
             metrics_interval_s: 1.0,
             log_interval_s: 10.0,
             adapter: AdapterConfig::default(),
@@ -73,11 +92,41 @@ impl AdapterServiceConfig {
     /// # Errors
     /// [`ConfigError::Invalid`] naming the field.
     pub fn validate(self) -> Result<Self, ConfigError> {
-        PlantId::new(&self.plant).map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        self.pattern()?;
+        PlantId::new(&self.name).map_err(|e| ConfigError::Invalid(format!("name: {e}")))?;
+        if self.backlog == 0 {
+            return Err(ConfigError::Invalid("backlog must be at least 1".into()));
+        }
         positive("metrics_interval_s", self.metrics_interval_s)?;
         positive("log_interval_s", self.log_interval_s)?;
         self.adapter.validate().map_err(|e| ConfigError::Invalid(format!("adapter: {e}")))?;
         Ok(self)
+    }
+}
+
+impl AdapterServiceConfig {
+    /// The plants served: `plants` if given, else the one `plant`.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] for an invalid id or pattern.
+    pub fn pattern(&self) -> Result<PlantPattern, ConfigError> {
+        match &self.plants {
+            Some(p) => PlantPattern::new(p).map_err(|e| ConfigError::Invalid(e.to_string())),
+            None => {
+                PlantId::new(&self.plant).map_err(|e| ConfigError::Invalid(e.to_string())).and_then(|id| {
+                    PlantPattern::new(id.as_str()).map_err(|e| ConfigError::Invalid(e.to_string()))
+                })
+            }
+        }
+    }
+
+    /// Worker threads: `workers`, or one per core.
+    pub fn worker_count(&self) -> usize {
+        if self.workers > 0 {
+            self.workers
+        } else {
+            std::thread::available_parallelism().map_or(2, |n| n.get())
+        }
     }
 }
 
@@ -91,8 +140,13 @@ impl AdapterServiceConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimConfig {
-    /// Plant id of the keys.
+    /// Plant id of the keys; with `plants`, the prefix of the fleet's ids.
     pub plant: String,
+    /// Simulate a fleet of this many plants, `<plant>-0000` ..., plant i with seed
+    /// `seed + i`; none: one plant, `plant`.
+    pub plants: Option<usize>,
+    /// With `plants`: each plant's drift scaled by a factor drawn in [1 − spread, 1 + spread].
+    pub drift_spread: f64,
     /// Scenario file; none: the paper's drift scenario.
     pub scenario: Option<PathBuf>,
     /// Simulated seconds per wall-clock second: 1 is real time, 0 as fast as the subscribers
@@ -116,6 +170,8 @@ impl Default for SimConfig {
     fn default() -> Self {
         Self {
             plant: crate::topics::DEFAULT_PLANT.into(),
+            plants: None,
+            drift_spread: 0.0,
             scenario: None,
             speed: 1.0,
             duration_s: None,
@@ -142,6 +198,15 @@ impl SimConfig {
     /// [`ConfigError::Invalid`] naming the field.
     pub fn validate(self) -> Result<Self, ConfigError> {
         PlantId::new(&self.plant).map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        if self.plants.is_some_and(|m| !(1..=100_000).contains(&m)) {
+            return Err(ConfigError::Invalid("plants must be in 1..=100000".into()));
+        }
+        if !(self.drift_spread.is_finite() && (0.0..1.0).contains(&self.drift_spread)) {
+            return Err(ConfigError::Invalid(format!(
+                "drift_spread must be in [0, 1), got {}",
+                self.drift_spread
+            )));
+        }
         if !(self.speed.is_finite() && self.speed >= 0.0) {
             return Err(ConfigError::Invalid(format!("speed must be finite and >= 0, got {}", self.speed)));
         }
@@ -162,6 +227,21 @@ impl SimConfig {
             name.parse::<Service>().map_err(ConfigError::Invalid)?;
         }
         Ok(self)
+    }
+}
+
+impl SimConfig {
+    /// The ids of the plants simulated.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] for an invalid id.
+    pub fn plant_ids(&self) -> Result<Vec<PlantId>, ConfigError> {
+        let invalid = |e: crate::topics::InvalidPlantId| ConfigError::Invalid(e.to_string());
+        let prefix = PlantId::new(&self.plant).map_err(invalid)?;
+        match self.plants {
+            None => Ok(vec![prefix]),
+            Some(m) => (0..m).map(|i| fleet_member(&prefix, i).map_err(invalid)).collect(),
+        }
     }
 }
 

@@ -4,6 +4,7 @@
 //!
 //! # Layout
 //! * `adapter`: [`AdapterCore`], io payloads in, weight updates out, with the metrics.
+//! * `fleet`: [`Fleet`], one core per plant on a bounded pool of worker threads.
 //! * `checkpoint`: [`ServiceCheckpoint`], what the adapter daemon writes to resume.
 //! * `sim`: [`SimCore`], the scenario's plant run, one sample at a time.
 //! * `config`: [`AdapterServiceConfig`] and [`SimConfig`], the services' TOML files.
@@ -13,6 +14,7 @@
 mod adapter;
 mod checkpoint;
 mod config;
+mod fleet;
 mod log_limit;
 mod offline;
 mod sim;
@@ -20,6 +22,7 @@ mod sim;
 pub use adapter::{AdapterCore, CoreCounters, CoreError, Rejected};
 pub use checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
 pub use config::{parse_seconds_interval, AdapterServiceConfig, ConfigError, SimConfig};
+pub use fleet::{CoreFactory, EventSink, Fleet, FleetEvent, FleetSettings, FleetStats, Persist};
 pub use log_limit::LogLimiter;
 pub use offline::{adapt_recording, update_difference, OfflineReport};
 pub use sim::SimCore;

@@ -19,6 +19,7 @@ pub struct SimCore {
     noise: [f64; N_OUTPUTS],
     noise_rng: Rng,
     reported: Vec<ParameterName>,
+    run: Option<u64>,
 }
 
 impl SimCore {
@@ -40,7 +41,14 @@ impl SimCore {
             noise: scenario.noise.as_array(),
             noise_rng: Rng::for_stream(scenario.seed, &[1]),
             reported,
+            run: None,
         }
+    }
+
+    /// Stamps every io sample with this run id (see [`IoSample::run`]).
+    pub fn with_run(mut self, run: u64) -> Self {
+        self.run = Some(run);
+        self
     }
 
     /// Samples in the run.
@@ -75,6 +83,6 @@ impl Iterator for SimCore {
         let seq = self.k as u64;
         self.state = self.plant.step(&self.state, &u, t);
         self.k += 1;
-        Some((IoSample { seq, t, u, y: y[0] }, Truth { seq, t, params }))
+        Some((IoSample { seq, t, u, y: y[0], run: self.run }, Truth { seq, t, params }))
     }
 }

@@ -1,0 +1,386 @@
+//! The adapter daemon's fleet: one [`AdapterCore`] per plant, samples submitted from any thread
+//! (Zenoh's receive thread, in the daemon), windows solved on a bounded pool of worker threads.
+//!
+//! Each plant has its own inbox. A plant with samples waiting is queued once for the workers; a
+//! worker takes every sample waiting in that inbox, handles them in order, and puts the plant
+//! back at the end of the queue if more came meanwhile. So one plant's samples are handled in
+//! order by one worker at a time, while the other workers serve the other plants: a slow plant
+//! holds up at most one worker, never another plant's samples. An inbox holds at most `backlog`
+//! samples; past it [`Fleet::submit`] waits (in the daemon Zenoh then holds back the
+//! publisher), so nothing is dropped and memory stays bounded however far a plant falls behind.
+
+use super::adapter::{AdapterCore, Rejected};
+use crate::messages::Weights;
+use crate::topics::PlantId;
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, RwLock};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Window latencies kept for the percentiles.
+const LATENCIES_KEPT: usize = 10_000;
+
+/// What the fleet tells the daemon, from the thread that did the work.
+#[derive(Debug)]
+pub enum FleetEvent {
+    /// A plant was seen for the first time and has its adapter state, resumed at `version`
+    /// (0: from the model file). Comes before any other event of the plant.
+    Joined {
+        /// The plant.
+        plant: PlantId,
+        /// The version of the weights in force.
+        version: u64,
+    },
+    /// A plant's state could not be made (its checkpoint does not fit, say): its samples are
+    /// ignored until the daemon restarts.
+    Refused {
+        /// The plant.
+        plant: PlantId,
+        /// Why.
+        reason: String,
+    },
+    /// A window closed; the update is already in the plant's checkpoint.
+    Update {
+        /// The plant.
+        plant: PlantId,
+        /// The update.
+        weights: Weights,
+        /// When the window's last sample arrived.
+        arrived: Instant,
+    },
+    /// A sample was not used.
+    Rejected {
+        /// The plant.
+        plant: PlantId,
+        /// Why.
+        rejected: Rejected,
+    },
+}
+
+/// Makes a plant's core: from the model file, resumed from the plant's checkpoint if any.
+pub type CoreFactory = Box<dyn Fn(&PlantId) -> Result<AdapterCore, String> + Send + Sync>;
+/// Called by a worker after each update and before the update is handed out: where the daemon
+/// writes the checkpoint, so that every version published is in a checkpoint first.
+pub type Persist = Box<dyn Fn(&PlantId, &AdapterCore) + Send + Sync>;
+/// Receives the events, on the thread that made them.
+pub type EventSink = Box<dyn Fn(FleetEvent) + Send + Sync>;
+
+/// Sizes of the fleet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FleetSettings {
+    /// Worker threads solving windows (at least 1).
+    pub workers: usize,
+    /// Samples an inbox holds before `submit` waits (at least 1).
+    pub backlog: usize,
+}
+
+/// A snapshot of the fleet's counters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FleetStats {
+    /// Plants with an adapter state.
+    pub plants: usize,
+    /// Plants refused.
+    pub refused: usize,
+    /// Payloads submitted, refused plants' included.
+    pub received: u64,
+    /// Samples waiting for a worker.
+    pub backlog: u64,
+    /// Windows closed (updates handed out).
+    pub windows: u64,
+    /// Median, 99th percentile and largest of the latencies recorded [ms], over the last
+    /// 10 000; `None` before the first.
+    pub latency_ms: Option<[f64; 3]>,
+}
+
+struct Inbox {
+    items: VecDeque<(Vec<u8>, Instant)>,
+    scheduled: bool,
+}
+
+struct Slot {
+    plant: PlantId,
+    inbox: Mutex<Inbox>,
+    space: Condvar,
+    core: Mutex<AdapterCore>,
+}
+
+enum Entry {
+    Served(Arc<Slot>),
+    Refused,
+}
+
+struct Ready {
+    queue: VecDeque<Arc<Slot>>,
+    stopping: bool,
+}
+
+struct Shared {
+    plants: RwLock<HashMap<PlantId, Entry>>,
+    ready: Mutex<Ready>,
+    work: Condvar,
+    factory: CoreFactory,
+    persist: Persist,
+    sink: EventSink,
+    backlog: usize,
+    stopped: AtomicBool,
+    received: AtomicU64,
+    queued: AtomicU64,
+    windows: AtomicU64,
+    latencies: Mutex<VecDeque<f64>>,
+}
+
+/// The fleet; see the module documentation.
+pub struct Fleet {
+    shared: Arc<Shared>,
+    workers: Mutex<Vec<JoinHandle<()>>>,
+}
+
+impl std::fmt::Debug for Fleet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Fleet").field("stats", &self.stats()).finish()
+    }
+}
+
+/// A lock that a panicked holder did not make useless: the data behind these locks is left
+/// consistent between statements.
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+impl Fleet {
+    /// Starts the workers.
+    pub fn new(settings: FleetSettings, factory: CoreFactory, persist: Persist, sink: EventSink) -> Self {
+        let shared = Arc::new(Shared {
+            plants: RwLock::new(HashMap::new()),
+            ready: Mutex::new(Ready { queue: VecDeque::new(), stopping: false }),
+            work: Condvar::new(),
+            factory,
+            persist,
+            sink,
+            backlog: settings.backlog.max(1),
+            stopped: AtomicBool::new(false),
+            received: AtomicU64::new(0),
+            queued: AtomicU64::new(0),
+            windows: AtomicU64::new(0),
+            latencies: Mutex::new(VecDeque::new()),
+        });
+        let workers = (0..settings.workers.max(1))
+            .map(|i| {
+                let shared = Arc::clone(&shared);
+                std::thread::Builder::new()
+                    .name(format!("adapter-worker-{i}"))
+                    .spawn(move || work(&shared))
+                    .expect("cannot start a worker thread")
+            })
+            .collect();
+        Self { shared, workers: Mutex::new(workers) }
+    }
+
+    /// Makes a plant's state now rather than at its first sample (the daemon does so for a plant
+    /// named on its command line, so that a checkpoint that does not fit fails the start).
+    ///
+    /// # Errors
+    /// The factory's reason; the plant is then refused.
+    pub fn join(&self, plant: &PlantId) -> Result<u64, String> {
+        let slot =
+            self.slot(plant).map_err(|r| r.unwrap_or_else(|| format!("{plant} was refused before")))?;
+        let version = lock(&slot.core).latest().version;
+        Ok(version)
+    }
+
+    /// Hands a plant's io payload to the workers, making the plant's state at its first payload.
+    /// Waits while the plant's inbox is full. Returns false if the payload was dropped: the
+    /// plant is refused, or the fleet has stopped.
+    pub fn submit(&self, plant: &PlantId, payload: Vec<u8>, arrived: Instant) -> bool {
+        self.shared.received.fetch_add(1, Ordering::Relaxed);
+        if self.shared.stopped.load(Ordering::Acquire) {
+            return false;
+        }
+        let Ok(slot) = self.slot(plant) else { return false };
+        let mut inbox = lock(&slot.inbox);
+        while inbox.items.len() >= self.shared.backlog {
+            if self.shared.stopped.load(Ordering::Acquire) {
+                return false;
+            }
+            let (guard, _) = slot
+                .space
+                .wait_timeout(inbox, Duration::from_millis(100))
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            inbox = guard;
+        }
+        inbox.items.push_back((payload, arrived));
+        self.shared.queued.fetch_add(1, Ordering::Relaxed);
+        if !inbox.scheduled {
+            inbox.scheduled = true;
+            drop(inbox);
+            lock(&self.shared.ready).queue.push_back(slot);
+            self.shared.work.notify_one();
+        }
+        true
+    }
+
+    /// The plant's slot, made if new; `Err(Some(reason))` if the factory refused it just now,
+    /// `Err(None)` if it was refused before.
+    fn slot(&self, plant: &PlantId) -> Result<Arc<Slot>, Option<String>> {
+        let plants = self.shared.plants.read().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(entry) = plants.get(plant) {
+            return match entry {
+                Entry::Served(slot) => Ok(Arc::clone(slot)),
+                Entry::Refused => Err(None),
+            };
+        }
+        drop(plants);
+        let mut plants = self.shared.plants.write().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(entry) = plants.get(plant) {
+            return match entry {
+                Entry::Served(slot) => Ok(Arc::clone(slot)),
+                Entry::Refused => Err(None),
+            };
+        }
+        match (self.shared.factory)(plant) {
+            Ok(core) => {
+                let version = core.latest().version;
+                let slot = Arc::new(Slot {
+                    plant: plant.clone(),
+                    inbox: Mutex::new(Inbox { items: VecDeque::new(), scheduled: false }),
+                    space: Condvar::new(),
+                    core: Mutex::new(core),
+                });
+                plants.insert(plant.clone(), Entry::Served(Arc::clone(&slot)));
+                drop(plants);
+                (self.shared.sink)(FleetEvent::Joined { plant: plant.clone(), version });
+                Ok(slot)
+            }
+            Err(reason) => {
+                plants.insert(plant.clone(), Entry::Refused);
+                drop(plants);
+                (self.shared.sink)(FleetEvent::Refused { plant: plant.clone(), reason: reason.clone() });
+                Err(Some(reason))
+            }
+        }
+    }
+
+    /// The plants served, sorted.
+    pub fn plants(&self) -> Vec<PlantId> {
+        let plants = self.shared.plants.read().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut ids: Vec<PlantId> =
+            plants.iter().filter(|(_, e)| matches!(e, Entry::Served(_))).map(|(id, _)| id.clone()).collect();
+        ids.sort();
+        ids
+    }
+
+    /// Runs `f` on a plant's core (waiting for a worker that is using it); `None` for a plant
+    /// not served.
+    pub fn with_core<R>(&self, plant: &PlantId, f: impl FnOnce(&AdapterCore) -> R) -> Option<R> {
+        let plants = self.shared.plants.read().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let slot = match plants.get(plant)? {
+            Entry::Served(slot) => Arc::clone(slot),
+            Entry::Refused => return None,
+        };
+        drop(plants);
+        let core = lock(&slot.core);
+        Some(f(&core))
+    }
+
+    /// Records how long a window waited for its update to go out (the daemon measures it when
+    /// the update is published).
+    pub fn record_latency(&self, latency: Duration) {
+        let mut kept = lock(&self.shared.latencies);
+        if kept.len() == LATENCIES_KEPT {
+            kept.pop_front();
+        }
+        kept.push_back(latency.as_secs_f64() * 1e3);
+    }
+
+    /// The counters now.
+    pub fn stats(&self) -> FleetStats {
+        let plants = self.shared.plants.read().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let served = plants.values().filter(|e| matches!(e, Entry::Served(_))).count();
+        let refused = plants.len() - served;
+        drop(plants);
+        let mut latencies: Vec<f64> = lock(&self.shared.latencies).iter().copied().collect();
+        latencies.sort_by(f64::total_cmp);
+        let latency_ms = (!latencies.is_empty()).then(|| {
+            let at = |q: f64| latencies[((latencies.len() - 1) as f64 * q).round() as usize];
+            [at(0.5), at(0.99), latencies[latencies.len() - 1]]
+        });
+        FleetStats {
+            plants: served,
+            refused,
+            received: self.shared.received.load(Ordering::Relaxed),
+            backlog: self.shared.queued.load(Ordering::Relaxed),
+            windows: self.shared.windows.load(Ordering::Relaxed),
+            latency_ms,
+        }
+    }
+
+    /// Lets the workers finish every sample already submitted, then stops them. Later
+    /// payloads are dropped. Call it once nothing submits any more (the daemon undeclares its
+    /// subscriber first).
+    pub fn shutdown(&self) {
+        lock(&self.shared.ready).stopping = true;
+        self.shared.work.notify_all();
+        for worker in lock(&self.workers).drain(..) {
+            let _ = worker.join();
+        }
+        self.shared.stopped.store(true, Ordering::Release);
+    }
+}
+
+impl Drop for Fleet {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+/// A worker: takes the next plant with samples waiting, handles them, and again, until the
+/// fleet stops and no plant has samples waiting.
+fn work(shared: &Shared) {
+    loop {
+        let slot = {
+            let mut ready = lock(&shared.ready);
+            loop {
+                if let Some(slot) = ready.queue.pop_front() {
+                    break slot;
+                }
+                if ready.stopping {
+                    return;
+                }
+                ready = shared.work.wait(ready).unwrap_or_else(std::sync::PoisonError::into_inner);
+            }
+        };
+        let batch = std::mem::take(&mut lock(&slot.inbox).items);
+        slot.space.notify_all();
+        shared.queued.fetch_sub(batch.len() as u64, Ordering::Relaxed);
+        {
+            let mut core = lock(&slot.core);
+            for (payload, arrived) in batch {
+                match core.handle_payload(&payload) {
+                    Ok(Some(weights)) => {
+                        (shared.persist)(&slot.plant, &core);
+                        shared.windows.fetch_add(1, Ordering::Relaxed);
+                        (shared.sink)(FleetEvent::Update { plant: slot.plant.clone(), weights, arrived });
+                    }
+                    Ok(None) => {}
+                    Err(rejected) => {
+                        (shared.sink)(FleetEvent::Rejected { plant: slot.plant.clone(), rejected })
+                    }
+                }
+            }
+        }
+        let mut inbox = lock(&slot.inbox);
+        if inbox.items.is_empty() {
+            inbox.scheduled = false;
+        } else {
+            // More came meanwhile: to the back of the queue, behind the plants already waiting.
+            drop(inbox);
+            lock(&shared.ready).queue.push_back(slot);
+            shared.work.notify_one();
+        }
+    }
+}
+
+#[cfg(test)]
+#[path = "fleet_tests.rs"]
+mod tests;
