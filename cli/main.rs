@@ -2,6 +2,7 @@
 //! evaluate models, solve window problems, run the paper's experiments).
 
 mod adapt_offline;
+mod bench;
 mod compare;
 mod convergence;
 mod dataset;
@@ -67,6 +68,8 @@ enum Command {
     AdaptOffline(adapt_offline::AdaptOfflineArgs),
     /// A finished copy of a recording that was cut off.
     Recover(recover::RecoverArgs),
+    /// Every speed figure on this machine: MHE updates, recorder, sample latency, memory.
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -87,6 +90,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => inspect::run(args),
         Command::AdaptOffline(args) => adapt_offline::run(args),
         Command::Recover(args) => recover::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

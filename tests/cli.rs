@@ -219,3 +219,40 @@ fn every_subcommand_has_help() {
         assert!(String::from_utf8_lossy(&run.stdout).contains("Usage: lifelong"));
     }
 }
+
+#[test]
+fn bench_writes_every_figure_finite_with_the_fleet_still_null() {
+    // The tiny internal size: every section runs (services included) without asserting speeds.
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let run = lifelong(&["bench", "--smoke", "--json", json.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    for table in ["MHE update latency", "Recorder throughput", "io sample latency", "Adapter resident memory"]
+    {
+        assert!(stdout.contains(table), "no {table} table in:\n{stdout}");
+    }
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(report["fleet_max_plants"].is_null() && report["fleet"].is_null());
+    for key in [
+        "mhe_solve_ms_median",
+        "sample_latency_p99_ms",
+        "sample_latency_median_ms",
+        "recorder_msgs_per_s",
+        "recorder_zenoh_msgs_per_s",
+        "adapter_rss_ratio",
+        "adapter_per_plant_kib",
+    ] {
+        let v = report[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", report[key]));
+        assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
+    }
+    assert!(report["machine"]["cores"].as_u64().unwrap() >= 1);
+    assert!(report["machine"]["cpu_model"].is_string());
+    assert_eq!(report["mhe"]["rows"].as_array().unwrap().len(), 12, "4 families × 3 horizons");
+    assert!(!report["mhe"]["reference"].as_array().unwrap().is_empty());
+    let recorder = &report["recorder"];
+    assert_eq!(recorder["in_process"]["read_back"], recorder["in_process"]["messages"]);
+    assert_eq!(recorder["zenoh"]["read_back"], recorder["zenoh"]["messages"]);
+    assert!(report["latency"]["received"].as_u64().unwrap() > 0);
+    assert!(report["memory"]["points"].as_array().unwrap().len() >= 2);
+}

@@ -1,0 +1,220 @@
+//! Section 4: the adapter's resident memory over a long run (it keeps only its window, so it
+//! must not grow with run time) and what each further plant costs (the fleet's budget).
+//! In process: the `AdapterCore` the daemon wraps, fed io samples one by one.
+//!
+//! The plant run is generated block by block instead of by `SimCore`, which draws the whole
+//! input sequence up front: 48 MB for 10^6 samples, which would sit in the figure measured.
+
+use super::stats::{bar, print_table};
+use super::Sizes;
+use crate::eval::read_model;
+use anyhow::{anyhow, bail, Context, Result};
+use lifelong::adaptation::AdapterConfig;
+use lifelong::messages::IoSample;
+use lifelong::models::RecurrentModel;
+use lifelong::plant::{Plant, State};
+use lifelong::rng::Rng;
+use lifelong::scenario::Scenario;
+use lifelong::service::AdapterCore;
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// The LSTM: 10^6 samples (10^5 windows at N = 10) take about a minute on the 2-core machine,
+/// inside the two minutes allowed, so the family of the paper is the one measured.
+const MODEL: &str = "models/lstm.json";
+/// Samples drawn from the excitation at a time.
+const BLOCK: usize = 10_000;
+
+/// The resident memory after some samples.
+#[derive(Debug, Clone, Serialize)]
+pub struct RssPoint {
+    pub samples: u64,
+    pub windows: u64,
+    pub rss_mib: f64,
+    /// Since the first sample [s].
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct MemoryFigures {
+    pub family: String,
+    #[serde(rename = "N")]
+    pub n: u64,
+    /// Resident memory of this process before the adapter was created.
+    pub rss_before_mib: f64,
+    pub points: Vec<RssPoint>,
+    /// RSS at the last point over RSS at the first.
+    pub ratio_last_to_first: f64,
+    /// RSS at the last point less RSS at the first.
+    pub growth_mib: f64,
+    pub samples_per_s: f64,
+    /// Adapters created for the per-plant figure, each fed until it solved one window.
+    pub cores: u64,
+    /// RSS growth per adapter.
+    pub per_plant_kib: f64,
+}
+
+/// Resident memory of this process [bytes], VmRSS of /proc/self/status.
+pub fn rss_bytes() -> Result<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").context("cannot read /proc/self/status")?;
+    let kib: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .ok_or_else(|| anyhow!("no VmRSS in /proc/self/status"))?;
+    Ok(kib * 1024)
+}
+
+fn mib(bytes: u64) -> f64 {
+    bytes as f64 / (1024.0 * 1024.0)
+}
+
+/// The paper's drift scenario run without end: the excitation drawn `BLOCK` samples at a time
+/// from one random stream, the plant stepped sample by sample.
+struct EndlessRun {
+    plant: Plant,
+    scenario: Scenario,
+    rng: Rng,
+    inputs: std::vec::IntoIter<lifelong::plant::Input>,
+    state: State,
+    k: u64,
+}
+
+impl EndlessRun {
+    fn new() -> Self {
+        let scenario = Scenario::paper();
+        Self {
+            plant: scenario.plant(),
+            rng: Rng::for_stream(scenario.seed, &[0]),
+            state: scenario.initial_state,
+            scenario,
+            inputs: Vec::new().into_iter(),
+            k: 0,
+        }
+    }
+}
+
+impl Iterator for EndlessRun {
+    type Item = IoSample;
+
+    fn next(&mut self) -> Option<IoSample> {
+        let u = match self.inputs.next() {
+            Some(u) => u,
+            None => {
+                self.inputs = self.scenario.excitation.generate(&mut self.rng, BLOCK).into_iter();
+                self.inputs.next()?
+            }
+        };
+        let t = Plant::sample_time(self.k as usize);
+        let sample = IoSample { seq: self.k, t, u, y: self.state };
+        self.state = self.plant.step(&self.state, &u, t);
+        self.k += 1;
+        Some(sample)
+    }
+}
+
+pub fn run(sizes: &Sizes) -> Result<MemoryFigures> {
+    let file = read_model(Path::new(MODEL))?;
+    let config = AdapterConfig::default();
+    let total = *sizes.memory_checkpoints.last().context("no memory checkpoints")?;
+    eprintln!(
+        "memory: one {} adapter over {total} samples, then {} adapters",
+        file.model.family(),
+        sizes.memory_cores
+    );
+    let rss_before = rss_bytes()?;
+    let mut core = AdapterCore::new(&file, config.clone()).map_err(|e| anyhow!("{MODEL}: {e}"))?;
+    let progress = bar(total, "memory");
+    let clock = Instant::now();
+    let mut points = Vec::new();
+    let mut checkpoints = sizes.memory_checkpoints.iter().peekable();
+    for sample in EndlessRun::new().take(total as usize) {
+        core.handle_sample(&sample).map_err(|e| anyhow!("sample {}: {e}", sample.seq))?;
+        let fed = sample.seq + 1;
+        if fed % 1000 == 0 {
+            progress.set_position(fed);
+        }
+        if checkpoints.peek() == Some(&&fed) {
+            checkpoints.next();
+            points.push(RssPoint {
+                samples: fed,
+                windows: core.counters().windows,
+                rss_mib: mib(rss_bytes()?),
+                seconds: clock.elapsed().as_secs_f64(),
+            });
+        }
+    }
+    let seconds = clock.elapsed().as_secs_f64();
+    progress.finish_and_clear();
+    drop(core);
+    let (first, last) = match (points.first(), points.last()) {
+        (Some(f), Some(l)) => (f.clone(), l.clone()),
+        _ => bail!("no memory checkpoint reached"),
+    };
+    let per_plant_kib = per_plant(&file, &config, sizes.memory_cores)?;
+    let figures = MemoryFigures {
+        family: file.model.family().to_string(),
+        n: config.horizon as u64,
+        rss_before_mib: mib(rss_before),
+        ratio_last_to_first: last.rss_mib / first.rss_mib,
+        growth_mib: last.rss_mib - first.rss_mib,
+        samples_per_s: total as f64 / seconds,
+        points,
+        cores: sizes.memory_cores as u64,
+        per_plant_kib,
+    };
+    print(&figures);
+    Ok(figures)
+}
+
+/// RSS growth per adapter [KiB] over `cores` adapters, each fed the warm-up and one window.
+fn per_plant(file: &lifelong::model_file::ModelFile, config: &AdapterConfig, cores: usize) -> Result<f64> {
+    let feed: Vec<IoSample> = EndlessRun::new().take(config.warmup + config.horizon + 1).collect();
+    let before = rss_bytes()?;
+    let mut fleet = Vec::with_capacity(cores);
+    for _ in 0..cores {
+        let mut core = AdapterCore::new(file, config.clone()).map_err(|e| anyhow!("{MODEL}: {e}"))?;
+        for sample in &feed {
+            core.handle_sample(sample).map_err(|e| anyhow!("sample {}: {e}", sample.seq))?;
+        }
+        if core.counters().windows != 1 {
+            bail!(
+                "an adapter fed {} samples solved {} windows, not one",
+                feed.len(),
+                core.counters().windows
+            );
+        }
+        fleet.push(core);
+    }
+    let after = rss_bytes()?;
+    drop(fleet);
+    Ok(after.saturating_sub(before) as f64 / 1024.0 / cores as f64)
+}
+
+fn print(f: &MemoryFigures) {
+    let rows: Vec<Vec<String>> = f
+        .points
+        .iter()
+        .map(|p| {
+            vec![
+                p.samples.to_string(),
+                p.windows.to_string(),
+                format!("{:.1}", p.rss_mib),
+                format!("{:.1}", p.seconds),
+            ]
+        })
+        .collect();
+    print_table(
+        &format!(
+            "Adapter resident memory ({} N = {}, in process; {:.1} MiB before it; {:.0} samples/s)",
+            f.family, f.n, f.rss_before_mib, f.samples_per_s
+        ),
+        &["samples", "windows", "RSS MiB", "s"],
+        &rows,
+    );
+    println!(
+        "\nRSS ratio last / first {:.3} (growth {:+.2} MiB); per plant {:.0} KiB (RSS growth over {} adapters, one window each)",
+        f.ratio_last_to_first, f.growth_mib, f.per_plant_kib, f.cores
+    );
+}

@@ -1,0 +1,135 @@
+//! `lifelong bench`: every speed figure of the project in one run, with the machine it ran on:
+//! the moving-horizon update per model family, the recorder's throughput, the sample latency on
+//! loopback and the adapter's memory. Tables go to stdout, progress to stderr, and `--json`
+//! writes one object for comparing machines or builds.
+//!
+//! Each section is one module with one function that measures, prints its table and returns its
+//! figures; a new section is a new module, a field of [`BenchReport`] and a line in [`run`].
+
+mod fleet;
+mod latency;
+mod machine;
+mod memory;
+mod mhe;
+mod procs;
+mod recorder;
+mod report;
+mod stats;
+
+use crate::files::write_atomic;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Instant;
+
+pub use report::BenchReport;
+
+/// Measure the project's speed on this machine: MHE update latency per model family, MCAP
+/// recorder throughput (in process and through Zenoh), pub/sub sample latency on loopback and
+/// the adapter's resident memory. The service binaries must sit beside this one.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Fewer windows and smaller counts: about a minute instead of about ten.
+    #[arg(long)]
+    quick: bool,
+    /// Also write every figure and the machine description as one JSON object into FILE.
+    #[arg(long, value_name = "FILE.json")]
+    json: Option<PathBuf>,
+    /// Tiny counts that only exercise every section (for the tests; the figures mean little).
+    #[arg(long, hide = true, conflicts_with = "quick")]
+    smoke: bool,
+}
+
+/// How much work each section does; one value per run size, so the sizes sit side by side.
+#[derive(Debug, Clone, Copy)]
+pub struct Sizes {
+    /// Name written into the report.
+    pub name: &'static str,
+    /// Updates run for drift-scenario times in [100 s, this) for the MHE rows.
+    pub mhe_adapt_until_s: f64,
+    /// Window end times of the L-BFGS comparison.
+    pub reference_windows_s: &'static [f64],
+    /// L-BFGS iteration budget of the comparison.
+    pub reference_max_iterations: usize,
+    /// Messages written by the in-process recorder.
+    pub recorder_messages: u64,
+    /// Messages published to the recorder service.
+    pub zenoh_messages: u64,
+    /// io samples received for the latency.
+    pub latency_samples: u64,
+    /// Samples fed to the adapter at which its resident memory is read; the last is the run.
+    pub memory_checkpoints: &'static [u64],
+    /// Adapters created for the memory per plant.
+    pub memory_cores: usize,
+}
+
+impl Sizes {
+    const FULL: Sizes = Sizes {
+        name: "full",
+        mhe_adapt_until_s: 200.0,
+        reference_windows_s: &[120.0, 150.0, 180.0],
+        reference_max_iterations: 20_000,
+        recorder_messages: 1_000_000,
+        zenoh_messages: 200_000,
+        latency_samples: 3_000,
+        memory_checkpoints: &[10_000, 100_000, 1_000_000],
+        memory_cores: 100,
+    };
+    const QUICK: Sizes = Sizes {
+        name: "quick",
+        mhe_adapt_until_s: 130.0,
+        reference_windows_s: &[150.0],
+        reference_max_iterations: 5_000,
+        recorder_messages: 100_000,
+        zenoh_messages: 30_000,
+        latency_samples: 500,
+        memory_checkpoints: &[10_000, 100_000],
+        memory_cores: 50,
+    };
+    const SMOKE: Sizes = Sizes {
+        name: "smoke",
+        mhe_adapt_until_s: 104.0,
+        reference_windows_s: &[101.0],
+        reference_max_iterations: 50,
+        recorder_messages: 2_000,
+        zenoh_messages: 500,
+        latency_samples: 30,
+        memory_checkpoints: &[200, 400],
+        memory_cores: 3,
+    };
+}
+
+pub fn run(args: BenchArgs) -> Result<()> {
+    let sizes = match (args.smoke, args.quick) {
+        (true, _) => Sizes::SMOKE,
+        (false, true) => Sizes::QUICK,
+        (false, false) => Sizes::FULL,
+    };
+    let started = Instant::now();
+    let bin_dir = procs::bin_dir()?;
+    let machine = machine::describe();
+    machine::print(&machine);
+    // Memory first, on a heap that no other section has grown: memory freed by them would be
+    // reused by the adapters without showing in the resident size.
+    let memory = memory::run(&sizes).context("memory section")?;
+    let mhe = mhe::run(&sizes).context("MHE section")?;
+    let recorder = recorder::run(&sizes, &bin_dir).context("recorder section")?;
+    let latency = latency::run(&sizes, &bin_dir).context("latency section")?;
+    let report = BenchReport::new(
+        sizes.name,
+        started.elapsed().as_secs_f64(),
+        machine,
+        mhe,
+        recorder,
+        latency,
+        memory,
+        None,
+    )?;
+    eprintln!("bench ({}) finished in {:.1} s", sizes.name, started.elapsed().as_secs_f64());
+    if let Some(path) = &args.json {
+        let text = report.to_json()?;
+        write_atomic(path, text.as_bytes())?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}

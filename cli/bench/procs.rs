@@ -1,0 +1,128 @@
+//! The service processes a section starts: found beside this executable, their stderr kept in
+//! a log for the error message, and killed when dropped so that no run leaves one behind.
+
+use anyhow::{anyhow, bail, Context, Result};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The directory of the running executable, where cargo puts the service binaries too.
+pub fn bin_dir() -> Result<PathBuf> {
+    let exe = std::env::current_exe().context("cannot locate the running executable")?;
+    let dir = exe.parent().ok_or_else(|| anyhow!("no directory for {}", exe.display()))?;
+    Ok(dir.to_path_buf())
+}
+
+/// A port on 127.0.0.1 that was free a moment ago.
+pub fn free_port() -> Result<u16> {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").context("cannot bind 127.0.0.1:0")?;
+    Ok(listener.local_addr()?.port())
+}
+
+/// The Zenoh endpoint of a loopback port.
+pub fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// A running service, killed if still running when dropped.
+pub struct Service {
+    name: String,
+    child: Child,
+    log: PathBuf,
+}
+
+impl Service {
+    /// Starts `lifelong-<name>` from `bin_dir` with `args`, its stderr into `<work>/<name>.log`.
+    pub fn spawn(bin_dir: &Path, work: &Path, name: &str, args: &[String]) -> Result<Self> {
+        let exe = bin_dir.join(format!("lifelong-{name}"));
+        if !exe.exists() {
+            bail!(
+                "{} not found: the bench starts the services from beside it (run cargo build --release)",
+                exe.display()
+            );
+        }
+        let log = work.join(format!("{name}.log"));
+        let stderr =
+            std::fs::File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
+        let child = Command::new(&exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(stderr)
+            .spawn()
+            .with_context(|| format!("cannot start {}", exe.display()))?;
+        Ok(Self { name: format!("lifelong-{name}"), child, log })
+    }
+
+    /// An error naming the service and quoting the end of its log.
+    pub fn fail(&self, what: &str) -> anyhow::Error {
+        let log = std::fs::read_to_string(&self.log).unwrap_or_default();
+        let lines: Vec<&str> = log.lines().collect();
+        let tail = lines[lines.len().saturating_sub(8)..].join("\n");
+        anyhow!("{} {what}; its log ends:\n{tail}", self.name)
+    }
+
+    /// Waits for the process to exit by itself, successfully, within `timeout`.
+    pub fn wait(&mut self, timeout: Duration) -> Result<()> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait()? {
+                return if status.success() {
+                    Ok(())
+                } else {
+                    Err(self.fail(&format!("exited with {status}")))
+                };
+            }
+            if Instant::now() >= deadline {
+                return Err(self.fail(&format!("did not finish within {timeout:?}")));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// True while the process runs.
+    pub fn running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+
+    /// SIGTERM (the services finish their files on it), then a clean exit within `timeout`.
+    pub fn stop(&mut self, timeout: Duration) -> Result<()> {
+        let pid = self.child.id().to_string();
+        let status = Command::new("kill").args(["-TERM", &pid]).status();
+        if !matches!(status, Ok(s) if s.success()) && self.running() {
+            bail!("cannot signal {} (pid {pid})", self.name);
+        }
+        self.wait(timeout)
+    }
+}
+
+impl Drop for Service {
+    fn drop(&mut self) {
+        if self.running() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// A scratch directory removed when dropped.
+pub struct WorkDir(PathBuf);
+
+impl WorkDir {
+    pub fn new(what: &str) -> Result<Self> {
+        let dir = std::env::temp_dir().join(format!("lifelong-bench-{what}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        Ok(Self(dir))
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for WorkDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}

@@ -1,0 +1,116 @@
+//! The `--json` object: the headline figures flat at the top (what a comparison of machines
+//! reads first), then every section's figures and the machine. It is checked to hold no null
+//! but the fleet's, so that a NaN (which serde_json writes as null) never passes as a figure.
+
+use super::fleet::FleetFigures;
+use super::latency::LatencyFigures;
+use super::machine::Machine;
+use super::memory::MemoryFigures;
+use super::mhe::MheFigures;
+use super::recorder::RecorderFigures;
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use serde_json::Value;
+
+/// Keys that are null until their section exists.
+const NULLABLE: [&str; 2] = ["/fleet", "/fleet_max_plants"];
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// `full`, `quick` or `smoke`.
+    pub run: &'static str,
+    pub seconds: f64,
+    /// Plants one adapter process keeps up with (the fleet section; null until it exists).
+    pub fleet_max_plants: Option<u64>,
+    /// One MHE update, LSTM, N = 10, μ = 0.1 [ms].
+    pub mhe_solve_ms_median: f64,
+    /// io sample latency on loopback, 99th percentile [ms].
+    pub sample_latency_p99_ms: f64,
+    /// io sample latency on loopback, median [ms].
+    pub sample_latency_median_ms: f64,
+    /// The recording writer in process [messages/s].
+    pub recorder_msgs_per_s: f64,
+    /// Through Zenoh into the recorder service, a lower bound [messages/s].
+    pub recorder_zenoh_msgs_per_s: f64,
+    /// Adapter RSS at the longest run over the shortest.
+    pub adapter_rss_ratio: f64,
+    /// RSS per further adapter [KiB].
+    pub adapter_per_plant_kib: f64,
+    pub machine: Machine,
+    pub mhe: MheFigures,
+    pub recorder: RecorderFigures,
+    pub latency: LatencyFigures,
+    pub memory: MemoryFigures,
+    pub fleet: Option<FleetFigures>,
+}
+
+impl BenchReport {
+    #[allow(clippy::too_many_arguments)] // one per section, in the order they run
+    pub fn new(
+        run: &'static str,
+        seconds: f64,
+        machine: Machine,
+        mhe: MheFigures,
+        recorder: RecorderFigures,
+        latency: LatencyFigures,
+        memory: MemoryFigures,
+        fleet: Option<FleetFigures>,
+    ) -> Result<Self> {
+        Ok(Self {
+            run,
+            seconds,
+            fleet_max_plants: fleet.as_ref().map(|f| f.max_plants),
+            mhe_solve_ms_median: mhe.lstm_n10_median().context("no LSTM N = 10 row")?,
+            sample_latency_p99_ms: latency.p99_ms,
+            sample_latency_median_ms: latency.median_ms,
+            recorder_msgs_per_s: recorder.in_process.msgs_per_s,
+            recorder_zenoh_msgs_per_s: recorder.zenoh.recorded_msgs_per_s,
+            adapter_rss_ratio: memory.ratio_last_to_first,
+            adapter_per_plant_kib: memory.per_plant_kib,
+            machine,
+            mhe,
+            recorder,
+            latency,
+            memory,
+            fleet,
+        })
+    }
+
+    /// The pretty-printed object, refused if a figure is missing or not finite.
+    pub fn to_json(&self) -> Result<String> {
+        let value = serde_json::to_value(self)?;
+        let mut nulls = Vec::new();
+        find_nulls(&value, String::new(), &mut nulls);
+        nulls.retain(|p| !NULLABLE.contains(&p.as_str()));
+        if !nulls.is_empty() {
+            bail!("figures missing or not finite: {}", nulls.join(", "));
+        }
+        Ok(serde_json::to_string_pretty(&value)? + "\n")
+    }
+}
+
+/// JSON pointers of every null in `value`.
+fn find_nulls(value: &Value, at: String, out: &mut Vec<String>) {
+    match value {
+        Value::Null => out.push(at),
+        Value::Array(items) => {
+            items.iter().enumerate().for_each(|(i, v)| find_nulls(v, format!("{at}/{i}"), out))
+        }
+        Value::Object(map) => map.iter().for_each(|(k, v)| find_nulls(v, format!("{at}/{k}"), out)),
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::find_nulls;
+
+    #[test]
+    fn nulls_are_found_by_pointer() {
+        let v = serde_json::json!({"a": 1.0, "b": [2.0, null], "fleet": null, "c": {"d": f64::NAN}});
+        let mut nulls = Vec::new();
+        find_nulls(&v, String::new(), &mut nulls);
+        nulls.sort();
+        assert_eq!(nulls, ["/b/1", "/c/d", "/fleet"]);
+    }
+}
