@@ -20,8 +20,9 @@ use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 
-/// The LSTM: 10^6 samples (10^5 windows at N = 10) take about a minute on the 2-core machine,
-/// inside the two minutes allowed, so the family of the paper is the one measured.
+/// The LSTM, the paper's family: 10^6 samples (10^5 windows at N = 10) take about a minute on
+/// the idle 2-core machine and 115 s with its cores shared, so it is measured and not a cheaper
+/// family.
 const MODEL: &str = "models/lstm.json";
 /// Samples drawn from the excitation at a time.
 const BLOCK: usize = 10_000;

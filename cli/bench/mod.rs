@@ -29,7 +29,7 @@ pub use report::BenchReport;
 /// the adapter's resident memory. The service binaries must sit beside this one.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Fewer windows and smaller counts: about a minute instead of about ten.
+    /// Fewer windows and smaller counts: about half a minute instead of about three.
     #[arg(long)]
     quick: bool,
     /// Also write every figure and the machine description as one JSON object into FILE.
@@ -107,6 +107,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     };
     let started = Instant::now();
     let bin_dir = procs::bin_dir()?;
+    procs::kill_services_on_interrupt()?;
     let machine = machine::describe();
     machine::print(&machine);
     // Memory first, on a heap that no other section has grown: memory freed by them would be

@@ -4,7 +4,37 @@
 use anyhow::{anyhow, bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
+
+/// Pids of the services running now, for the Ctrl-C handler: an interrupted process runs no
+/// destructors, and a recorder left behind would record forever.
+static RUNNING: Mutex<Vec<u32>> = Mutex::new(Vec::new());
+/// Scratch directories in use, removed by the Ctrl-C handler too.
+static SCRATCH: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// On Ctrl-C, kills the running services, removes the scratch directories and exits with
+/// status 130.
+pub fn kill_services_on_interrupt() -> Result<()> {
+    ctrlc::set_handler(|| {
+        let pids: Vec<u32> = RUNNING.lock().map(|p| p.clone()).unwrap_or_default();
+        for pid in pids {
+            let _ = Command::new("kill").args(["-KILL", &pid.to_string()]).status();
+        }
+        for dir in SCRATCH.lock().map(|d| d.clone()).unwrap_or_default() {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+        eprintln!("interrupted");
+        std::process::exit(130);
+    })
+    .context("cannot install the Ctrl-C handler")
+}
+
+fn forget(pid: u32) {
+    if let Ok(mut pids) = RUNNING.lock() {
+        pids.retain(|&p| p != pid);
+    }
+}
 
 /// The directory of the running executable, where cargo puts the service binaries too.
 pub fn bin_dir() -> Result<PathBuf> {
@@ -51,6 +81,9 @@ impl Service {
             .stderr(stderr)
             .spawn()
             .with_context(|| format!("cannot start {}", exe.display()))?;
+        if let Ok(mut pids) = RUNNING.lock() {
+            pids.push(child.id());
+        }
         Ok(Self { name: format!("lifelong-{name}"), child, log })
     }
 
@@ -67,6 +100,7 @@ impl Service {
         let deadline = Instant::now() + timeout;
         loop {
             if let Some(status) = self.child.try_wait()? {
+                forget(self.child.id());
                 return if status.success() {
                     Ok(())
                 } else {
@@ -102,6 +136,7 @@ impl Drop for Service {
             let _ = self.child.kill();
             let _ = self.child.wait();
         }
+        forget(self.child.id());
     }
 }
 
@@ -113,6 +148,9 @@ impl WorkDir {
         let dir = std::env::temp_dir().join(format!("lifelong-bench-{what}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        if let Ok(mut dirs) = SCRATCH.lock() {
+            dirs.push(dir.clone());
+        }
         Ok(Self(dir))
     }
 
@@ -124,5 +162,8 @@ impl WorkDir {
 impl Drop for WorkDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
+        if let Ok(mut dirs) = SCRATCH.lock() {
+            dirs.retain(|d| d != &self.0);
+        }
     }
 }
