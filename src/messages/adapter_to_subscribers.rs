@@ -62,6 +62,7 @@ pub struct WeightsWire {
 
 impl Message for Weights {
     type Wire = WeightsWire;
+    const MAX_BYTES: usize = super::MAX_WEIGHTS_BYTES;
 
     fn from_wire(w: WeightsWire) -> Result<Self, MessageError> {
         let t = non_negative_time(w.t)?;

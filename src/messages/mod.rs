@@ -25,6 +25,13 @@ use serde::Serialize;
 
 /// Version of the message protocol; bumped on any incompatible change of a message.
 pub const PROTOCOL_VERSION: u16 = 1;
+/// Largest io, truth or metrics payload [bytes] that is decoded at all: a valid sample is a
+/// few hundred bytes, so anything past this is refused as malformed before it is parsed, and
+/// a flood of huge payloads costs a length check each rather than a parse.
+pub const MAX_PAYLOAD_BYTES: usize = 64 * 1024;
+/// Largest weights payload [bytes]: Θ of the shipped models is at most tens of kilobytes as
+/// JSON; this leaves room for much larger models while still bounding a decode.
+pub const MAX_WEIGHTS_BYTES: usize = 16 * 1024 * 1024;
 /// Oldest protocol version this build reads.
 pub const MIN_SUPPORTED_PROTOCOL_VERSION: u16 = 1;
 const _: () = assert!(PROTOCOL_VERSION >= MIN_SUPPORTED_PROTOCOL_VERSION);
@@ -96,6 +103,14 @@ pub enum MessageError {
         /// The field, with the index for arrays.
         field: String,
     },
+    /// A payload longer than its message's [`Message::MAX_BYTES`], refused unparsed.
+    #[error("malformed: {size} bytes, more than the {limit} allowed")]
+    TooLarge {
+        /// The payload's length [bytes].
+        size: usize,
+        /// The limit [bytes].
+        limit: usize,
+    },
     /// A value outside its domain.
     #[error("{field}: {reason}")]
     Invalid {
@@ -110,7 +125,9 @@ impl MessageError {
     /// The counter this error falls under.
     pub fn reason(&self) -> RejectReason {
         match self {
-            MessageError::Malformed(_) | MessageError::Invalid { .. } => RejectReason::Malformed,
+            MessageError::Malformed(_) | MessageError::TooLarge { .. } | MessageError::Invalid { .. } => {
+                RejectReason::Malformed
+            }
             MessageError::Dimension { .. } => RejectReason::Dimension,
             MessageError::NonFinite { .. } => RejectReason::NonFinite,
         }
@@ -123,6 +140,9 @@ pub trait Message: Sized + Serialize {
     /// The form read from JSON before the checks: numbers that may be missing (NaN) and arrays
     /// of any length. The message itself serialises to the same JSON.
     type Wire: DeserializeOwned;
+
+    /// Longest payload decoded [bytes]; a longer one is refused as [`MessageError::TooLarge`].
+    const MAX_BYTES: usize = MAX_PAYLOAD_BYTES;
 
     /// Checks a wire form and turns it into the message.
     ///
@@ -145,9 +165,12 @@ pub fn encode<M: Message>(message: &M) -> Result<Vec<u8>, MessageError> {
 /// Decodes and checks a message.
 ///
 /// # Errors
-/// [`MessageError`]: malformed JSON, a wrong dimension, a non-finite value, or a value out of
-/// its domain.
+/// [`MessageError`]: a payload over [`Message::MAX_BYTES`], malformed JSON, a wrong dimension,
+/// a non-finite value, or a value out of its domain.
 pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, MessageError> {
+    if bytes.len() > M::MAX_BYTES {
+        return Err(MessageError::TooLarge { size: bytes.len(), limit: M::MAX_BYTES });
+    }
     let text = std::str::from_utf8(bytes).map_err(|e| MessageError::Malformed(format!("not UTF-8: {e}")))?;
     if !text.trim_start().starts_with('{') {
         // serde would also read a struct from an array of its fields; the protocol has objects only.
@@ -159,10 +182,22 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, MessageError> {
         if message.starts_with("number out of range") {
             MessageError::NonFinite { field: format!("a number ({message})") }
         } else {
-            MessageError::Malformed(message)
+            MessageError::Malformed(bounded(message))
         }
     })?;
     M::from_wire(wire)
+}
+
+/// Longest parser message kept [chars]: serde quotes an unknown field's name, which a hostile
+/// payload can make as long as the payload, and the message goes to the log.
+const MAX_DETAIL_CHARS: usize = 200;
+
+/// `message` cut to [`MAX_DETAIL_CHARS`], marked as cut.
+fn bounded(message: String) -> String {
+    match message.char_indices().nth(MAX_DETAIL_CHARS) {
+        Some((at, _)) => format!("{}… ({} bytes in all)", &message[..at], message.len()),
+        None => message,
+    }
 }
 
 /// Checks that every value of `values` is present and finite and that there are `expected`

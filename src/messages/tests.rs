@@ -157,3 +157,34 @@ fn reasons_have_distinct_names() {
     let names: std::collections::BTreeSet<_> = RejectReason::ALL.iter().map(|r| r.as_str()).collect();
     assert_eq!(names.len(), RejectReason::ALL.len());
 }
+
+#[test]
+fn oversized_payloads_are_refused_unparsed() {
+    let ok = encode(&sample()).unwrap();
+    // Padding with whitespace keeps it valid JSON: only the length is wrong.
+    let mut padded = ok.clone();
+    padded.resize(MAX_PAYLOAD_BYTES, b' ');
+    assert!(decode::<IoSample>(&padded).is_ok());
+    padded.push(b' ');
+    let e = decode::<IoSample>(&padded).unwrap_err();
+    assert_eq!(e, MessageError::TooLarge { size: MAX_PAYLOAD_BYTES + 1, limit: MAX_PAYLOAD_BYTES });
+    assert_eq!(e.reason(), RejectReason::Malformed);
+    assert!(e.to_string().contains(&MAX_PAYLOAD_BYTES.to_string()), "{e}");
+    // Not even UTF-8 is checked first.
+    assert!(matches!(decode::<IoSample>(&vec![0xff; 10 << 20]), Err(MessageError::TooLarge { .. })));
+    // Weights have their own, larger limit.
+    let mut w = encode(&weights()).unwrap();
+    w.resize(MAX_PAYLOAD_BYTES * 4, b' ');
+    assert!(decode::<Weights>(&w).is_ok());
+    w.resize(MAX_WEIGHTS_BYTES + 1, b' ');
+    assert!(matches!(decode::<Weights>(&w), Err(MessageError::TooLarge { .. })));
+}
+
+#[test]
+fn parser_messages_are_bounded() {
+    let long = format!(r#"{{"{}":1,"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,2,3,4]}}"#, "k".repeat(50_000));
+    let e = decode::<IoSample>(long.as_bytes()).unwrap_err();
+    assert_eq!(e.reason(), RejectReason::Malformed);
+    assert!(e.to_string().len() < 400, "{} bytes", e.to_string().len());
+    assert!(e.to_string().contains("unknown field"), "{e}");
+}
