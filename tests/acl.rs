@@ -191,3 +191,29 @@ async fn only_the_adapter_publishes_weights() {
     adapter.stop().await;
     eprintln!("acl: {forged_sent} forged weights refused, 10 updates of the adapter received");
 }
+
+/// Every shipped config parses, meets only explicit loopback endpoints and scouts nothing.
+#[test]
+fn the_shipped_configs_are_loopback_only() {
+    let mut n = 0;
+    for entry in std::fs::read_dir(shipped("services/acl")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "json5") {
+            continue;
+        }
+        let config = zenoh::Config::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        for key in ["scouting/multicast/enabled", "scouting/gossip/enabled"] {
+            assert_eq!(config.get_json(key).unwrap(), "false", "{}: {key}", path.display());
+        }
+        for key in ["listen/endpoints", "connect/endpoints"] {
+            let endpoints: Vec<String> = serde_json::from_str(&config.get_json(key).unwrap()).unwrap();
+            assert!(
+                endpoints.iter().all(|e| e.starts_with("tcp/127.0.0.1:")),
+                "{}: {key} = {endpoints:?}",
+                path.display()
+            );
+        }
+        n += 1;
+    }
+    assert_eq!(n, 6, "router and five clients");
+}
