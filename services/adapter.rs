@@ -35,6 +35,8 @@ use zenoh::sample::SampleKind;
 /// Default endpoints: listen for recorders and subscribers, connect to the simulator.
 const LISTEN: &str = "tcp/127.0.0.1:7448";
 const CONNECT: &str = "tcp/127.0.0.1:7447";
+/// Longest wait for a subscriber before a resumed plant's weights are published again.
+const REPUBLISH_WAIT: Duration = Duration::from_secs(3);
 
 /// Adapt a plant model online from the samples published over Zenoh.
 #[derive(Debug, Parser)]
@@ -181,11 +183,8 @@ impl Daemon {
             .await
             .map_err(zerr("liveliness token"))?;
         if version > 0 {
-            let latest = self.fleet.with_core(&plant, |core| encode(core.latest()));
-            if let Some(Ok(bytes)) = latest {
-                if let Err(e) = weights.put(bytes).await {
-                    tracing::warn!("{plant}: version {version} not published again: {e}");
-                }
+            if let Some(Ok(bytes)) = self.fleet.with_core(&plant, |core| encode(core.latest())) {
+                tokio::spawn(publish_again(self.session.clone(), plant.clone(), bytes));
             }
         }
         if self.outlets.len() < 4 {
@@ -246,6 +245,26 @@ impl Daemon {
                 tracing::warn!("fleet status not sent: {e}");
             }
         }
+    }
+}
+
+/// Publishes a resumed plant's weights in force again once a subscriber is there (or after
+/// [`REPUBLISH_WAIT`]): the adapter may have stopped between checkpointing an update and
+/// publishing it, and a subscriber connecting to the restarted adapter must not miss it.
+async fn publish_again(session: zenoh::Session, plant: PlantId, bytes: Vec<u8>) {
+    let publisher = session
+        .declare_publisher(topics::weights_key(&plant))
+        .congestion_control(CongestionControl::Block)
+        .await;
+    let Ok(publisher) = publisher else { return };
+    let deadline = tokio::time::Instant::now() + REPUBLISH_WAIT;
+    while tokio::time::Instant::now() < deadline
+        && !publisher.matching_status().await.is_ok_and(|m| m.matching())
+    {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    if let Err(e) = publisher.put(bytes).await {
+        tracing::warn!("{plant}: weights in force not published again: {e}");
     }
 }
 

@@ -221,19 +221,29 @@ fn every_subcommand_has_help() {
 }
 
 #[test]
-fn bench_writes_every_figure_finite_with_the_fleet_still_null() {
+fn bench_writes_every_figure_finite() {
     // The tiny internal size: every section runs (services included) without asserting speeds.
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("bench.json");
     let run = lifelong(&["bench", "--smoke", "--json", json.to_str().unwrap()]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let stdout = String::from_utf8_lossy(&run.stdout);
-    for table in ["MHE update latency", "Recorder throughput", "io sample latency", "Adapter resident memory"]
-    {
+    let tables = [
+        "MHE update latency",
+        "Recorder throughput",
+        "io sample latency",
+        "Adapter resident memory",
+        "fleet:",
+    ];
+    for table in tables {
         assert!(stdout.contains(table), "no {table} table in:\n{stdout}");
     }
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    assert!(report["fleet_max_plants"].is_null() && report["fleet"].is_null());
+    // Three plants: every window solved, whatever the speed.
+    let trial = &report["fleet"]["trials"][0];
+    assert_eq!(trial["plants"], 3);
+    assert_eq!(trial["windows_solved"], trial["windows_expected"]);
+    assert!(trial["windows_expected"].as_u64().unwrap() >= 3);
     for key in [
         "mhe_solve_ms_median",
         "sample_latency_p99_ms",

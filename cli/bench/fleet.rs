@@ -1,18 +1,295 @@
-//! The fleet section's figures: how many plants one adapter process keeps up with. The section
-//! that measures them is still to come; until then the report carries `"fleet": null` and
-//! `"fleet_max_plants": null`, which are the only nulls it may hold.
-//!
-//! To add it: a `run(&Sizes, &Path) -> Result<FleetFigures>` here that prints its table, a
-//! size field in [`super::Sizes`], and its result passed to [`super::BenchReport::new`] in
-//! [`super::run`] instead of `None`.
+//! Section 5: fleet throughput. For a rising number of plants M, one `lifelong-sim --plants M`
+//! publishes every plant at 10 Hz in real time and one `lifelong-adapter --plants 'bench-*'`
+//! serves them all; the adapter keeps up when every window is solved and the 99th percentile of
+//! its window latency (a window's last sample arriving to its update published) stays under
+//! one window, N·τ. The largest M that keeps up is the figure; the ladder stops at the first M
+//! that does not. Both processes share this machine's cores, as they would on one box.
 
+use super::procs::{endpoint, free_port, Service, WorkDir};
+use super::recorder::peer_config;
+use super::stats::print_table;
+use super::Sizes;
+use crate::zenoh_common as common;
+use anyhow::{anyhow, bail, Context, Result};
+use lifelong::adaptation::AdapterConfig;
+use lifelong::messages::{decode, FleetStatus};
+use lifelong::model_file::ModelFile;
+use lifelong::plant::TAU;
+use lifelong::scenario::Scenario;
+use lifelong::service::{AdapterCore, SimCore};
+use lifelong::topics::{self, PlantId};
 use serde::Serialize;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Plant ids `bench-0000` ...; the adapter's name.
+const PREFIX: &str = "bench";
+/// Samples of warm-up after the start, so the windows begin after one second.
+const WARMUP: usize = 10;
+/// The horizon of the target, N = 10: a window a second at 10 Hz.
+const HORIZON: usize = 10;
+
+/// One rung of the ladder.
+#[derive(Debug, Clone, Serialize)]
+pub struct FleetTrial {
+    pub plants: u64,
+    /// Windows every plant closes in the run.
+    pub windows_expected: u64,
+    pub windows_solved: u64,
+    pub window_latency_ms_median: f64,
+    pub window_latency_ms_p99: f64,
+    pub window_latency_ms_max: f64,
+    /// The adapter's CPU time over the run per plant and second of run [ms/s].
+    pub cpu_ms_per_plant_s: f64,
+    /// The adapter's resident memory at the end, per plant [KiB].
+    pub rss_kib_per_plant: f64,
+    /// Wall time the simulator took for the run over the run's plant time (1 = it kept pace).
+    pub sim_pace: f64,
+    pub kept_up: bool,
+}
 
 /// What the fleet section measures.
 #[derive(Debug, Clone, Serialize)]
-// Constructed only once the section exists.
-#[allow(dead_code)]
 pub struct FleetFigures {
     /// The most plants one `lifelong-adapter --plants` process served while keeping up.
     pub max_plants: u64,
+    /// Window length N·τ, the latency bound [ms].
+    pub window_ms: f64,
+    /// Plant time of each run [s].
+    pub run_s: f64,
+    pub workers: u64,
+    pub trials: Vec<FleetTrial>,
+}
+
+pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<FleetFigures> {
+    let window_ms = HORIZON as f64 * TAU * 1e3;
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get()) as u64;
+    let windows_expected = windows_per_plant(sizes.fleet_run_s)?;
+    let mut trials = Vec::new();
+    for &plants in sizes.fleet_plants {
+        eprintln!("fleet: {plants} plants at 10 Hz for {} s", sizes.fleet_run_s);
+        let trial = trial(bin_dir, plants, sizes.fleet_run_s, windows_expected, window_ms)
+            .with_context(|| format!("{plants} plants"))?;
+        let kept_up = trial.kept_up;
+        trials.push(trial);
+        if !kept_up {
+            break;
+        }
+    }
+    let max_plants = trials.iter().filter(|t| t.kept_up).map(|t| t.plants).max().unwrap_or(0);
+    let figures = FleetFigures { max_plants, window_ms, run_s: sizes.fleet_run_s, workers, trials };
+    print(&figures);
+    Ok(figures)
+}
+
+/// The bench's adapter settings: the shipped LSTM, N = 10, μ = 0.1, a short warm-up, updates
+/// all along.
+fn adapter_config() -> AdapterConfig {
+    AdapterConfig { warmup: WARMUP, adapt_between_s: Some([0.0, f64::INFINITY]), ..AdapterConfig::default() }
+}
+
+/// Windows one plant closes in a run of `run_s`: the adapter itself counts them on the run.
+fn windows_per_plant(run_s: f64) -> Result<u64> {
+    let file = ModelFile::from_json(
+        &std::fs::read_to_string("models/lstm.json")
+            .context("cannot read models/lstm.json (run the bench from the repository's root)")?,
+    )?;
+    let mut core = AdapterCore::new(&file, adapter_config())?;
+    let scenario = Scenario { duration_s: run_s, ..Scenario::paper() };
+    let mut windows = 0;
+    for (io, _) in SimCore::new(&scenario) {
+        windows += u64::from(core.handle_sample(&io).map_err(|e| anyhow!("{e}"))?.is_some());
+    }
+    Ok(windows)
+}
+
+fn trial(
+    bin_dir: &Path,
+    plants: u64,
+    run_s: f64,
+    windows_expected: u64,
+    window_ms: f64,
+) -> Result<FleetTrial> {
+    let work = WorkDir::new("fleet")?;
+    let settings = work.path().join("adapter.toml");
+    std::fs::write(&settings, format!("[adapter]\nwarmup = {WARMUP}\nadapt_between_s = [0.0, inf]\n"))?;
+    let (sim_port, adapter_port) = (free_port()?, free_port()?);
+    let s = |v: &str| v.to_string();
+    let mut adapter = Service::spawn(
+        bin_dir,
+        work.path(),
+        "adapter",
+        &[
+            s("--config"),
+            settings.display().to_string(),
+            s("--plants"),
+            format!("{PREFIX}-*"),
+            s("--name"),
+            s(PREFIX),
+            s("--listen"),
+            endpoint(adapter_port),
+            s("--connect"),
+            endpoint(sim_port),
+            s("--metrics-interval"),
+            s("1"),
+        ],
+    )?;
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let latest: Arc<Mutex<Option<FleetStatus>>> = Arc::default();
+    let (session, subscriber) = runtime.block_on(async {
+        let session = common::open(peer_config(adapter_port)?).await?;
+        let keep = Arc::clone(&latest);
+        let subscriber = session
+            .declare_subscriber(topics::fleet_key(&PlantId::new(PREFIX)?))
+            .callback(move |sample| {
+                if let Ok(status) = decode::<FleetStatus>(&sample.payload().to_bytes()) {
+                    *keep.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(status);
+                }
+            })
+            .await
+            .map_err(|e| anyhow!("fleet status subscriber: {e}"))?;
+        anyhow::Ok((session, subscriber))
+    })?;
+    let mut sim = Service::spawn(
+        bin_dir,
+        work.path(),
+        "sim",
+        &[
+            s("--listen"),
+            endpoint(sim_port),
+            s("--plant"),
+            s(PREFIX),
+            s("--plants"),
+            plants.to_string(),
+            s("--drift-spread"),
+            s("0.3"),
+            s("--speed"),
+            s("1"),
+            s("--duration"),
+            run_s.to_string(),
+            s("--truth-every"),
+            s("10"),
+            s("--wait-for"),
+            s("adapter"),
+            s("--wait-timeout"),
+            s("120"),
+        ],
+    )?;
+    // The simulator starts publishing once every plant has its adapter state: from then on the
+    // run is timed.
+    let cpu_before = wait_for_plants(&latest, plants, &mut adapter, Duration::from_secs(150))?;
+    let started = Instant::now();
+    sim.wait(Duration::from_secs_f64(run_s * 3.0 + 60.0))?;
+    let sim_wall = started.elapsed().as_secs_f64();
+    // A status after the last window: two metrics periods.
+    std::thread::sleep(Duration::from_millis(2500));
+    let cpu_after = cpu_seconds(adapter.pid())?;
+    let rss_kib = rss_kib(adapter.pid())?;
+    let status = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+    adapter.stop(Duration::from_secs(60))?;
+    runtime.block_on(async {
+        let _ = subscriber.undeclare().await;
+        common::close(session).await;
+    });
+    let status = status.ok_or_else(|| anyhow!("no fleet status from the adapter"))?;
+    let latency = |v: Option<f64>| v.unwrap_or(f64::INFINITY);
+    let windows_needed = windows_expected * plants;
+    let p99 = latency(status.window_latency_ms_p99);
+    Ok(FleetTrial {
+        plants,
+        windows_expected: windows_needed,
+        windows_solved: status.windows_solved,
+        window_latency_ms_median: latency(status.window_latency_ms_median),
+        window_latency_ms_p99: p99,
+        window_latency_ms_max: latency(status.window_latency_ms_max),
+        cpu_ms_per_plant_s: (cpu_after - cpu_before) * 1e3 / (plants as f64 * sim_wall),
+        rss_kib_per_plant: rss_kib / plants as f64,
+        sim_pace: sim_wall / run_s,
+        kept_up: status.windows_solved == windows_needed && p99 < window_ms,
+    })
+}
+
+/// Waits until the adapter's status counts `plants` plants; returns its CPU time then [s].
+fn wait_for_plants(
+    latest: &Mutex<Option<FleetStatus>>,
+    plants: u64,
+    adapter: &mut Service,
+    timeout: Duration,
+) -> Result<f64> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let seen =
+            latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner).as_ref().map(|s| s.plants);
+        if seen == Some(plants) {
+            return cpu_seconds(adapter.pid());
+        }
+        if !adapter.running() {
+            return Err(adapter.fail("stopped"));
+        }
+        if Instant::now() >= deadline {
+            bail!("the adapter had {seen:?} of {plants} plants after {timeout:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// User + system CPU time of a process [s], from /proc/PID/stat.
+fn cpu_seconds(pid: u32) -> Result<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat"))?;
+    // The fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let after = stat.rsplit_once(')').map(|(_, rest)| rest).unwrap_or_default();
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // Linux reports in clock ticks of 100 Hz (USER_HZ) on every common platform.
+    Ok((ticks(11) + ticks(12)) / 100.0)
+}
+
+/// Resident memory of a process [KiB], from /proc/PID/status.
+fn rss_kib(pid: u32) -> Result<f64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status"))?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .ok_or_else(|| anyhow!("no VmRSS in /proc/{pid}/status"))
+}
+
+fn print(f: &FleetFigures) {
+    let rows: Vec<Vec<String>> = f
+        .trials
+        .iter()
+        .map(|t| {
+            vec![
+                t.plants.to_string(),
+                format!("{} of {}", t.windows_solved, t.windows_expected),
+                format!("{:.1}", t.window_latency_ms_median),
+                format!("{:.1}", t.window_latency_ms_p99),
+                format!("{:.1}", t.window_latency_ms_max),
+                format!("{:.2}", t.cpu_ms_per_plant_s),
+                format!("{:.0}", t.rss_kib_per_plant),
+                format!("{:.2}", t.sim_pace),
+                if t.kept_up { "yes".into() } else { "no".into() },
+            ]
+        })
+        .collect();
+    print_table(
+        &format!(
+            "fleet: one adapter ({} workers), LSTM N = 10, every plant at 10 Hz for {} s; keeps up = every \
+             window solved and p99 latency < {:.0} ms. Most plants kept up with: {}",
+            f.workers, f.run_s, f.window_ms, f.max_plants
+        ),
+        &[
+            "plants",
+            "windows solved",
+            "latency median ms",
+            "p99 ms",
+            "max ms",
+            "CPU ms/plant/s",
+            "RSS KiB/plant",
+            "sim pace",
+            "keeps up",
+        ],
+        &rows,
+    );
 }

@@ -108,7 +108,7 @@ impl Iterator for EndlessRun {
             }
         };
         let t = Plant::sample_time(self.k as usize);
-        let sample = IoSample { seq: self.k, t, u, y: self.state };
+        let sample = IoSample { seq: self.k, t, u, y: self.state, run: None };
         self.state = self.plant.step(&self.state, &u, t);
         self.k += 1;
         Some(sample)

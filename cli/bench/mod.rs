@@ -1,6 +1,6 @@
 //! `lifelong bench`: every speed figure of the project in one run, with the machine it ran on:
 //! the moving-horizon update per model family, the recorder's throughput, the sample latency on
-//! loopback and the adapter's memory. Tables go to stdout, progress to stderr, and `--json`
+//! loopback, the adapter's memory and the largest fleet one adapter process keeps up with. Tables go to stdout, progress to stderr, and `--json`
 //! writes one object for comparing machines or builds.
 //!
 //! Each section is one module with one function that measures, prints its table and returns its
@@ -61,6 +61,10 @@ pub struct Sizes {
     pub memory_checkpoints: &'static [u64],
     /// Adapters created for the memory per plant.
     pub memory_cores: usize,
+    /// The fleet sizes tried, in rising order, until one does not keep up.
+    pub fleet_plants: &'static [u64],
+    /// Plant time of each fleet run [s] (it runs in real time).
+    pub fleet_run_s: f64,
 }
 
 impl Sizes {
@@ -74,6 +78,8 @@ impl Sizes {
         latency_samples: 3_000,
         memory_checkpoints: &[10_000, 100_000, 1_000_000],
         memory_cores: 100,
+        fleet_plants: &[250, 500, 1000, 1500, 2000, 3000],
+        fleet_run_s: 15.0,
     };
     const QUICK: Sizes = Sizes {
         name: "quick",
@@ -85,6 +91,8 @@ impl Sizes {
         latency_samples: 500,
         memory_checkpoints: &[10_000, 100_000],
         memory_cores: 50,
+        fleet_plants: &[100, 500],
+        fleet_run_s: 8.0,
     };
     const SMOKE: Sizes = Sizes {
         name: "smoke",
@@ -96,6 +104,8 @@ impl Sizes {
         latency_samples: 30,
         memory_checkpoints: &[200, 400],
         memory_cores: 3,
+        fleet_plants: &[3],
+        fleet_run_s: 3.0,
     };
 }
 
@@ -116,6 +126,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let mhe = mhe::run(&sizes).context("MHE section")?;
     let recorder = recorder::run(&sizes, &bin_dir).context("recorder section")?;
     let latency = latency::run(&sizes, &bin_dir).context("latency section")?;
+    let fleet = fleet::run(&sizes, &bin_dir).context("fleet section")?;
     let report = BenchReport::new(
         sizes.name,
         started.elapsed().as_secs_f64(),
@@ -124,7 +135,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         recorder,
         latency,
         memory,
-        None,
+        fleet,
     )?;
     eprintln!("bench ({}) finished in {:.1} s", sizes.name, started.elapsed().as_secs_f64());
     if let Some(path) = &args.json {

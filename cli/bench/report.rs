@@ -1,6 +1,6 @@
 //! The `--json` object: the headline figures flat at the top (what a comparison of machines
-//! reads first), then every section's figures and the machine. It is checked to hold no null
-//! but the fleet's, so that a NaN (which serde_json writes as null) never passes as a figure.
+//! reads first), then every section's figures and the machine. It is checked to hold no null,
+//! so that a NaN (which serde_json writes as null) never passes as a figure.
 
 use super::fleet::FleetFigures;
 use super::latency::LatencyFigures;
@@ -12,16 +12,13 @@ use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use serde_json::Value;
 
-/// Keys that are null until their section exists.
-const NULLABLE: [&str; 2] = ["/fleet", "/fleet_max_plants"];
-
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
     /// `full`, `quick` or `smoke`.
     pub run: &'static str,
     pub seconds: f64,
-    /// Plants one adapter process keeps up with (the fleet section; null until it exists).
-    pub fleet_max_plants: Option<u64>,
+    /// Plants at 10 Hz one adapter process keeps up with.
+    pub fleet_max_plants: u64,
     /// One MHE update, LSTM, N = 10, μ = 0.1 [ms].
     pub mhe_solve_ms_median: f64,
     /// io sample latency on loopback, 99th percentile [ms].
@@ -41,7 +38,7 @@ pub struct BenchReport {
     pub recorder: RecorderFigures,
     pub latency: LatencyFigures,
     pub memory: MemoryFigures,
-    pub fleet: Option<FleetFigures>,
+    pub fleet: FleetFigures,
 }
 
 impl BenchReport {
@@ -54,12 +51,12 @@ impl BenchReport {
         recorder: RecorderFigures,
         latency: LatencyFigures,
         memory: MemoryFigures,
-        fleet: Option<FleetFigures>,
+        fleet: FleetFigures,
     ) -> Result<Self> {
         Ok(Self {
             run,
             seconds,
-            fleet_max_plants: fleet.as_ref().map(|f| f.max_plants),
+            fleet_max_plants: fleet.max_plants,
             mhe_solve_ms_median: mhe.lstm_n10_median().context("no LSTM N = 10 row")?,
             sample_latency_p99_ms: latency.p99_ms,
             sample_latency_median_ms: latency.median_ms,
@@ -81,7 +78,6 @@ impl BenchReport {
         let value = serde_json::to_value(self)?;
         let mut nulls = Vec::new();
         find_nulls(&value, String::new(), &mut nulls);
-        nulls.retain(|p| !NULLABLE.contains(&p.as_str()));
         if !nulls.is_empty() {
             bail!("figures missing or not finite: {}", nulls.join(", "));
         }

@@ -54,7 +54,10 @@ pub struct AdapterConfig {
     /// Updates run only for samples whose time seq·τ is in [from, until) seconds; outside,
     /// windows still roll and the state estimate follows the plant. Absent: always (a service
     /// beside a plant). The paper adapts during the drift only: [100, 200].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// An open end (`inf`) is written to JSON, which has no infinity, as the largest float,
+    /// and read back as `inf`.
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "open_ended_interval")]
+    #[schemars(with = "Option<[f64; 2]>")]
     pub adapt_between_s: Option<[f64; 2]>,
     /// The state estimate at each window's start: the model run open loop with the weights in
     /// force (the default), or an observer that corrects it with the measured outputs.
@@ -116,5 +119,21 @@ impl AdapterConfig {
             }
         }
         Ok(())
+    }
+}
+
+/// `adapt_between_s` through formats without infinities (JSON): `inf` as `f64::MAX` and back,
+/// so that a checkpoint of an adapter with an open-ended interval reads back equal.
+mod open_ended_interval {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(value: &Option<[f64; 2]>, s: S) -> Result<S::Ok, S::Error> {
+        let finite = |v: f64| if v == f64::INFINITY { f64::MAX } else { v };
+        value.map(|[from, until]| [finite(from), finite(until)]).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+        let open = |v: f64| if v == f64::MAX { f64::INFINITY } else { v };
+        Ok(Option::<[f64; 2]>::deserialize(d)?.map(|[from, until]| [open(from), open(until)]))
     }
 }

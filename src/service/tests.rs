@@ -1,7 +1,7 @@
 use super::*;
 use crate::adaptation::{Adapter, AdapterConfig};
 use crate::experiment::scenario_samples;
-use crate::messages::{encode, RejectReason};
+use crate::messages::{encode, IoSample, RejectReason};
 use crate::model_file::ModelFile;
 use crate::scenario::Scenario;
 
@@ -103,6 +103,47 @@ fn bad_payloads_are_counted_by_reason_and_change_nothing() {
     assert_eq!(core.handle_sample(&nan).unwrap_err().reason, RejectReason::NonFinite);
     after.counters = before.counters;
     assert_eq!(after.counters.used, 2);
+}
+
+#[test]
+fn a_checkpoint_with_an_open_ended_interval_reads_back_equal() {
+    let open = AdapterConfig { adapt_between_s: Some([0.0, f64::INFINITY]), ..config() };
+    let mut core = AdapterCore::new(&model(), open.clone()).unwrap();
+    for s in SimCore::new(&short_scenario(3.0)).map(|(io, _)| io) {
+        core.handle_sample(&s).unwrap();
+    }
+    let text = serde_json::to_string(&core.checkpoint()).unwrap();
+    let back: ServiceCheckpoint = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.config.adapt_between_s, Some([0.0, f64::INFINITY]));
+    let mut resumed = AdapterCore::new(&model(), open).unwrap();
+    resumed.restore(&back).unwrap();
+    assert_eq!(resumed.checkpoint(), core.checkpoint());
+}
+
+#[test]
+fn a_plant_restarting_with_a_new_run_id_is_followed_not_refused() {
+    let run = |id: u64, seconds: f64| -> Vec<IoSample> {
+        SimCore::new(&short_scenario(seconds)).with_run(id).map(|(io, _)| io).collect()
+    };
+    let mut core = AdapterCore::new(&model(), config()).unwrap();
+    let first = run(1, 5.0);
+    for s in &first {
+        core.handle_sample(s).unwrap();
+    }
+    // The same run going back is refused; a new run from seq 0 is a restart.
+    assert_eq!(core.handle_sample(&first[3]).unwrap_err().reason, RejectReason::OutOfOrder);
+    let updates: Vec<_> = run(2, 5.0).iter().filter_map(|s| core.handle_sample(s).unwrap()).collect();
+    let c = core.counters();
+    assert_eq!((c.restarts, c.gaps, c.used), (1, 1, 100));
+    // After the restart, the warm-up again, then the windows: as many as on the first run.
+    let mut fresh = AdapterCore::new(&model(), config()).unwrap();
+    let want = first.iter().filter_map(|s| fresh.handle_sample(s).unwrap()).count();
+    assert_eq!(updates.len(), want);
+    // A new run that continues seq (a simulator started with --start) is the same stream.
+    let before = core.counters();
+    let next = IoSample { seq: 50, run: Some(3), ..run(2, 5.1)[50] };
+    core.handle_sample(&next).unwrap();
+    assert_eq!((core.counters().restarts, core.counters().gaps), (before.restarts, before.gaps));
 }
 
 #[test]

@@ -1,0 +1,113 @@
+//! The adapter killed with SIGKILL again and again while the simulator publishes: each time it
+//! resumes from its checkpoint, the versions a subscriber sees stay continuous, no version is
+//! ever published with two different weight vectors, and the checkpoint on disk is always a
+//! whole one.
+
+mod support;
+
+use lifelong::messages::{decode, Weights};
+use lifelong::rng::Rng;
+use lifelong::service::ServiceCheckpoint;
+use lifelong::topics::{self, PlantId, Service};
+use std::collections::BTreeMap;
+use std::time::Duration;
+use support::{ep, free_port, shipped, wait_token, Proc};
+
+const SIM: &str = env!("CARGO_BIN_EXE_lifelong-sim");
+const ADAPTER: &str = env!("CARGO_BIN_EXE_lifelong-adapter");
+const KILLS: usize = 22;
+
+/// A peer session listening on `endpoint` (the adapters connect to it, so each new one is
+/// heard at once).
+async fn listening_session(endpoint: &str) -> zenoh::Session {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+    c.insert_json5("scouting/gossip/enabled", "false").unwrap();
+    c.insert_json5("listen/endpoints", &serde_json::to_string(&[endpoint]).unwrap()).unwrap();
+    c.insert_json5("connect/endpoints", "[]").unwrap();
+    zenoh::open(c).await.unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_adapter_killed_22_times_keeps_its_versions_continuous_and_unique() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = PlantId::default();
+    let (sim_ep, test_ep) = (ep(free_port()), ep(free_port()));
+    let checkpoints = dir.path().join("checkpoints");
+    let checkpoint = checkpoints.join("reactor2.checkpoint.json");
+    let settings = dir.path().join("adapter.toml");
+    // Short warm-up after each gap, and updates all along.
+    std::fs::write(&settings, "[adapter]\nwarmup = 20\nadapt_between_s = [0.0, inf]\n").unwrap();
+    let zs = listening_session(&test_ep).await;
+    let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
+    let model = shipped("models/lstm.json").display().to_string();
+    let (connect, checkpoint_dir) = (format!("{sim_ep},{test_ep}"), checkpoints.display().to_string());
+    let adapter_args = [
+        "--config",
+        settings.to_str().unwrap(),
+        "--model",
+        &model,
+        "--listen",
+        "",
+        "--connect",
+        &connect,
+        "--checkpoint-dir",
+        &checkpoint_dir,
+    ];
+    let mut adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
+    wait_token(&zs, &topics::liveliness_key(&plant, Service::Adapter), Duration::from_secs(30)).await;
+    // 500 samples a second, a window every 20 ms; long enough for every kill.
+    let sim_args = ["--listen", &sim_ep, "--speed", "50", "--duration", "2000", "--wait-for", "adapter"];
+    let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
+
+    let mut received: Vec<Weights> = Vec::new();
+    let mut rng = Rng::new(2024);
+    let drain = |received: &mut Vec<Weights>| {
+        while let Ok(Some(sample)) = weights.try_recv() {
+            received.push(decode(&sample.payload().to_bytes()).unwrap());
+        }
+    };
+    let mut versions_at_kill = Vec::new();
+    for _ in 0..KILLS {
+        // Alive for 0.3 to 0.9 s: some kills land mid-solve, some mid-checkpoint.
+        tokio::time::sleep(Duration::from_millis(rng.integer_in(300, 900))).await;
+        assert!(sim.running(), "the run ended before the kills did:\n{}", sim.log());
+        adapter.signal("-KILL").await;
+        drain(&mut received);
+        versions_at_kill.push(received.iter().map(|w| w.version).max().unwrap_or(0));
+        // Whatever moment the kill hit, the checkpoint on disk is a whole one.
+        if checkpoint.exists() {
+            let text = std::fs::read_to_string(&checkpoint).unwrap();
+            let whole: Result<ServiceCheckpoint, _> = serde_json::from_str(&text);
+            assert!(whole.is_ok(), "a half-written checkpoint: {}", whole.unwrap_err());
+        }
+        adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
+    }
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    adapter.stop().await;
+    sim.stop().await;
+    drain(&mut received);
+
+    // Updates kept coming between the kills.
+    assert!(versions_at_kill.windows(2).filter(|v| v[1] > v[0]).count() >= KILLS - 2, "{versions_at_kill:?}");
+    let mut by_version: BTreeMap<u64, &Weights> = BTreeMap::new();
+    for w in &received {
+        match by_version.get(&w.version) {
+            Some(first) => {
+                assert_eq!(first.theta, w.theta, "version {} published twice, differently", w.version)
+            }
+            None => {
+                by_version.insert(w.version, w);
+            }
+        }
+    }
+    let last = *by_version.keys().last().unwrap();
+    assert_eq!(by_version.len() as u64, last, "versions 1..={last} with holes");
+    assert!(last > 2 * KILLS as u64, "only {last} versions");
+    eprintln!(
+        "{KILLS} kills: {} updates received, versions 1..={last}, {} published again on resuming",
+        received.len(),
+        received.len() as u64 - last
+    );
+}
