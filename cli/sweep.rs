@@ -42,6 +42,16 @@ pub struct SweepArgs {
     /// Also run every row with the information prior of this forgetting factor (ESN only).
     #[arg(long, value_name = "DECAY")]
     information: Option<f64>,
+    /// Also run every row with the arrival-cost prior (an extended Kalman filter's covariance of
+    /// the weights, any family) of this forgetting factor λ per window.
+    #[arg(long, value_name = "LAMBDA")]
+    arrival: Option<f64>,
+    /// Random-walk variance q added to the arrival cost's covariance per window.
+    #[arg(long, default_value_t = 0.0, value_name = "Q")]
+    process_noise: f64,
+    /// Fraction ρ of the way the arrival cost's covariance returns to I/μ per window.
+    #[arg(long, default_value_t = 0.0, value_name = "RHO")]
+    relaxation: f64,
     /// Forgetting factor of the accumulated curvature, per window.
     #[arg(long, default_value_t = 0.99)]
     decay: f64,
@@ -171,6 +181,7 @@ impl Experiment<'_> {
             PriorWeighting::Scalar => "scalar",
             PriorWeighting::Curvature { .. } => "curvature",
             PriorWeighting::Information { .. } => "information",
+            PriorWeighting::ArrivalCost { .. } => "arrival cost",
         };
         let run = self.adapt(samples, &self.config(mu, n, prior))?;
         let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
@@ -227,6 +238,16 @@ pub fn run(args: SweepArgs) -> Result<()> {
     if let Some(decay) = args.information {
         for &(mu, n) in &grid {
             rows.push(experiment.row(&samples, mu, n, PriorWeighting::Information { decay })?.0);
+        }
+    }
+    if let Some(forgetting) = args.arrival {
+        for &(mu, n) in &grid {
+            let prior = PriorWeighting::ArrivalCost {
+                forgetting,
+                process_noise: args.process_noise,
+                relaxation: args.relaxation,
+            };
+            rows.push(experiment.row(&samples, mu, n, prior)?.0);
         }
     }
     let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar)?.0;

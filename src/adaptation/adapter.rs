@@ -7,6 +7,7 @@
 //! moves to x̂_k, the model's state after N steps with the new weights. Sample k is then the
 //! first of the next window, as in the paper, where windows share their boundary sample.
 
+use super::arrival::{solve_with_arrival_cost, ArrivalCost};
 use super::config::{AdapterConfig, PriorWeighting};
 use super::problem::{ProblemError, WindowProblem};
 use super::readout::{reservoir_features, solve_readout, solve_readout_with_information};
@@ -109,6 +110,8 @@ pub struct Adapter {
     pub(super) curvature: Vec<f64>,
     /// Prior matrix of the information prior (ESN only), features × features.
     pub(super) information: Option<DMatrix<f64>>,
+    /// Covariance of the weights of the arrival-cost prior, n × n.
+    pub(super) arrival: Option<ArrivalCost>,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
     pub(super) estimator: Option<AnyEstimator>,
     pub(super) last_problem: Option<WindowProblem>,
@@ -140,8 +143,13 @@ impl Adapter {
         if matches!(config.prior, PriorWeighting::Information { .. }) && model.family() != Family::Esn {
             return Err("the information prior needs a linear readout (the ESN family)".into());
         }
+        let arrival = match config.prior {
+            PriorWeighting::ArrivalCost { .. } => Some(ArrivalCost::new(n, config.mu)),
+            _ => None,
+        };
         Ok(Self {
             information: None,
+            arrival,
             estimator,
             warmup_left: config.warmup,
             updating: true,
@@ -323,7 +331,11 @@ impl Adapter {
         };
         let n = self.theta_star.len();
         let prior_weights = match self.config.prior {
-            PriorWeighting::Scalar | PriorWeighting::Information { .. } => vec![self.config.mu; n],
+            PriorWeighting::Scalar
+            | PriorWeighting::Information { .. }
+            | PriorWeighting::ArrivalCost { .. } => {
+                vec![self.config.mu; n]
+            }
             PriorWeighting::Curvature { strength, .. } => {
                 self.curvature.iter().map(|f| self.config.mu + strength * f).collect()
             }
@@ -345,6 +357,8 @@ impl Adapter {
                 *information = (&*information + phi.transpose() * &phi) * decay
                     + DMatrix::identity(features, features) * ((1.0 - decay) * mu);
                 outcome
+            } else if let Some(arrival) = &self.arrival {
+                solve_with_arrival_cost(&self.solver.settings, &mut self.model, &problem, arrival)?
             } else if self.model.family() == Family::Esn {
                 solve_readout(&mut self.model, &problem)?
             } else {
@@ -364,6 +378,15 @@ impl Adapter {
                 if let PriorWeighting::Curvature { decay, .. } = self.config.prior {
                     self.accumulate_curvature(&problem, decay);
                 }
+                // The arrival cost's update is part of the window's work: count it in its time.
+                let mut seconds = outcome.seconds;
+                if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation } =
+                    self.config.prior
+                {
+                    let clock = std::time::Instant::now();
+                    self.absorb_window(&problem, [forgetting, process_noise, relaxation]);
+                    seconds += clock.elapsed().as_secs_f64();
+                }
                 self.last_problem = Some(problem);
                 let update = Update {
                     version: self.version,
@@ -373,7 +396,7 @@ impl Adapter {
                     cost_after: if accepted { outcome.cost_after } else { outcome.cost_before },
                     iterations: outcome.iterations,
                     termination: outcome.termination,
-                    solve_ms: outcome.seconds * 1e3,
+                    solve_ms: seconds * 1e3,
                     accepted,
                     guarded,
                 };
@@ -438,6 +461,18 @@ impl Adapter {
             for (f, column) in self.curvature.iter_mut().zip(j.d_theta.column_iter()) {
                 *f = decay * *f + column.norm_squared();
             }
+        }
+    }
+
+    /// The arrival cost absorbs the window's information at the weights now in force; a window
+    /// whose Jacobian cannot be taken leaves it as it was.
+    fn absorb_window(&mut self, problem: &WindowProblem, [forgetting, process_noise, relaxation]: [f64; 3]) {
+        let mu = self.config.mu;
+        let _ = self.model.set_params(&self.theta_star);
+        if let (Some(arrival), Ok(j)) =
+            (self.arrival.as_mut(), self.model.window_jacobian(&problem.initial_state, &problem.inputs))
+        {
+            let _ = arrival.absorb(&j.d_theta, forgetting, process_noise, relaxation, mu);
         }
     }
 

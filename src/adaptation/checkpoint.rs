@@ -29,6 +29,9 @@ pub struct AdapterCheckpoint {
     /// The information prior's matrix, row-major, when that prior is used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub information: Option<Vec<f64>>,
+    /// The arrival cost's covariance of the weights, row-major n × n, when that prior is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arrival_covariance: Option<Vec<f64>>,
     /// The observer's current estimate, when one runs (its covariance restarts on restore).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator_state: Option<Vec<f64>>,
@@ -51,6 +54,7 @@ impl Adapter {
             warmup_left: self.warmup_left,
             curvature: self.curvature.clone(),
             information: self.information.as_ref().map(|m| m.transpose().as_slice().to_vec()),
+            arrival_covariance: self.arrival.as_ref().map(|a| a.covariance.transpose().as_slice().to_vec()),
             estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
         }
     }
@@ -91,6 +95,14 @@ impl Adapter {
         if let Some(m) = &checkpoint.information {
             fits("information", m, features * features)?;
         }
+        match (&self.arrival, &checkpoint.arrival_covariance) {
+            (Some(_), Some(p)) => fits("arrival_covariance", p, n * n)?,
+            (None, None) => {}
+            (Some(_), None) => return Err(CheckpointMismatch("arrival_covariance is missing".into())),
+            (None, Some(_)) => {
+                return Err(CheckpointMismatch("arrival_covariance without that prior".into()))
+            }
+        }
         self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
         if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
             estimator.weights_changed(&self.model);
@@ -105,6 +117,9 @@ impl Adapter {
         self.curvature = checkpoint.curvature.clone();
         self.information =
             checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
+        if let (Some(arrival), Some(p)) = (self.arrival.as_mut(), &checkpoint.arrival_covariance) {
+            arrival.covariance = DMatrix::from_row_slice(n, n, p);
+        }
         Ok(())
     }
 }

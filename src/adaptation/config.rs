@@ -28,6 +28,20 @@ pub enum PriorWeighting {
         /// Forgetting factor λ per window, in (0, 1].
         decay: f64,
     },
+    /// The arrival cost of an extended Kalman filter on the weights, ‖Θ − Θ*‖²_{P⁻¹}: P starts
+    /// at I/μ and absorbs every window's Gauss-Newton information JᵀJ (at the new Θ*), then
+    /// P ← P/λ + q I, so past windows keep pinning the directions they identified while the
+    /// drift can still be followed. For any family with a Jacobian; O(n² m) per window.
+    ArrivalCost {
+        /// Forgetting factor λ per window, in (0, 1].
+        forgetting: f64,
+        /// Random-walk variance q added to P's diagonal per window, >= 0.
+        process_noise: f64,
+        /// Fraction ρ of the way P moves back to the scalar prior's I/μ per window, in [0, 1):
+        /// P ← (1 − ρ) P + ρ I/μ, a forgetting that never weakens the prior below μ.
+        #[serde(default)]
+        relaxation: f64,
+    },
 }
 
 /// Settings of the adapter.
@@ -113,6 +127,19 @@ impl AdapterConfig {
         if let PriorWeighting::Information { decay } = self.prior {
             if !(decay > 0.0 && decay <= 1.0) || self.mu <= 0.0 {
                 return Err("information prior needs decay in (0, 1] and mu > 0".into());
+            }
+        }
+        if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation } = self.prior {
+            let valid = forgetting > 0.0
+                && forgetting <= 1.0
+                && process_noise.is_finite()
+                && process_noise >= 0.0
+                && (0.0..1.0).contains(&relaxation);
+            if !valid || self.mu <= 0.0 {
+                return Err(
+                    "arrival cost needs forgetting in (0, 1], process_noise >= 0, relaxation in [0, 1) and mu > 0"
+                        .into(),
+                );
             }
         }
         Ok(())

@@ -8,10 +8,12 @@
 //! * `config`: [`AdapterConfig`], horizon, μ, prior form, warm-up, guard, solver settings.
 //! * `adapter`: [`Adapter`], the state machine fed sample by sample.
 //! * `checkpoint`: [`AdapterCheckpoint`], its whole state, to resume it.
+//! * `arrival`: [`ArrivalCost`], a full-matrix prior from past windows, and its solver.
 //! * `readout`: [`solve_readout`], the ESN's update in closed form.
 //! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;
+mod arrival;
 mod checkpoint;
 mod config;
 mod problem;
@@ -21,6 +23,7 @@ mod reference;
 mod solver;
 
 pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
+pub use arrival::{solve_with_arrival_cost, ArrivalCost};
 pub use checkpoint::{AdapterCheckpoint, CheckpointMismatch};
 pub use config::{AdapterConfig, PriorWeighting};
 pub use problem::{ProblemError, WindowProblem};
@@ -31,3 +34,5 @@ pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationRe
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_arrival;

@@ -8,16 +8,16 @@ use crate::rng::Rng;
 use nalgebra::{DMatrix, DVector};
 
 /// A normalisation that maps [-1, 1] to itself, so "physical" samples are the model's own units.
-fn identity() -> Normalisation {
+pub(super) fn identity() -> Normalisation {
     Normalisation { input_min: [-1.0; 6], input_max: [1.0; 6], output_min: [-1.0; 4], output_max: [1.0; 4] }
 }
 
-fn lstm(hidden: usize, seed: u64) -> AnyModel {
+pub(super) fn lstm(hidden: usize, seed: u64) -> AnyModel {
     AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden }), 6, 4, seed).unwrap()
 }
 
 /// Samples of `teacher` driven by piecewise-constant inputs in [-1, 1].
-fn teacher_samples(teacher: &AnyModel, n: usize, seed: u64) -> Vec<Sample> {
+pub(super) fn teacher_samples(teacher: &AnyModel, n: usize, seed: u64) -> Vec<Sample> {
     let mut rng = Rng::new(seed);
     let mut inputs = Vec::with_capacity(n * 6);
     let mut level = [0.0; 6];
@@ -37,7 +37,7 @@ fn teacher_samples(teacher: &AnyModel, n: usize, seed: u64) -> Vec<Sample> {
         .collect()
 }
 
-fn window_problem(model: &AnyModel, samples: &[Sample], mu: f64) -> WindowProblem {
+pub(super) fn window_problem(model: &AnyModel, samples: &[Sample], mu: f64) -> WindowProblem {
     WindowProblem {
         initial_state: model.initial_state(),
         inputs: samples.iter().flat_map(|s| s.u).collect(),
