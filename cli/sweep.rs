@@ -52,6 +52,9 @@ pub struct SweepArgs {
     /// Fraction ρ of the way the arrival cost's covariance returns to I/μ per window.
     #[arg(long, default_value_t = 0.0, value_name = "RHO")]
     relaxation: f64,
+    /// Factor on the arrival cost's initial variance for the readout weights (LSTM, GRU).
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    readout_scale: f64,
     /// Forgetting factor of the accumulated curvature, per window.
     #[arg(long, default_value_t = 0.99)]
     decay: f64,
@@ -246,6 +249,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
                 forgetting,
                 process_noise: args.process_noise,
                 relaxation: args.relaxation,
+                readout_scale: args.readout_scale,
             };
             rows.push(experiment.row(&samples, mu, n, prior)?.0);
         }

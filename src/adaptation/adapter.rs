@@ -144,7 +144,19 @@ impl Adapter {
             return Err("the information prior needs a linear readout (the ESN family)".into());
         }
         let arrival = match config.prior {
-            PriorWeighting::ArrivalCost { .. } => Some(ArrivalCost::new(n, config.mu)),
+            PriorWeighting::ArrivalCost { readout_scale, .. } => {
+                let readout = match model.family() {
+                    Family::Lstm => model.n_outputs() * (model.n_states() / 2 + 1),
+                    Family::Gru => model.n_outputs() * (model.n_states() + 1),
+                    _ if readout_scale == 1.0 => 0,
+                    family => {
+                        return Err(format!("readout_scale applies to the LSTM and GRU, not the {family}"))
+                    }
+                };
+                let mut variance = vec![1.0 / config.mu; n];
+                variance[n - readout..].iter_mut().for_each(|v| *v *= readout_scale);
+                Some(ArrivalCost::with_variance(variance))
+            }
             _ => None,
         };
         Ok(Self {
@@ -380,7 +392,7 @@ impl Adapter {
                 }
                 // The arrival cost's update is part of the window's work: count it in its time.
                 let mut seconds = outcome.seconds;
-                if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation } =
+                if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation, .. } =
                     self.config.prior
                 {
                     let clock = std::time::Instant::now();
@@ -467,12 +479,11 @@ impl Adapter {
     /// The arrival cost absorbs the window's information at the weights now in force; a window
     /// whose Jacobian cannot be taken leaves it as it was.
     fn absorb_window(&mut self, problem: &WindowProblem, [forgetting, process_noise, relaxation]: [f64; 3]) {
-        let mu = self.config.mu;
         let _ = self.model.set_params(&self.theta_star);
         if let (Some(arrival), Ok(j)) =
             (self.arrival.as_mut(), self.model.window_jacobian(&problem.initial_state, &problem.inputs))
         {
-            let _ = arrival.absorb(&j.d_theta, forgetting, process_noise, relaxation, mu);
+            let _ = arrival.absorb(&j.d_theta, forgetting, process_noise, relaxation);
         }
     }
 

@@ -5,11 +5,12 @@
 //! unidentified direction back to the last solution, but forgets what earlier windows taught in
 //! the directions this window does not excite. The arrival cost of moving-horizon estimation
 //! keeps that information: the prior becomes ‖Θ − Θ*‖²_{P⁻¹}, with P the covariance of an
-//! extended Kalman filter on the weights, started at I/μ and, after each window,
+//! extended Kalman filter on the weights, started at P₀ (I/μ, the readout's entries optionally
+//! scaled up so that the readout moves first) and, after each window,
 //!
 //! ```text
 //! P ← P − P Jᵀ (I + J P Jᵀ)⁻¹ J P        (the window's Gauss-Newton information JᵀJ, at Θ*)
-//! P ← P / λ + q I                          (forgetting λ and a random walk of the weights q)
+//! P ← (1 − ρ) P / λ + q I + ρ P₀           (forgetting λ, a random walk q, relaxation ρ to P₀)
 //! ```
 //!
 //! so that directions pinned down by past data move little and the plant's drift can still be
@@ -32,16 +33,26 @@ use std::time::Instant;
 pub struct ArrivalCost {
     /// P, n × n, symmetric positive definite.
     pub covariance: DMatrix<f64>,
+    /// The diagonal P₀ that P starts at and relaxes back to.
+    pub initial_variance: Vec<f64>,
 }
 
 impl ArrivalCost {
     /// The scalar prior's P = I/μ, for n weights.
     pub fn new(n: usize, mu: f64) -> Self {
-        Self { covariance: DMatrix::identity(n, n) / mu }
+        Self::with_variance(vec![1.0 / mu; n])
+    }
+
+    /// P = diag(`variance`): a prior that lets some weights move more than others.
+    pub fn with_variance(variance: Vec<f64>) -> Self {
+        Self {
+            covariance: DMatrix::from_diagonal(&DVector::from_column_slice(&variance)),
+            initial_variance: variance,
+        }
     }
 
     /// Absorbs one window's Jacobian J (residuals × weights) and applies the forgetting:
-    /// P ← (P⁻¹ + JᵀJ)⁻¹ / λ + q I, the first part by the Woodbury identity.
+    /// P ← (1 − ρ) (P⁻¹ + JᵀJ)⁻¹ / λ + q I + ρ P₀, the first part by the Woodbury identity.
     ///
     /// # Errors
     /// [`ProblemError`] if J does not fit P or the update is not finite; P is then unchanged.
@@ -51,7 +62,6 @@ impl ArrivalCost {
         forgetting: f64,
         process_noise: f64,
         relaxation: f64,
-        mu: f64,
     ) -> Result<(), ProblemError> {
         let n = self.covariance.nrows();
         if j.ncols() != n {
@@ -76,8 +86,8 @@ impl ArrivalCost {
             }
         }
         next *= (1.0 - relaxation) / forgetting;
-        for i in 0..n {
-            next[(i, i)] += process_noise + relaxation / mu;
+        for (i, p0) in self.initial_variance.iter().enumerate() {
+            next[(i, i)] += process_noise + relaxation * p0;
         }
         if next.iter().any(|v| !v.is_finite()) {
             return Err(ProblemError::NotFinite("arrival cost update"));

@@ -41,7 +41,15 @@ pub enum PriorWeighting {
         /// P ← (1 − ρ) P + ρ I/μ, a forgetting that never weakens the prior below μ.
         #[serde(default)]
         relaxation: f64,
+        /// Factor on P₀ for the readout weights (U_y, b_y of the LSTM and GRU), >= 1 lets the
+        /// linear output layer move more than the recurrent weights; 1 for other families.
+        #[serde(default = "one")]
+        readout_scale: f64,
     },
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Settings of the adapter.
@@ -129,15 +137,19 @@ impl AdapterConfig {
                 return Err("information prior needs decay in (0, 1] and mu > 0".into());
             }
         }
-        if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation } = self.prior {
+        if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation, readout_scale } =
+            self.prior
+        {
             let valid = forgetting > 0.0
                 && forgetting <= 1.0
                 && process_noise.is_finite()
                 && process_noise >= 0.0
-                && (0.0..1.0).contains(&relaxation);
+                && (0.0..1.0).contains(&relaxation)
+                && readout_scale.is_finite()
+                && readout_scale > 0.0;
             if !valid || self.mu <= 0.0 {
                 return Err(
-                    "arrival cost needs forgetting in (0, 1], process_noise >= 0, relaxation in [0, 1) and mu > 0"
+                    "arrival cost needs forgetting in (0, 1], process_noise >= 0, relaxation in [0, 1), readout_scale > 0 and mu > 0"
                         .into(),
                 );
             }

@@ -28,13 +28,16 @@ fn the_covariance_update_is_the_dense_information_update() {
     let mut rng = Rng::new(2);
     let j = DMatrix::from_fn(5, n, |_, _| rng.uniform_in(-1.0, 1.0));
     let (forgetting, q, rho) = (0.9, 0.05, 0.2);
-    let mut arrival = ArrivalCost { covariance: p.clone() };
-    arrival.absorb(&j, forgetting, q, rho, mu).unwrap();
+    let p0: Vec<f64> = (0..n).map(|i| (1.0 + i as f64) / mu).collect();
+    let mut arrival = ArrivalCost { covariance: p.clone(), initial_variance: p0.clone() };
+    arrival.absorb(&j, forgetting, q, rho).unwrap();
     let posterior = (p.try_inverse().unwrap() + j.transpose() * &j).try_inverse().unwrap();
-    let expected = posterior * ((1.0 - rho) / forgetting) + DMatrix::identity(n, n) * (q + rho / mu);
+    let expected = posterior * ((1.0 - rho) / forgetting)
+        + DMatrix::identity(n, n) * q
+        + DMatrix::from_diagonal(&DVector::from_vec(p0)) * rho;
     assert!((&arrival.covariance - &expected).amax() < 1e-12 * expected.amax());
     assert_eq!(arrival.covariance, arrival.covariance.transpose());
-    assert!(arrival.absorb(&DMatrix::zeros(5, n + 1), 1.0, 0.0, 0.0, mu).is_err());
+    assert!(arrival.absorb(&DMatrix::zeros(5, n + 1), 1.0, 0.0, 0.0).is_err());
 }
 
 #[test]
@@ -46,7 +49,7 @@ fn the_first_step_and_the_minimiser_match_the_dense_system() {
     let problem = window_problem(&model, &samples, 0.3);
     let p = random_covariance(n, 0.3, 3);
     let m = p.clone().try_inverse().unwrap();
-    let arrival = ArrivalCost { covariance: p };
+    let arrival = ArrivalCost { covariance: p, initial_variance: vec![1.0 / 0.3; n] };
     // One undamped step from Θ̄ is Gauss-Newton on (JᵀJ + P⁻¹) δ = −Jᵀr.
     let j = model.window_jacobian(&problem.initial_state, &problem.inputs).unwrap().d_theta;
     let r = residuals(&model, &problem);
@@ -90,7 +93,12 @@ fn with_the_covariance_at_i_over_mu_it_is_the_scalar_prior() {
 }
 
 fn arrival_adapter() -> Adapter {
-    let prior = PriorWeighting::ArrivalCost { forgetting: 0.98, process_noise: 0.01, relaxation: 0.05 };
+    let prior = PriorWeighting::ArrivalCost {
+        forgetting: 0.98,
+        process_noise: 0.01,
+        relaxation: 0.05,
+        readout_scale: 5.0,
+    };
     let config = AdapterConfig { horizon: 10, mu: 0.5, prior, warmup: 20, ..AdapterConfig::default() };
     Adapter::new(lstm(3, 2), identity(), config).unwrap()
 }
@@ -107,7 +115,13 @@ fn the_arrival_cost_survives_a_checkpoint_bit_for_bit() {
     let mut got: Vec<_> =
         samples[..233].iter().filter_map(|s| first.push(s).unwrap()).map(|u| (u.version, u.theta)).collect();
     let checkpoint = first.checkpoint();
-    let initial = ArrivalCost::new(first.model().n_params(), 0.5).covariance;
+    let n = first.model().n_params();
+    let mut initial = ArrivalCost::new(n, 0.5).covariance;
+    // The readout, U_y (4 × 3) and b_y, starts with five times the variance.
+    for i in n - 16..n {
+        initial[(i, i)] *= 5.0;
+    }
+    assert_eq!(arrival_adapter().checkpoint().arrival_covariance.unwrap(), initial.as_slice());
     let p = checkpoint.arrival_covariance.clone().unwrap();
     assert!(p.iter().zip(initial.iter()).any(|(a, b)| a != b), "the covariance never moved");
     let text = serde_json::to_string(&checkpoint).unwrap();
@@ -120,6 +134,11 @@ fn the_arrival_cost_survives_a_checkpoint_bit_for_bit() {
     assert!(resumed.restore(&bad).is_err());
     bad.arrival_covariance = None;
     assert!(resumed.restore(&bad).is_err());
-    let invalid = PriorWeighting::ArrivalCost { forgetting: 1.0, process_noise: 0.0, relaxation: 1.0 };
+    let invalid = PriorWeighting::ArrivalCost {
+        forgetting: 1.0,
+        process_noise: 0.0,
+        relaxation: 1.0,
+        readout_scale: 1.0,
+    };
     assert!(AdapterConfig { prior: invalid, ..AdapterConfig::default() }.validate().is_err());
 }
