@@ -37,6 +37,11 @@ const LISTEN: &str = "tcp/127.0.0.1:7448";
 const CONNECT: &str = "tcp/127.0.0.1:7447";
 /// Longest wait for a subscriber before a resumed plant's weights are published again.
 const REPUBLISH_WAIT: Duration = Duration::from_secs(3);
+/// For this long after the start, an update waits for a subscriber to be heard before it is
+/// published (a restarted adapter's subscribers reconnect in that time).
+const SUBSCRIBER_GRACE: Duration = Duration::from_secs(1);
+/// Updates waiting to be published before the workers wait.
+const UPDATES_QUEUED: usize = 256;
 
 /// Adapt a plant model online from the samples published over Zenoh.
 #[derive(Debug, Parser)]
@@ -135,9 +140,18 @@ impl Daemon {
             FleetEvent::Refused { plant, reason } => {
                 tracing::error!("{plant}: refused, its samples are ignored: {reason}");
             }
-            FleetEvent::Update { plant, weights, arrived } => {
+            FleetEvent::Update { plant, weights, payload, arrived } => {
+                // Updates travel apart from the joins and may overtake them.
+                self.joined(plant.clone(), 0).await?;
                 let Some(outlet) = self.outlets.get_mut(&plant) else { return Ok(()) };
-                match encode(&weights) {
+                // Just started, subscribers may still be declaring themselves to this session.
+                let grace = self.started + SUBSCRIBER_GRACE;
+                while Instant::now() < grace
+                    && !outlet.weights.matching_status().await.is_ok_and(|m| m.matching())
+                {
+                    tokio::time::sleep(Duration::from_millis(10)).await;
+                }
+                match payload {
                     Ok(bytes) => match outlet.weights.put(bytes).await {
                         Ok(()) => {
                             outlet.published += 1;
@@ -163,6 +177,9 @@ impl Daemon {
     /// again, so that a subscriber sees every version even if the adapter stopped between
     /// checkpointing an update and publishing it.
     async fn joined(&mut self, plant: PlantId, version: u64) -> Result<()> {
+        if self.outlets.contains_key(&plant) {
+            return Ok(());
+        }
         let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
         let weights = self
             .session
@@ -276,7 +293,10 @@ async fn run(args: Args) -> Result<()> {
         .with_context(|| format!("{}", config.model.display()))?;
     let family = file.model.family();
     let states = PlantStates::new(file, config.clone())?;
-    let (events_tx, mut events) = mpsc::unbounded_channel();
+    // Joins come from Zenoh's threads and must not wait; updates come from the workers, which
+    // wait when the publishing falls behind, so no queue grows without bound.
+    let (joins_tx, mut joins) = mpsc::unbounded_channel();
+    let (updates_tx, mut updates) = mpsc::channel(UPDATES_QUEUED);
     let fleet = {
         let (open, save) = (states.clone(), states.clone());
         Arc::new(Fleet::new(
@@ -284,7 +304,10 @@ async fn run(args: Args) -> Result<()> {
             Box::new(move |plant| open.open(plant).map_err(|e| format!("{e:#}"))),
             Box::new(move |plant, core| save.save(plant, core)),
             Box::new(move |event| {
-                let _ = events_tx.send(event);
+                let _ = match event {
+                    FleetEvent::Joined { .. } | FleetEvent::Refused { .. } => joins_tx.send(event).is_ok(),
+                    _ => updates_tx.blocking_send(event).is_ok(),
+                };
             }),
         ))
     };
@@ -358,20 +381,33 @@ async fn run(args: Args) -> Result<()> {
         tokio::select! {
             biased;
             () = shutdown.wait() => break,
-            Some(event) = events.recv() => daemon.handle(event).await?,
+            // Before the updates, which may always be ready under load.
+            _ = tick.tick() => daemon.publish_metrics().await,
+            Some(event) = joins.recv() => daemon.handle(event).await?,
             query = queries.recv_async() => {
                 let Ok(query) = query else { break };
                 daemon.answer(query).await;
             }
-            _ = tick.tick() => daemon.publish_metrics().await,
+            Some(event) = updates.recv() => daemon.handle(event).await?,
         }
     }
     // No more samples in; what was received is solved and published, then every plant saved.
     let _ = samples.undeclare().await;
     let _ = discovery.undeclare().await;
     let stopping = Arc::clone(&fleet);
-    tokio::task::spawn_blocking(move || stopping.shutdown()).await.context("stopping the workers")?;
-    while let Ok(event) = events.try_recv() {
+    let mut stopped = tokio::task::spawn_blocking(move || stopping.shutdown());
+    // The workers finish what they hold and wait on the updates queue meanwhile.
+    loop {
+        tokio::select! {
+            done = &mut stopped => {
+                done.context("stopping the workers")?;
+                break;
+            }
+            Some(event) = updates.recv() => daemon.handle(event).await?,
+            Some(event) = joins.recv() => daemon.handle(event).await?,
+        }
+    }
+    while let Ok(event) = joins.try_recv().or_else(|_| updates.try_recv()) {
         daemon.handle(event).await?;
     }
     for plant in fleet.plants() {

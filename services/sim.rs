@@ -9,18 +9,23 @@ mod common;
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use common::{Shutdown, ZenohArgs};
-use lifelong::messages::encode;
+use lifelong::messages::{decode, encode, Metrics};
+use lifelong::plant::TAU;
 use lifelong::scenario::Scenario;
 use lifelong::service::{SimConfig, SimCore};
-use lifelong::topics::{self, PlantId, Service};
+use lifelong::topics::{self, PlantId, Service, Topic};
+use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use zenoh::pubsub::Publisher;
 use zenoh::qos::CongestionControl;
 
 /// Default endpoint: adapters and recorders connect here.
 const LISTEN: &str = "tcp/127.0.0.1:7447";
+/// Groups of a paced fleet, each publishing at its own instant of the sampling period.
+const SLOTS: usize = 10;
 
 /// Simulate reactor 2 with a drift scenario and publish its samples over Zenoh.
 #[derive(Debug, Parser)]
@@ -100,6 +105,59 @@ struct SimulatedPlant<'a> {
     run: std::iter::Peekable<SimCore>,
     io: Publisher<'a>,
     truth: Publisher<'a>,
+    /// Seq of the last sample published.
+    last_seq: Option<u64>,
+}
+
+/// The last seq each plant's adapter has taken, from its metrics: with `--wait-for adapter`
+/// the simulator ends only once the adapters have every sample, since samples still in
+/// flight when a session closes are lost.
+struct TakenSamples {
+    seen: Arc<Mutex<HashMap<PlantId, u64>>>,
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+}
+
+impl TakenSamples {
+    async fn subscribe(session: &zenoh::Session, ids: &[PlantId]) -> Result<Self> {
+        let seen: Arc<Mutex<HashMap<PlantId, u64>>> = Arc::default();
+        let keep = Arc::clone(&seen);
+        let wanted: HashSet<PlantId> = ids.iter().cloned().collect();
+        let subscriber = session
+            .declare_subscriber(format!("{}/*/metrics", topics::ROOT))
+            .callback(move |sample| {
+                let Some((plant, Topic::Metrics)) = Topic::parse(sample.key_expr().as_str()) else { return };
+                if !wanted.contains(&plant) {
+                    return;
+                }
+                if let Ok(m) = decode::<Metrics>(&sample.payload().to_bytes()) {
+                    if let Some(seq) = m.last_seq {
+                        keep.lock().unwrap_or_else(std::sync::PoisonError::into_inner).insert(plant, seq);
+                    }
+                }
+            })
+            .await
+            .map_err(|e| anyhow!("metrics subscriber: {e}"))?;
+        Ok(Self { seen, _subscriber: subscriber })
+    }
+
+    /// Waits until every plant's adapter reports `last` taken, for at most `timeout`.
+    async fn wait(&self, last: &HashMap<PlantId, u64>, timeout: Duration, shutdown: &Shutdown) {
+        let deadline = tokio::time::Instant::now() + timeout;
+        loop {
+            let behind = {
+                let seen = self.seen.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                last.iter().filter(|(id, &seq)| seen.get(*id).is_none_or(|&s| s < seq)).count()
+            };
+            if behind == 0 || shutdown.requested() {
+                return;
+            }
+            if tokio::time::Instant::now() >= deadline {
+                tracing::warn!("{behind} plant(s) not taken in full by their adapter after {timeout:?}");
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
 }
 
 async fn run(args: Args) -> Result<()> {
@@ -123,7 +181,7 @@ async fn run(args: Args) -> Result<()> {
         let skip_until = config.start_s;
         let mut run = SimCore::new(&member).with_run(run_id).peekable();
         while run.next_if(|(io, _)| io.t < skip_until - 1e-9).is_some() {}
-        plants.push(SimulatedPlant { id: id.clone(), run, io, truth });
+        plants.push(SimulatedPlant { id: id.clone(), run, io, truth, last_seq: None });
         let token = session
             .liveliness()
             .declare_token(topics::liveliness_key(id, Service::Sim))
@@ -148,6 +206,10 @@ async fn run(args: Args) -> Result<()> {
         scenario.name,
         config.speed
     );
+    let taken = match config.wait_for.iter().any(|s| s == Service::Adapter.as_str()) {
+        true => Some(TakenSamples::subscribe(&session, &ids).await?),
+        false => None,
+    };
     let start = tokio::time::Instant::now();
     let mut published = 0u64;
     'run: while let Some(t) = plants[0].run.peek().map(|(io, _)| io.t) {
@@ -158,11 +220,21 @@ async fn run(args: Args) -> Result<()> {
                 () = shutdown.wait() => break 'run,
             }
         }
-        for plant in &mut plants {
+        let count = plants.len();
+        for (i, plant) in plants.iter_mut().enumerate() {
             if shutdown.requested() {
                 break 'run;
             }
+            // Paced, the plants sample at instants spread over the period, as independent
+            // plants do, in SLOTS groups: a fleet is not one burst per period.
+            if config.speed > 0.0 && count > 1 && i % count.div_ceil(SLOTS) == 0 && i > 0 {
+                let offset = (i as f64 / count as f64) * TAU;
+                let due =
+                    start + Duration::from_secs_f64((t - config.start_s + offset).max(0.0) / config.speed);
+                tokio::time::sleep_until(due).await;
+            }
             let Some((io_sample, truth_sample)) = plant.run.next() else { break 'run };
+            plant.last_seq = Some(io_sample.seq);
             plant
                 .io
                 .put(encode(&io_sample)?)
@@ -182,6 +254,11 @@ async fn run(args: Args) -> Result<()> {
         }
     }
     tracing::info!("published {published} samples in {:.2} s", start.elapsed().as_secs_f64());
+    if let Some(taken) = &taken {
+        let last: HashMap<PlantId, u64> =
+            plants.iter().filter_map(|p| Some((p.id.clone(), p.last_seq?))).collect();
+        taken.wait(&last, Duration::from_secs_f64(config.wait_timeout_s), &shutdown).await;
+    }
     // Publications still queued in the session leave before it closes.
     tokio::time::sleep(Duration::from_millis(500)).await;
     drop(tokens);

@@ -1,17 +1,21 @@
 //! The adapter killed with SIGKILL again and again while the simulator publishes: each time it
 //! resumes from its checkpoint, the versions a subscriber sees stay continuous, no version is
 //! ever published with two different weight vectors, and the checkpoint on disk is always a
-//! whole one.
+//! whole one. And a simulator restarted from seq 0 under a running adapter: followed, not
+//! refused.
 
 mod support;
 
+use lifelong::adaptation::AdapterConfig;
 use lifelong::messages::{decode, Weights};
+use lifelong::model_file::ModelFile;
 use lifelong::rng::Rng;
-use lifelong::service::ServiceCheckpoint;
+use lifelong::scenario::Scenario;
+use lifelong::service::{update_difference, AdapterCore, ServiceCheckpoint, SimCore};
 use lifelong::topics::{self, PlantId, Service};
 use std::collections::BTreeMap;
 use std::time::Duration;
-use support::{ep, free_port, shipped, wait_token, Proc};
+use support::{ep, free_port, shipped, take, wait_token, Proc};
 
 const SIM: &str = env!("CARGO_BIN_EXE_lifelong-sim");
 const ADAPTER: &str = env!("CARGO_BIN_EXE_lifelong-adapter");
@@ -103,11 +107,49 @@ async fn an_adapter_killed_22_times_keeps_its_versions_continuous_and_unique() {
         }
     }
     let last = *by_version.keys().last().unwrap();
-    assert_eq!(by_version.len() as u64, last, "versions 1..={last} with holes");
+    let holes: Vec<u64> = (1..=last).filter(|v| !by_version.contains_key(v)).collect();
+    assert!(
+        holes.is_empty(),
+        "versions {holes:?} of 1..={last} never arrived; at the kills: {versions_at_kill:?}"
+    );
     assert!(last > 2 * KILLS as u64, "only {last} versions");
     eprintln!(
         "{KILLS} kills: {} updates received, versions 1..={last}, {} published again on resuming",
         received.len(),
         received.len() as u64 - last
     );
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_simulator_restarted_from_seq_0_is_followed_without_restarting_the_adapter() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = PlantId::default();
+    let (sim_ep, test_ep) = (ep(free_port()), ep(free_port()));
+    let zs = listening_session(&test_ep).await;
+    let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
+    let model = shipped("models/lstm.json").display().to_string();
+    let connect = format!("{sim_ep},{test_ep}");
+    let mut adapter =
+        Proc::spawn(ADAPTER, &["--model", &model, "--listen", "", "--connect", &connect], dir.path());
+    wait_token(&zs, &topics::liveliness_key(&plant, Service::Adapter), Duration::from_secs(30)).await;
+    let sim_args = ["--listen", &sim_ep, "--speed", "0", "--duration", "20", "--wait-for", "adapter"];
+    for _ in 0..2 {
+        let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
+        assert!(sim.exit(Duration::from_secs(60)).await.success(), "{}", sim.log());
+    }
+    let got: Vec<Weights> = take(&weights, 20, Duration::from_secs(60)).await;
+    assert!(adapter.running());
+    adapter.stop().await;
+    // One adapter fed both runs, told apart by their run ids: the window restarts with the
+    // second run (its warm-up again), the weights and versions go on.
+    let file = ModelFile::from_json(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let mut core = AdapterCore::new(&file, AdapterConfig::default()).unwrap();
+    let run = |id| SimCore::new(&Scenario { duration_s: 20.0, ..Scenario::paper() }).with_run(id);
+    let want: Vec<Weights> =
+        run(1).chain(run(2)).filter_map(|(io, _)| core.handle_sample(&io).unwrap()).collect();
+    assert_eq!(want.len(), 20);
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!(update_difference(g, w), None, "version {}", w.version);
+    }
+    assert_eq!(core.counters().restarts, 1);
 }

@@ -1,6 +1,7 @@
 //! `lifelong bench`: every speed figure of the project in one run, with the machine it ran on:
 //! the moving-horizon update per model family, the recorder's throughput, the sample latency on
-//! loopback, the adapter's memory and the largest fleet one adapter process keeps up with. Tables go to stdout, progress to stderr, and `--json`
+//! loopback, the adapter's memory, the largest fleet one adapter process keeps up with, and a
+//! soak of one adapter process over 10^6 samples. Tables go to stdout, progress to stderr, and `--json`
 //! writes one object for comparing machines or builds.
 //!
 //! Each section is one module with one function that measures, prints its table and returns its
@@ -14,6 +15,7 @@ mod mhe;
 mod procs;
 mod recorder;
 mod report;
+mod soak;
 mod stats;
 
 use crate::files::write_atomic;
@@ -65,6 +67,9 @@ pub struct Sizes {
     pub fleet_plants: &'static [u64],
     /// Plant time of each fleet run [s] (it runs in real time).
     pub fleet_run_s: f64,
+    /// Samples of the soak at which the adapter process is read; the second ends the warm-up,
+    /// the last is the run.
+    pub soak_points: &'static [u64],
 }
 
 impl Sizes {
@@ -80,6 +85,7 @@ impl Sizes {
         memory_cores: 100,
         fleet_plants: &[250, 500, 1000, 1500, 2000, 3000],
         fleet_run_s: 15.0,
+        soak_points: &[10_000, 100_000, 1_000_000],
     };
     const QUICK: Sizes = Sizes {
         name: "quick",
@@ -93,6 +99,7 @@ impl Sizes {
         memory_cores: 50,
         fleet_plants: &[100, 500],
         fleet_run_s: 8.0,
+        soak_points: &[10_000, 20_000, 100_000],
     };
     const SMOKE: Sizes = Sizes {
         name: "smoke",
@@ -106,6 +113,7 @@ impl Sizes {
         memory_cores: 3,
         fleet_plants: &[3],
         fleet_run_s: 3.0,
+        soak_points: &[500, 1_000, 2_000],
     };
 }
 
@@ -127,6 +135,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let recorder = recorder::run(&sizes, &bin_dir).context("recorder section")?;
     let latency = latency::run(&sizes, &bin_dir).context("latency section")?;
     let fleet = fleet::run(&sizes, &bin_dir).context("fleet section")?;
+    let soak = soak::run(&sizes, &bin_dir).context("soak section")?;
     let report = BenchReport::new(
         sizes.name,
         started.elapsed().as_secs_f64(),
@@ -136,6 +145,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         latency,
         memory,
         fleet,
+        soak,
     )?;
     eprintln!("bench ({}) finished in {:.1} s", sizes.name, started.elapsed().as_secs_f64());
     if let Some(path) = &args.json {

@@ -8,6 +8,7 @@ use super::machine::Machine;
 use super::memory::MemoryFigures;
 use super::mhe::MheFigures;
 use super::recorder::RecorderFigures;
+use super::soak::SoakFigures;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use serde_json::Value;
@@ -39,6 +40,7 @@ pub struct BenchReport {
     pub latency: LatencyFigures,
     pub memory: MemoryFigures,
     pub fleet: FleetFigures,
+    pub soak: SoakFigures,
 }
 
 impl BenchReport {
@@ -52,6 +54,7 @@ impl BenchReport {
         latency: LatencyFigures,
         memory: MemoryFigures,
         fleet: FleetFigures,
+        soak: SoakFigures,
     ) -> Result<Self> {
         Ok(Self {
             run,
@@ -70,6 +73,7 @@ impl BenchReport {
             latency,
             memory,
             fleet,
+            soak,
         })
     }
 

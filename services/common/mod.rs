@@ -187,13 +187,19 @@ pub async fn wait_for_tokens(
         if shutdown.requested() {
             return Ok(());
         }
-        let replies = session
+        // Replies go into an unbounded channel: the local tokens answer while the query is
+        // being sent, and a bounded handler full of them would block the query forever.
+        let (tx, mut replies) = tokio::sync::mpsc::unbounded_channel();
+        session
             .liveliness()
             .get(every_token.as_str())
+            .callback(move |reply| {
+                let _ = tx.send(reply);
+            })
             .timeout(Duration::from_millis(300))
             .await
             .map_err(|e| anyhow!("liveliness query {every_token}: {e}"))?;
-        while let Ok(reply) = replies.recv_async().await {
+        while let Some(reply) = replies.recv().await {
             if let Ok(sample) = reply.result() {
                 if missing.remove(sample.key_expr().as_str()) && keys.len() <= 4 {
                     tracing::info!("{} is alive", sample.key_expr());

@@ -2,15 +2,15 @@
 //! (Zenoh's receive thread, in the daemon), windows solved on a bounded pool of worker threads.
 //!
 //! Each plant has its own inbox. A plant with samples waiting is queued once for the workers; a
-//! worker takes every sample waiting in that inbox, handles them in order, and puts the plant
-//! back at the end of the queue if more came meanwhile. So one plant's samples are handled in
+//! worker takes the samples waiting in that inbox (up to 64), handles them in order, and puts the
+//! plant back at the end of the queue if more are waiting. So one plant's samples are handled in
 //! order by one worker at a time, while the other workers serve the other plants: a slow plant
 //! holds up at most one worker, never another plant's samples. An inbox holds at most `backlog`
 //! samples; past it [`Fleet::submit`] waits (in the daemon Zenoh then holds back the
 //! publisher), so nothing is dropped and memory stays bounded however far a plant falls behind.
 
 use super::adapter::{AdapterCore, Rejected};
-use crate::messages::Weights;
+use crate::messages::{encode, MessageError, Weights};
 use crate::topics::PlantId;
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -20,6 +20,8 @@ use std::time::{Duration, Instant};
 
 /// Window latencies kept for the percentiles.
 const LATENCIES_KEPT: usize = 10_000;
+/// Samples a worker takes from one plant at a time before it serves the next plant.
+const BATCH: usize = 64;
 
 /// What the fleet tells the daemon, from the thread that did the work.
 #[derive(Debug)]
@@ -46,6 +48,8 @@ pub enum FleetEvent {
         plant: PlantId,
         /// The update.
         weights: Weights,
+        /// The update encoded for the wire (by the worker, so encoding is parallel too).
+        payload: Result<Vec<u8>, MessageError>,
         /// When the window's last sample arrived.
         arrived: Instant,
     },
@@ -63,7 +67,8 @@ pub type CoreFactory = Box<dyn Fn(&PlantId) -> Result<AdapterCore, String> + Sen
 /// Called by a worker after each update and before the update is handed out: where the daemon
 /// writes the checkpoint, so that every version published is in a checkpoint first.
 pub type Persist = Box<dyn Fn(&PlantId, &AdapterCore) + Send + Sync>;
-/// Receives the events, on the thread that made them.
+/// Receives the events, on the thread that made them: joins and refusals on the submitting
+/// thread, updates and rejections on a worker, which holds no lock then and may wait.
 pub type EventSink = Box<dyn Fn(FleetEvent) + Send + Sync>;
 
 /// Sizes of the fleet.
@@ -350,9 +355,14 @@ fn work(shared: &Shared) {
                 ready = shared.work.wait(ready).unwrap_or_else(std::sync::PoisonError::into_inner);
             }
         };
-        let batch = std::mem::take(&mut lock(&slot.inbox).items);
+        let batch: Vec<(Vec<u8>, Instant)> = {
+            let mut inbox = lock(&slot.inbox);
+            let n = inbox.items.len().min(BATCH);
+            inbox.items.drain(..n).collect()
+        };
         slot.space.notify_all();
         shared.queued.fetch_sub(batch.len() as u64, Ordering::Relaxed);
+        let mut events = Vec::new();
         {
             let mut core = lock(&slot.core);
             for (payload, arrived) in batch {
@@ -360,20 +370,31 @@ fn work(shared: &Shared) {
                     Ok(Some(weights)) => {
                         (shared.persist)(&slot.plant, &core);
                         shared.windows.fetch_add(1, Ordering::Relaxed);
-                        (shared.sink)(FleetEvent::Update { plant: slot.plant.clone(), weights, arrived });
+                        let payload = encode(&weights);
+                        events.push(FleetEvent::Update {
+                            plant: slot.plant.clone(),
+                            weights,
+                            payload,
+                            arrived,
+                        });
                     }
                     Ok(None) => {}
                     Err(rejected) => {
-                        (shared.sink)(FleetEvent::Rejected { plant: slot.plant.clone(), rejected })
+                        events.push(FleetEvent::Rejected { plant: slot.plant.clone(), rejected })
                     }
                 }
             }
+        }
+        // Out of the core's lock: the sink may wait (for the daemon to publish), and the daemon
+        // may want the core meanwhile (for the metrics).
+        for event in events {
+            (shared.sink)(event);
         }
         let mut inbox = lock(&slot.inbox);
         if inbox.items.is_empty() {
             inbox.scheduled = false;
         } else {
-            // More came meanwhile: to the back of the queue, behind the plants already waiting.
+            // More are waiting: to the back of the queue, behind the plants already waiting.
             drop(inbox);
             lock(&shared.ready).queue.push_back(slot);
             shared.work.notify_one();

@@ -86,7 +86,8 @@ fn every_plant_gets_the_updates_of_its_own_adapter_whatever_the_interleaving() {
                 assert!(!got.contains_key(&plant), "{plant} joined after its first update");
                 joined.push(plant);
             }
-            FleetEvent::Update { plant, weights, .. } => {
+            FleetEvent::Update { plant, weights, payload, .. } => {
+                assert_eq!(crate::messages::decode::<Weights>(&payload.unwrap()).unwrap(), weights);
                 // Checkpointed before it is handed out.
                 assert!(lock(&persisted).contains(&(plant.clone(), weights.version)));
                 got.entry(plant).or_default().push(weights);

@@ -1,0 +1,247 @@
+//! Section 6: the soak. One `lifelong-adapter` process fed an accelerated run (the simulator at
+//! speed 0, as fast as the adapter takes the samples) of 10^6 samples: its resident memory, open
+//! file handles and threads read from /proc as the samples go by, and every window counted. The
+//! adapter keeps only its window, so nothing may grow after the warm-up.
+
+use super::procs::{endpoint, free_port, Service, WorkDir};
+use super::recorder::peer_config;
+use super::stats::{bar, print_table};
+use super::Sizes;
+use crate::zenoh_common as common;
+use anyhow::{anyhow, bail, Result};
+use lifelong::messages::{decode, Metrics};
+use lifelong::topics::{self, PlantId};
+use serde::Serialize;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+const PLANT: &str = "bench-soak";
+const WARMUP: u64 = 10;
+const HORIZON: u64 = 10;
+/// How long the adapter may take no sample after the simulator finished.
+const STALL: Duration = Duration::from_secs(10);
+
+/// The adapter process after some samples.
+#[derive(Debug, Clone, Serialize)]
+pub struct SoakPoint {
+    pub samples: u64,
+    pub rss_mib: f64,
+    pub open_files: u64,
+    pub threads: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SoakFigures {
+    pub samples: u64,
+    pub seconds: f64,
+    pub points: Vec<SoakPoint>,
+    /// RSS at the last point over the second, the end of the warm-up [%].
+    pub rss_growth_percent: f64,
+    pub open_files_growth: i64,
+    pub threads_growth: i64,
+    pub windows_expected: u64,
+    pub windows_solved: u64,
+    pub gaps: u64,
+    pub rejected: u64,
+}
+
+/// Windows an adapter with a warm-up of `WARMUP` and horizon `HORIZON` closes on `samples`
+/// consecutive samples: one every N after the warm-up (checked against a core in the tests).
+fn windows_on(samples: u64) -> u64 {
+    samples.saturating_sub(WARMUP) / HORIZON
+}
+
+pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
+    let samples = *sizes.soak_points.last().ok_or_else(|| anyhow!("no soak points"))?;
+    let work = WorkDir::new("soak")?;
+    let settings = work.path().join("adapter.toml");
+    std::fs::write(&settings, format!("[adapter]\nwarmup = {WARMUP}\nadapt_between_s = [0.0, inf]\n"))?;
+    let (sim_port, adapter_port) = (free_port()?, free_port()?);
+    let s = |v: &str| v.to_string();
+    let adapter = Service::spawn(
+        bin_dir,
+        work.path(),
+        "adapter",
+        &[
+            s("--config"),
+            settings.display().to_string(),
+            s("--plant"),
+            s(PLANT),
+            s("--listen"),
+            endpoint(adapter_port),
+            s("--connect"),
+            endpoint(sim_port),
+            s("--metrics-interval"),
+            s("0.2"),
+        ],
+    )?;
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let latest: Arc<Mutex<Option<Metrics>>> = Arc::default();
+    let (session, subscriber) = runtime.block_on(async {
+        let session = common::open(peer_config(adapter_port)?).await?;
+        let keep = Arc::clone(&latest);
+        let subscriber = session
+            .declare_subscriber(topics::metrics_key(&PlantId::new(PLANT)?))
+            .callback(move |sample| {
+                if let Ok(m) = decode::<Metrics>(&sample.payload().to_bytes()) {
+                    *keep.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(m);
+                }
+            })
+            .await
+            .map_err(|e| anyhow!("metrics subscriber: {e}"))?;
+        anyhow::Ok((session, subscriber))
+    })?;
+    let mut sim = Service::spawn(
+        bin_dir,
+        work.path(),
+        "sim",
+        &[
+            s("--listen"),
+            endpoint(sim_port),
+            s("--plant"),
+            s(PLANT),
+            s("--speed"),
+            s("0"),
+            s("--duration"),
+            (samples as f64 / 10.0).to_string(),
+            s("--truth-every"),
+            s("1000"),
+            s("--wait-for"),
+            s("adapter"),
+            s("--wait-timeout"),
+            s("60"),
+        ],
+    )?;
+    let progress = bar(samples, "soak");
+    let started = Instant::now();
+    let mut points = Vec::new();
+    let mut next = sizes.soak_points.iter().copied().peekable();
+    let deadline = started + Duration::from_secs(900);
+    let (mut last_used, mut last_change) = (0, Instant::now());
+    let last = loop {
+        let metrics = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+        let used = metrics.as_ref().map_or(0, |m| m.samples_used);
+        progress.set_position(used);
+        while next.peek().is_some_and(|&p| used >= p) {
+            let pid = adapter.pid();
+            points.push(SoakPoint {
+                samples: used,
+                rss_mib: status_field(pid, "VmRSS:")? as f64 / 1024.0,
+                open_files: std::fs::read_dir(format!("/proc/{pid}/fd"))?.count() as u64,
+                threads: status_field(pid, "Threads:")?,
+            });
+            next.next();
+        }
+        if let (Some(m), None) = (&metrics, next.peek()) {
+            break m.clone();
+        }
+        if used != last_used {
+            (last_used, last_change) = (used, Instant::now());
+        }
+        if !sim.running() && last_change.elapsed() > STALL {
+            bail!("the simulator finished and the adapter stopped at {used} of {samples} samples");
+        }
+        if Instant::now() >= deadline {
+            bail!("the soak took over {:?} ({used} of {samples} samples)", deadline - started);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    progress.finish_and_clear();
+    let seconds = started.elapsed().as_secs_f64();
+    sim.wait(Duration::from_secs(60))?;
+    let mut adapter = adapter;
+    adapter.stop(Duration::from_secs(60))?;
+    runtime.block_on(async {
+        let _ = subscriber.undeclare().await;
+        common::close(session).await;
+    });
+    // The first point is the warm-up's end: what a fresh process allocates as it meets its first
+    // bursts is not growth.
+    let (first, end) = (&points[1.min(points.len() - 1)], &points[points.len() - 1]);
+    let figures = SoakFigures {
+        samples,
+        seconds,
+        rss_growth_percent: (end.rss_mib / first.rss_mib - 1.0) * 100.0,
+        open_files_growth: end.open_files as i64 - first.open_files as i64,
+        threads_growth: end.threads as i64 - first.threads as i64,
+        windows_expected: windows_on(last.samples_used),
+        windows_solved: last.windows_solved,
+        gaps: last.gaps,
+        rejected: last.rejected.total(),
+        points,
+    };
+    print(&figures);
+    Ok(figures)
+}
+
+/// A numeric field of /proc/PID/status (`Threads:`, say).
+fn status_field(pid: u32, field: &str) -> Result<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status"))?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix(field))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .ok_or_else(|| anyhow!("no {field} in /proc/{pid}/status"))
+}
+
+fn print(f: &SoakFigures) {
+    let rows: Vec<Vec<String>> = f
+        .points
+        .iter()
+        .map(|p| {
+            vec![
+                p.samples.to_string(),
+                format!("{:.1}", p.rss_mib),
+                p.open_files.to_string(),
+                p.threads.to_string(),
+            ]
+        })
+        .collect();
+    print_table(
+        &format!(
+            "soak: one lifelong-adapter process, {} samples in {:.0} s; RSS {:+.1} %, \
+             open files {:+}, threads {:+} after the warm-up (the second row); windows {} of {}, gaps {}, \
+             refused {}",
+            f.samples,
+            f.seconds,
+            f.rss_growth_percent,
+            f.open_files_growth,
+            f.threads_growth,
+            f.windows_solved,
+            f.windows_expected,
+            f.gaps,
+            f.rejected
+        ),
+        &["samples", "RSS MiB", "open files", "threads"],
+        &rows,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lifelong::adaptation::AdapterConfig;
+    use lifelong::model_file::ModelFile;
+    use lifelong::scenario::Scenario;
+    use lifelong::service::{AdapterCore, SimCore};
+
+    #[test]
+    fn the_window_count_is_the_adapters() {
+        let file = ModelFile::from_json(include_str!("../../models/esn.json")).unwrap();
+        for seconds in [1.5, 15.0, 16.3] {
+            let config = AdapterConfig {
+                warmup: WARMUP as usize,
+                horizon: HORIZON as usize,
+                adapt_between_s: Some([0.0, f64::INFINITY]),
+                ..AdapterConfig::default()
+            };
+            let mut core = AdapterCore::new(&file, config).unwrap();
+            let scenario = Scenario { duration_s: seconds, ..Scenario::paper() };
+            let n = scenario.samples() as u64;
+            let windows =
+                SimCore::new(&scenario).filter(|(io, _)| core.handle_sample(io).unwrap().is_some()).count();
+            assert_eq!(windows as u64, windows_on(n), "{n} samples");
+        }
+    }
+}
