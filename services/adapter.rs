@@ -8,17 +8,19 @@
 #[path = "common/mod.rs"]
 mod common;
 
+#[path = "adapter/daemon.rs"]
+mod daemon;
 #[path = "adapter/plant_state.rs"]
 mod plant_state;
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use common::{Shutdown, ZenohArgs};
-use lifelong::messages::{encode, FleetStatus, RejectReason, PROTOCOL_VERSION};
+use daemon::Daemon;
 use lifelong::model_file::ModelFile;
 use lifelong::models::RecurrentModel;
 use lifelong::service::{AdapterServiceConfig, Fleet, FleetEvent, FleetSettings, LogLimiter};
-use lifelong::topics::{self, PlantId, PlantPattern, Service, Topic};
+use lifelong::topics::{self, PlantId, Service, Topic};
 use plant_state::PlantStates;
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -26,20 +28,11 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
-use zenoh::key_expr::KeyExpr;
-use zenoh::liveliness::LivelinessToken;
-use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 
 /// Default endpoints: listen for recorders and subscribers, connect to the simulator.
 const LISTEN: &str = "tcp/127.0.0.1:7448";
 const CONNECT: &str = "tcp/127.0.0.1:7447";
-/// Longest wait for a subscriber before a resumed plant's weights are published again.
-const REPUBLISH_WAIT: Duration = Duration::from_secs(3);
-/// For this long after the start, an update waits for a subscriber to be heard before it is
-/// published (a restarted adapter's subscribers reconnect in that time).
-const SUBSCRIBER_GRACE: Duration = Duration::from_secs(1);
 /// Updates waiting to be published before the workers wait.
 const UPDATES_QUEUED: usize = 256;
 
@@ -108,181 +101,6 @@ fn settings(args: &Args) -> Result<AdapterServiceConfig> {
     c.adapter.adapt_between_s = args.adapt_between.or(c.adapter.adapt_between_s);
     c.metrics_interval_s = args.metrics_interval.unwrap_or(c.metrics_interval_s);
     Ok(c.validate()?)
-}
-
-/// A plant's side of the session: its publishers, its liveliness token, what it published.
-struct PlantOutlet {
-    weights: Publisher<'static>,
-    metrics: Publisher<'static>,
-    latest_key: KeyExpr<'static>,
-    _token: LivelinessToken,
-    published: u64,
-}
-
-/// The daemon's state in the event loop.
-struct Daemon {
-    session: zenoh::Session,
-    fleet: Arc<Fleet>,
-    states: PlantStates,
-    outlets: HashMap<PlantId, PlantOutlet>,
-    name: PlantId,
-    pattern: PlantPattern,
-    workers: usize,
-    started: Instant,
-    published: u64,
-    limiter: LogLimiter<RejectReason>,
-}
-
-impl Daemon {
-    async fn handle(&mut self, event: FleetEvent) -> Result<()> {
-        match event {
-            FleetEvent::Joined { plant, version } => self.joined(plant, version).await?,
-            FleetEvent::Refused { plant, reason } => {
-                tracing::error!("{plant}: refused, its samples are ignored: {reason}");
-            }
-            FleetEvent::Update { plant, weights, payload, arrived } => {
-                // Updates travel apart from the joins and may overtake them.
-                self.joined(plant.clone(), 0).await?;
-                let Some(outlet) = self.outlets.get_mut(&plant) else { return Ok(()) };
-                // Just started, subscribers may still be declaring themselves to this session.
-                let grace = self.started + SUBSCRIBER_GRACE;
-                while Instant::now() < grace
-                    && !outlet.weights.matching_status().await.is_ok_and(|m| m.matching())
-                {
-                    tokio::time::sleep(Duration::from_millis(10)).await;
-                }
-                match payload {
-                    Ok(bytes) => match outlet.weights.put(bytes).await {
-                        Ok(()) => {
-                            outlet.published += 1;
-                            self.published += 1;
-                            self.fleet.record_latency(arrived.elapsed());
-                        }
-                        Err(e) => tracing::error!("{plant}: update {} not published: {e}", weights.version),
-                    },
-                    Err(e) => tracing::error!("{plant}: update {} not published: {e}", weights.version),
-                }
-            }
-            FleetEvent::Rejected { plant, rejected } => {
-                let now_ms = self.started.elapsed().as_millis() as u64;
-                if let Some(more) = self.limiter.allow(&rejected.reason, now_ms) {
-                    tracing::warn!("{plant}: {rejected} ({more} more of this kind since the last report)");
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// A new plant: its publishers and token; a resumed plant's weights in force are published
-    /// again, so that a subscriber sees every version even if the adapter stopped between
-    /// checkpointing an update and publishing it.
-    async fn joined(&mut self, plant: PlantId, version: u64) -> Result<()> {
-        if self.outlets.contains_key(&plant) {
-            return Ok(());
-        }
-        let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
-        let weights = self
-            .session
-            .declare_publisher(topics::weights_key(&plant))
-            .congestion_control(CongestionControl::Block)
-            .await
-            .map_err(zerr("weights publisher"))?;
-        let metrics = self
-            .session
-            .declare_publisher(topics::metrics_key(&plant))
-            .await
-            .map_err(zerr("metrics publisher"))?;
-        let latest_key = KeyExpr::try_from(topics::weights_latest_key(&plant)).map_err(zerr("latest key"))?;
-        let token = self
-            .session
-            .liveliness()
-            .declare_token(topics::liveliness_key(&plant, Service::Adapter))
-            .await
-            .map_err(zerr("liveliness token"))?;
-        if version > 0 {
-            if let Some(Ok(bytes)) = self.fleet.with_core(&plant, |core| encode(core.latest())) {
-                tokio::spawn(publish_again(self.session.clone(), plant.clone(), bytes));
-            }
-        }
-        if self.outlets.len() < 4 {
-            tracing::info!("{plant}: serving, version {version}");
-        }
-        self.outlets.insert(plant, PlantOutlet { weights, metrics, latest_key, _token: token, published: 0 });
-        Ok(())
-    }
-
-    async fn answer(&self, query: zenoh::query::Query) {
-        for (plant, outlet) in &self.outlets {
-            if !query.key_expr().intersects(&outlet.latest_key) {
-                continue;
-            }
-            match self.fleet.with_core(plant, |core| encode(core.latest())) {
-                Some(Ok(bytes)) => {
-                    if let Err(e) = query.reply(&outlet.latest_key, bytes).await {
-                        tracing::warn!("{plant}: latest not sent: {e}");
-                    }
-                }
-                Some(Err(e)) => tracing::error!("{plant}: latest not encoded: {e}"),
-                None => {}
-            }
-        }
-    }
-
-    async fn publish_metrics(&self) {
-        let uptime = self.started.elapsed().as_secs_f64();
-        for (plant, outlet) in &self.outlets {
-            if let Some(Ok(bytes)) =
-                self.fleet.with_core(plant, |core| encode(&core.metrics(uptime, outlet.published)))
-            {
-                if let Err(e) = outlet.metrics.put(bytes).await {
-                    tracing::warn!("{plant}: metrics not sent: {e}");
-                }
-            }
-        }
-        let stats = self.fleet.stats();
-        let latency = |i: usize| stats.latency_ms.map(|l| l[i]);
-        let status = FleetStatus {
-            protocol_version: PROTOCOL_VERSION,
-            adapter: self.name.to_string(),
-            plants_pattern: self.pattern.to_string(),
-            uptime_s: uptime,
-            workers: self.workers as u64,
-            plants: stats.plants as u64,
-            plants_refused: stats.refused as u64,
-            samples_received: stats.received,
-            backlog: stats.backlog,
-            windows_solved: stats.windows,
-            weights_published: self.published,
-            window_latency_ms_median: latency(0),
-            window_latency_ms_p99: latency(1),
-            window_latency_ms_max: latency(2),
-        };
-        if let Ok(bytes) = encode(&status) {
-            if let Err(e) = self.session.put(topics::fleet_key(&self.name), bytes).await {
-                tracing::warn!("fleet status not sent: {e}");
-            }
-        }
-    }
-}
-
-/// Publishes a resumed plant's weights in force again once a subscriber is there (or after
-/// [`REPUBLISH_WAIT`]): the adapter may have stopped between checkpointing an update and
-/// publishing it, and a subscriber connecting to the restarted adapter must not miss it.
-async fn publish_again(session: zenoh::Session, plant: PlantId, bytes: Vec<u8>) {
-    let publisher = session
-        .declare_publisher(topics::weights_key(&plant))
-        .congestion_control(CongestionControl::Block)
-        .await;
-    let Ok(publisher) = publisher else { return };
-    let deadline = tokio::time::Instant::now() + REPUBLISH_WAIT;
-    while tokio::time::Instant::now() < deadline
-        && !publisher.matching_status().await.is_ok_and(|m| m.matching())
-    {
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-    if let Err(e) = publisher.put(bytes).await {
-        tracing::warn!("{plant}: weights in force not published again: {e}");
-    }
 }
 
 async fn run(args: Args) -> Result<()> {

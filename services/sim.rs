@@ -20,7 +20,6 @@ use std::process::ExitCode;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
 
 /// Default endpoint: adapters and recorders connect here.
 const LISTEN: &str = "tcp/127.0.0.1:7447";
@@ -175,9 +174,8 @@ async fn run(args: Args) -> Result<()> {
         } else {
             scenario.clone()
         };
-        let block = |key: String| session.declare_publisher(key).congestion_control(CongestionControl::Block);
-        let io = block(topics::io_key(id)).await.map_err(|e| anyhow!("io publisher: {e}"))?;
-        let truth = block(topics::truth_key(id)).await.map_err(|e| anyhow!("truth publisher: {e}"))?;
+        let io = common::declare_blocking_publisher(&session, topics::io_key(id)).await?;
+        let truth = common::declare_blocking_publisher(&session, topics::truth_key(id)).await?;
         let skip_until = config.start_s;
         let mut run = SimCore::new(&member).with_run(run_id).peekable();
         while run.next_if(|(io, _)| io.t < skip_until - 1e-9).is_some() {}

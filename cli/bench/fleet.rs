@@ -2,8 +2,9 @@
 //! publishes every plant at 10 Hz in real time and one `lifelong-adapter --plants 'bench-*'`
 //! serves them all; the adapter keeps up when every window is solved and the 99th percentile of
 //! its window latency (a window's last sample arriving to its update published) stays under
-//! one window, N·τ. The largest M that keeps up is the figure; the ladder stops at the first M
-//! that does not. Both processes share this machine's cores, as they would on one box.
+//! one window, N·τ, and the simulator really published at 10 Hz (its publishing time within 5 %
+//! of the plant time). The largest M that keeps up is the figure; the ladder stops at the first
+//! M that does not. Both processes share this machine's cores, as they would on one box.
 
 use super::procs::{endpoint, free_port, Service, WorkDir};
 use super::recorder::peer_config;
@@ -29,6 +30,9 @@ const PREFIX: &str = "bench";
 const WARMUP: usize = 10;
 /// The horizon of the target, N = 10: a window a second at 10 Hz.
 const HORIZON: usize = 10;
+/// The simulator's publishing time over the run's plant time beyond which the plants were not
+/// sampled at 10 Hz (the machine could not run both processes) and the rung fails.
+const MAX_PACE: f64 = 1.05;
 
 /// One rung of the ladder.
 #[derive(Debug, Clone, Serialize)]
@@ -44,7 +48,7 @@ pub struct FleetTrial {
     pub cpu_ms_per_plant_s: f64,
     /// The adapter's resident memory at the end, per plant [KiB].
     pub rss_kib_per_plant: f64,
-    /// Wall time the simulator took for the run over the run's plant time (1 = it kept pace).
+    /// The simulator's publishing time over the run's plant time (1: every plant at 10 Hz).
     pub sim_pace: f64,
     pub kept_up: bool,
 }
@@ -172,16 +176,24 @@ fn trial(
             s("10"),
             s("--wait-for"),
             s("adapter"),
+            // Bounds the wait for the adapter to take the last samples, too.
             s("--wait-timeout"),
-            s("120"),
+            s("60"),
         ],
     )?;
     // The simulator starts publishing once every plant has its adapter state: from then on the
     // run is timed.
     let cpu_before = wait_for_plants(&latest, plants, &mut adapter, Duration::from_secs(150))?;
     let started = Instant::now();
-    sim.wait(Duration::from_secs_f64(run_s * 3.0 + 60.0))?;
-    let sim_wall = started.elapsed().as_secs_f64();
+    // A simulator that cannot keep pace, or an adapter that falls behind, fails the rung, not
+    // the bench: the simulator is stopped and the figures so far are kept.
+    let finished = sim.wait(Duration::from_secs_f64(run_s * 3.0 + 30.0));
+    if let Err(e) = &finished {
+        eprintln!("fleet: {plants} plants did not finish: {e:#}");
+        let _ = sim.stop(Duration::from_secs(10));
+    }
+    // The simulator's own account of its publishing time, without its start and end waits.
+    let sim_wall = published_seconds(&sim.log_text()).unwrap_or_else(|| started.elapsed().as_secs_f64());
     // A status after the last window: two metrics periods.
     std::thread::sleep(Duration::from_millis(2500));
     let cpu_after = cpu_seconds(adapter.pid())?;
@@ -206,8 +218,17 @@ fn trial(
         cpu_ms_per_plant_s: (cpu_after - cpu_before) * 1e3 / (plants as f64 * sim_wall),
         rss_kib_per_plant: rss_kib / plants as f64,
         sim_pace: sim_wall / run_s,
-        kept_up: status.windows_solved == windows_needed && p99 < window_ms,
+        kept_up: finished.is_ok()
+            && sim_wall / run_s <= MAX_PACE
+            && status.windows_solved == windows_needed
+            && p99 < window_ms,
     })
+}
+
+/// The seconds of `published N samples in X s` in the simulator's log.
+fn published_seconds(log: &str) -> Option<f64> {
+    let line = log.lines().rev().find(|l| l.contains("published ") && l.contains(" samples in "))?;
+    line.rsplit_once(" samples in ")?.1.trim().trim_end_matches('s').trim().parse().ok()
 }
 
 /// Waits until the adapter's status counts `plants` plants; returns its CPU time then [s].
@@ -276,7 +297,8 @@ fn print(f: &FleetFigures) {
     print_table(
         &format!(
             "fleet: one adapter ({} workers), LSTM N = 10, every plant at 10 Hz for {} s; keeps up = every \
-             window solved and p99 latency < {:.0} ms. Most plants kept up with: {}",
+             window solved, p99 latency < {:.0} ms and the simulator at pace (sim pace <= 1.05). Most \
+             plants kept up with: {}",
             f.workers, f.run_s, f.window_ms, f.max_plants
         ),
         &[
@@ -292,4 +314,15 @@ fn print(f: &FleetFigures) {
         ],
         &rows,
     );
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_publishing_time_is_read_from_the_simulator_log() {
+        let log =
+            "2026 INFO lifelong_sim: 3 plant(s)\n2026 INFO lifelong_sim: published 450 samples in 15.02 s\n";
+        assert_eq!(super::published_seconds(log), Some(15.02));
+        assert_eq!(super::published_seconds("nothing"), None);
+    }
 }

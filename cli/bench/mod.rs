@@ -83,7 +83,7 @@ impl Sizes {
         latency_samples: 3_000,
         memory_checkpoints: &[10_000, 100_000, 1_000_000],
         memory_cores: 100,
-        fleet_plants: &[250, 500, 1000, 1500, 2000, 3000],
+        fleet_plants: &[250, 500, 750, 1000, 1500, 2000],
         fleet_run_s: 15.0,
         soak_points: &[10_000, 100_000, 1_000_000],
     };

@@ -87,6 +87,11 @@ impl Service {
         Ok(Self { name: format!("lifelong-{name}"), child, log })
     }
 
+    /// Its log so far.
+    pub fn log_text(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
     /// An error naming the service and quoting the end of its log.
     pub fn fail(&self, what: &str) -> anyhow::Error {
         let log = std::fs::read_to_string(&self.log).unwrap_or_default();

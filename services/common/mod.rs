@@ -100,6 +100,22 @@ pub async fn open(config: zenoh::Config) -> Result<zenoh::Session> {
     zenoh::open(config).await.map_err(|e| anyhow!("cannot open the Zenoh session: {e}"))
 }
 
+/// A publisher on a key declared to the network first, with congestion control Block: its
+/// samples then travel with the key's numeric id, and a receiver routes them without parsing
+/// and matching the key string against every resource it knows (which, with thousands of
+/// plants, costs more than the samples' own handling).
+pub async fn declare_blocking_publisher(
+    session: &zenoh::Session,
+    key: String,
+) -> Result<zenoh::pubsub::Publisher<'static>> {
+    let declared = session.declare_keyexpr(key.clone()).await.map_err(|e| anyhow!("key {key}: {e}"))?;
+    session
+        .declare_publisher(declared)
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .await
+        .map_err(|e| anyhow!("publisher {key}: {e}"))
+}
+
 /// Closes a session, bounded in time.
 pub async fn close(session: zenoh::Session) {
     match tokio::time::timeout(CLOSE_TIMEOUT, session.close()).await {
