@@ -19,10 +19,9 @@ use common::{Shutdown, ZenohArgs};
 use daemon::Daemon;
 use lifelong::model_file::ModelFile;
 use lifelong::models::RecurrentModel;
-use lifelong::service::{AdapterServiceConfig, Fleet, FleetEvent, FleetSettings, LogLimiter};
+use lifelong::service::{AdapterServiceConfig, Fleet, FleetEvent, FleetSettings};
 use lifelong::topics::{self, PlantId, Service, Topic};
 use plant_state::PlantStates;
-use std::collections::HashMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -182,18 +181,9 @@ async fn run(args: Args) -> Result<()> {
         .await;
     let workers = config.worker_count();
     tracing::info!("{pattern}: {family} model, N = {}, {workers} workers", config.adapter.horizon);
-    let mut daemon = Daemon {
-        session: session.clone(),
-        fleet: Arc::clone(&fleet),
-        states,
-        outlets: HashMap::new(),
-        name,
-        pattern,
-        workers,
-        started: Instant::now(),
-        published: 0,
-        limiter: LogLimiter::new((config.log_interval_s * 1e3) as u64),
-    };
+    let log_interval_ms = (config.log_interval_s * 1e3) as u64;
+    let mut daemon =
+        Daemon::new(session.clone(), Arc::clone(&fleet), states, (name, pattern), workers, log_interval_ms);
     let mut tick = tokio::time::interval(Duration::from_secs_f64(config.metrics_interval_s));
     loop {
         tokio::select! {
@@ -228,9 +218,7 @@ async fn run(args: Args) -> Result<()> {
     while let Ok(event) = joins.try_recv().or_else(|_| updates.try_recv()) {
         daemon.handle(event).await?;
     }
-    for plant in fleet.plants() {
-        fleet.with_core(&plant, |core| daemon.states.save(&plant, core));
-    }
+    daemon.save_all();
     daemon.publish_metrics().await;
     let stats = fleet.stats();
     tracing::info!(
@@ -238,7 +226,7 @@ async fn run(args: Args) -> Result<()> {
         stats.plants,
         stats.received,
         stats.windows,
-        daemon.published
+        daemon.published()
     );
     drop(daemon);
     common::close(session).await;

@@ -33,19 +33,56 @@ pub struct PlantOutlet {
 
 /// The daemon's state in the event loop.
 pub struct Daemon {
-    pub session: zenoh::Session,
-    pub fleet: Arc<Fleet>,
-    pub states: PlantStates,
-    pub outlets: HashMap<PlantId, PlantOutlet>,
-    pub name: PlantId,
-    pub pattern: PlantPattern,
-    pub workers: usize,
-    pub started: Instant,
-    pub published: u64,
-    pub limiter: LogLimiter<RejectReason>,
+    session: zenoh::Session,
+    fleet: Arc<Fleet>,
+    states: PlantStates,
+    outlets: HashMap<PlantId, PlantOutlet>,
+    name: PlantId,
+    pattern: PlantPattern,
+    workers: usize,
+    started: Instant,
+    published: u64,
+    limiter: LogLimiter<RejectReason>,
 }
 
 impl Daemon {
+    /// A daemon serving `pattern` with `fleet`, logging a kind of bad sample at most once per
+    /// `log_interval_ms`.
+    pub fn new(
+        session: zenoh::Session,
+        fleet: Arc<Fleet>,
+        states: PlantStates,
+        (name, pattern): (PlantId, PlantPattern),
+        workers: usize,
+        log_interval_ms: u64,
+    ) -> Self {
+        Self {
+            session,
+            fleet,
+            states,
+            outlets: HashMap::new(),
+            name,
+            pattern,
+            workers,
+            started: Instant::now(),
+            published: 0,
+            limiter: LogLimiter::new(log_interval_ms),
+        }
+    }
+
+    /// Updates published since the start.
+    pub fn published(&self) -> u64 {
+        self.published
+    }
+
+    /// Writes every plant's checkpoint (at the end: the windows in progress included).
+    pub fn save_all(&self) {
+        for plant in self.fleet.plants() {
+            self.fleet.with_core(&plant, |core| self.states.save(&plant, core));
+        }
+    }
+
+    /// Acts on one event of the fleet: a plant's publishers, an update out, a refusal logged.
     pub async fn handle(&mut self, event: FleetEvent) -> Result<()> {
         match event {
             FleetEvent::Joined { plant, version } => self.joined(plant, version).await?,
@@ -116,6 +153,7 @@ impl Daemon {
         Ok(())
     }
 
+    /// Answers a `weights/latest` query for every plant it names.
     pub async fn answer(&self, query: zenoh::query::Query) {
         for (plant, outlet) in &self.outlets {
             if !query.key_expr().intersects(&outlet.latest_key) {
@@ -133,6 +171,7 @@ impl Daemon {
         }
     }
 
+    /// Every plant's metrics, and the fleet status.
     pub async fn publish_metrics(&self) {
         let uptime = self.started.elapsed().as_secs_f64();
         for (plant, outlet) in &self.outlets {
