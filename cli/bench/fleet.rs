@@ -6,14 +6,13 @@
 //! of the plant time). The largest M that keeps up is the figure; the ladder stops at the first
 //! M that does not. Both processes share this machine's cores, as they would on one box.
 
+use super::latest::{proc_status_field, Latest};
 use super::procs::{endpoint, free_port, Service, WorkDir};
-use super::recorder::peer_config;
 use super::stats::print_table;
 use super::Sizes;
-use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Context, Result};
 use lifelong::adaptation::AdapterConfig;
-use lifelong::messages::{decode, FleetStatus};
+use lifelong::messages::FleetStatus;
 use lifelong::model_file::ModelFile;
 use lifelong::plant::TAU;
 use lifelong::scenario::Scenario;
@@ -21,7 +20,6 @@ use lifelong::service::{AdapterCore, SimCore};
 use lifelong::topics::{self, PlantId};
 use serde::Serialize;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Plant ids `bench-0000` ...; the adapter's name.
@@ -139,22 +137,8 @@ fn trial(
             s("1"),
         ],
     )?;
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
-    let latest: Arc<Mutex<Option<FleetStatus>>> = Arc::default();
-    let (session, subscriber) = runtime.block_on(async {
-        let session = common::open(peer_config(adapter_port)?).await?;
-        let keep = Arc::clone(&latest);
-        let subscriber = session
-            .declare_subscriber(topics::fleet_key(&PlantId::new(PREFIX)?))
-            .callback(move |sample| {
-                if let Ok(status) = decode::<FleetStatus>(&sample.payload().to_bytes()) {
-                    *keep.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(status);
-                }
-            })
-            .await
-            .map_err(|e| anyhow!("fleet status subscriber: {e}"))?;
-        anyhow::Ok((session, subscriber))
-    })?;
+    let latest: Latest<FleetStatus> =
+        Latest::subscribe(adapter_port, topics::fleet_key(&PlantId::new(PREFIX)?))?;
     let mut sim = Service::spawn(
         bin_dir,
         work.path(),
@@ -197,13 +181,10 @@ fn trial(
     // A status after the last window: two metrics periods.
     std::thread::sleep(Duration::from_millis(2500));
     let cpu_after = cpu_seconds(adapter.pid())?;
-    let rss_kib = rss_kib(adapter.pid())?;
-    let status = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+    let rss_kib = proc_status_field(adapter.pid(), "VmRSS:")? as f64;
+    let status = latest.get();
     adapter.stop(Duration::from_secs(60))?;
-    runtime.block_on(async {
-        let _ = subscriber.undeclare().await;
-        common::close(session).await;
-    });
+    latest.close();
     let status = status.ok_or_else(|| anyhow!("no fleet status from the adapter"))?;
     let latency = |v: Option<f64>| v.unwrap_or(f64::INFINITY);
     let windows_needed = windows_expected * plants;
@@ -233,15 +214,14 @@ fn published_seconds(log: &str) -> Option<f64> {
 
 /// Waits until the adapter's status counts `plants` plants; returns its CPU time then [s].
 fn wait_for_plants(
-    latest: &Mutex<Option<FleetStatus>>,
+    latest: &Latest<FleetStatus>,
     plants: u64,
     adapter: &mut Service,
     timeout: Duration,
 ) -> Result<f64> {
     let deadline = Instant::now() + timeout;
     loop {
-        let seen =
-            latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner).as_ref().map(|s| s.plants);
+        let seen = latest.get().map(|s| s.plants);
         if seen == Some(plants) {
             return cpu_seconds(adapter.pid());
         }
@@ -264,16 +244,6 @@ fn cpu_seconds(pid: u32) -> Result<f64> {
     let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
     // Linux reports in clock ticks of 100 Hz (USER_HZ) on every common platform.
     Ok((ticks(11) + ticks(12)) / 100.0)
-}
-
-/// Resident memory of a process [KiB], from /proc/PID/status.
-fn rss_kib(pid: u32) -> Result<f64> {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status"))?;
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.split_whitespace().next()?.parse().ok())
-        .ok_or_else(|| anyhow!("no VmRSS in /proc/{pid}/status"))
 }
 
 fn print(f: &FleetFigures) {

@@ -9,6 +9,7 @@
 
 mod fleet;
 mod latency;
+mod latest;
 mod machine;
 mod memory;
 mod mhe;

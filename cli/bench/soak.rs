@@ -3,17 +3,15 @@
 //! file handles and threads read from /proc as the samples go by, and every window counted. The
 //! adapter keeps only its window, so nothing may grow after the warm-up.
 
+use super::latest::{proc_status_field, Latest};
 use super::procs::{endpoint, free_port, Service, WorkDir};
-use super::recorder::peer_config;
 use super::stats::{bar, print_table};
 use super::Sizes;
-use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Result};
-use lifelong::messages::{decode, Metrics};
+use lifelong::messages::Metrics;
 use lifelong::topics::{self, PlantId};
 use serde::Serialize;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 const PLANT: &str = "bench-soak";
@@ -76,22 +74,8 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
             s("0.2"),
         ],
     )?;
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
-    let latest: Arc<Mutex<Option<Metrics>>> = Arc::default();
-    let (session, subscriber) = runtime.block_on(async {
-        let session = common::open(peer_config(adapter_port)?).await?;
-        let keep = Arc::clone(&latest);
-        let subscriber = session
-            .declare_subscriber(topics::metrics_key(&PlantId::new(PLANT)?))
-            .callback(move |sample| {
-                if let Ok(m) = decode::<Metrics>(&sample.payload().to_bytes()) {
-                    *keep.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(m);
-                }
-            })
-            .await
-            .map_err(|e| anyhow!("metrics subscriber: {e}"))?;
-        anyhow::Ok((session, subscriber))
-    })?;
+    let latest: Latest<Metrics> =
+        Latest::subscribe(adapter_port, topics::metrics_key(&PlantId::new(PLANT)?))?;
     let mut sim = Service::spawn(
         bin_dir,
         work.path(),
@@ -120,16 +104,16 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     let deadline = started + Duration::from_secs(900);
     let (mut last_used, mut last_change) = (0, Instant::now());
     let last = loop {
-        let metrics = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+        let metrics = latest.get();
         let used = metrics.as_ref().map_or(0, |m| m.samples_used);
         progress.set_position(used);
         while next.peek().is_some_and(|&p| used >= p) {
             let pid = adapter.pid();
             points.push(SoakPoint {
                 samples: used,
-                rss_mib: status_field(pid, "VmRSS:")? as f64 / 1024.0,
+                rss_mib: proc_status_field(pid, "VmRSS:")? as f64 / 1024.0,
                 open_files: std::fs::read_dir(format!("/proc/{pid}/fd"))?.count() as u64,
-                threads: status_field(pid, "Threads:")?,
+                threads: proc_status_field(pid, "Threads:")?,
             });
             next.next();
         }
@@ -152,10 +136,7 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     sim.wait(Duration::from_secs(60))?;
     let mut adapter = adapter;
     adapter.stop(Duration::from_secs(60))?;
-    runtime.block_on(async {
-        let _ = subscriber.undeclare().await;
-        common::close(session).await;
-    });
+    latest.close();
     // The first point is the warm-up's end: what a fresh process allocates as it meets its first
     // bursts is not growth.
     let (first, end) = (&points[1.min(points.len() - 1)], &points[points.len() - 1]);
@@ -173,16 +154,6 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     };
     print(&figures);
     Ok(figures)
-}
-
-/// A numeric field of /proc/PID/status (`Threads:`, say).
-fn status_field(pid: u32, field: &str) -> Result<u64> {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status"))?;
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix(field))
-        .and_then(|v| v.split_whitespace().next()?.parse().ok())
-        .ok_or_else(|| anyhow!("no {field} in /proc/{pid}/status"))
 }
 
 fn print(f: &SoakFigures) {
