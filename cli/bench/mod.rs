@@ -38,9 +38,24 @@ pub struct BenchArgs {
     /// Also write every figure and the machine description as one JSON object into FILE.
     #[arg(long, value_name = "FILE.json")]
     json: Option<PathBuf>,
+    /// Run only these sections (comma-separated), to rerun one figure; no JSON then, as the
+    /// report holds every section.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "SECTION,...", conflicts_with = "json")]
+    only: Vec<Section>,
     /// Tiny counts that only exercise every section (for the tests; the figures mean little).
     #[arg(long, hide = true, conflicts_with = "quick")]
     smoke: bool,
+}
+
+/// The sections, in the order they run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Section {
+    Memory,
+    Mhe,
+    Recorder,
+    Latency,
+    Fleet,
+    Soak,
 }
 
 /// How much work each section does; one value per run size, so the sizes sit side by side.
@@ -84,7 +99,7 @@ impl Sizes {
         latency_samples: 3_000,
         memory_checkpoints: &[10_000, 100_000, 1_000_000],
         memory_cores: 100,
-        fleet_plants: &[250, 500, 750, 1000, 1500, 2000],
+        fleet_plants: &[250, 500, 750, 1000, 1250, 1500, 1750, 2000, 2500],
         fleet_run_s: 15.0,
         soak_points: &[10_000, 100_000, 1_000_000],
     };
@@ -129,6 +144,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     procs::kill_services_on_interrupt()?;
     let machine = machine::describe();
     machine::print(&machine);
+    if !args.only.is_empty() {
+        return run_sections(&sizes, &bin_dir, &args.only, started);
+    }
     // Memory first, on a heap that no other section has grown: memory freed by them would be
     // reused by the adapters without showing in the resident size.
     let memory = memory::run(&sizes).context("memory section")?;
@@ -154,5 +172,43 @@ pub fn run(args: BenchArgs) -> Result<()> {
         write_atomic(path, text.as_bytes())?;
         eprintln!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+/// Runs the chosen sections alone, printing their tables.
+fn run_sections(sizes: &Sizes, bin_dir: &std::path::Path, only: &[Section], started: Instant) -> Result<()> {
+    for section in
+        [Section::Memory, Section::Mhe, Section::Recorder, Section::Latency, Section::Fleet, Section::Soak]
+    {
+        if !only.contains(&section) {
+            continue;
+        }
+        match section {
+            Section::Memory => {
+                memory::run(sizes).context("memory section")?;
+            }
+            Section::Mhe => {
+                mhe::run(sizes).context("MHE section")?;
+            }
+            Section::Recorder => {
+                recorder::run(sizes, bin_dir).context("recorder section")?;
+            }
+            Section::Latency => {
+                latency::run(sizes, bin_dir).context("latency section")?;
+            }
+            Section::Fleet => {
+                fleet::run(sizes, bin_dir).context("fleet section")?;
+            }
+            Section::Soak => {
+                soak::run(sizes, bin_dir).context("soak section")?;
+            }
+        }
+    }
+    eprintln!(
+        "bench ({}, {} section(s)) finished in {:.1} s",
+        sizes.name,
+        only.len(),
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }

@@ -24,6 +24,10 @@ const SUBSCRIBER_GRACE: Duration = Duration::from_secs(1);
 
 /// A plant's side of the session: its publishers, its liveliness token, what it published.
 pub struct PlantOutlet {
+    /// The plant's samples key, declared so that Zenoh resolves each incoming sample to a known
+    /// resource and reuses its cached route: an undeclared key is matched against every key of
+    /// the session, sample after sample, which at a thousand plants costs more than the solves.
+    _io_key: KeyExpr<'static>,
     weights: Publisher<'static>,
     metrics: Publisher<'static>,
     latest_key: KeyExpr<'static>,
@@ -130,6 +134,8 @@ impl Daemon {
             return Ok(());
         }
         let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
+        let io_key =
+            self.session.declare_keyexpr(topics::io_key(&plant)).await.map_err(zerr("samples key"))?;
         let weights = common::declare_blocking_publisher(&self.session, topics::weights_key(&plant)).await?;
         let metrics_key =
             self.session.declare_keyexpr(topics::metrics_key(&plant)).await.map_err(zerr("metrics key"))?;
@@ -149,7 +155,10 @@ impl Daemon {
         if self.outlets.len() < 4 {
             tracing::info!("{plant}: serving, version {version}");
         }
-        self.outlets.insert(plant, PlantOutlet { weights, metrics, latest_key, _token: token, published: 0 });
+        self.outlets.insert(
+            plant,
+            PlantOutlet { _io_key: io_key, weights, metrics, latest_key, _token: token, published: 0 },
+        );
         Ok(())
     }
 
