@@ -114,11 +114,17 @@ struct SimulatedPlant<'a> {
 struct TakenSamples {
     seen: Arc<Mutex<HashMap<PlantId, u64>>>,
     _subscriber: zenoh::pubsub::Subscriber<()>,
+    /// Each plant's metrics key, declared for a cached route (see `declare_incoming_key`).
+    _keys: Vec<zenoh::key_expr::KeyExpr<'static>>,
 }
 
 impl TakenSamples {
     async fn subscribe(session: &zenoh::Session, ids: &[PlantId]) -> Result<Self> {
         let seen: Arc<Mutex<HashMap<PlantId, u64>>> = Arc::default();
+        let mut keys = Vec::with_capacity(ids.len());
+        for id in ids {
+            keys.push(common::declare_incoming_key(session, topics::metrics_key(id)).await?);
+        }
         let keep = Arc::clone(&seen);
         let wanted: HashSet<PlantId> = ids.iter().cloned().collect();
         let subscriber = session
@@ -136,7 +142,7 @@ impl TakenSamples {
             })
             .await
             .map_err(|e| anyhow!("metrics subscriber: {e}"))?;
-        Ok(Self { seen, _subscriber: subscriber })
+        Ok(Self { seen, _subscriber: subscriber, _keys: keys })
     }
 
     /// Waits until every plant's adapter reports `last` taken, for at most `timeout`.

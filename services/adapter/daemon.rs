@@ -24,9 +24,7 @@ const SUBSCRIBER_GRACE: Duration = Duration::from_secs(1);
 
 /// A plant's side of the session: its publishers, its liveliness token, what it published.
 pub struct PlantOutlet {
-    /// The plant's samples key, declared so that Zenoh resolves each incoming sample to a known
-    /// resource and reuses its cached route: an undeclared key is matched against every key of
-    /// the session, sample after sample, which at a thousand plants costs more than the solves.
+    /// The plant's samples key, declared for a cached route (see `declare_incoming_key`).
     _io_key: KeyExpr<'static>,
     weights: Publisher<'static>,
     metrics: Publisher<'static>,

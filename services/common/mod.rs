@@ -10,6 +10,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tokio::sync::watch;
+use zenoh::key_expr::KeyExpr;
 
 /// How long closing a session may take before a service gives up on it.
 const CLOSE_TIMEOUT: Duration = Duration::from_secs(3);
@@ -114,6 +115,14 @@ pub async fn declare_blocking_publisher(
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .await
         .map_err(|e| anyhow!("publisher {key}: {e}"))
+}
+
+/// Declares a key this session receives samples on. Zenoh routes an incoming sample whose key
+/// is declared in the session by a cached route; an undeclared key is matched against every
+/// key the session knows, sample after sample, which with a fleet's thousands of keys costs
+/// more than the work the samples are for.
+pub async fn declare_incoming_key(session: &zenoh::Session, key: String) -> Result<KeyExpr<'static>> {
+    session.declare_keyexpr(key.clone()).await.map_err(|e| anyhow!("key {key}: {e}"))
 }
 
 /// Closes a session, bounded in time.
