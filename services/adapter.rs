@@ -32,8 +32,10 @@ use zenoh::sample::SampleKind;
 /// Default endpoints: listen for recorders and subscribers, connect to the simulator.
 const LISTEN: &str = "tcp/127.0.0.1:7448";
 const CONNECT: &str = "tcp/127.0.0.1:7447";
-/// Updates waiting to be published before the workers wait.
-const UPDATES_QUEUED: usize = 256;
+/// Updates waiting to be published before the workers wait. An LSTM update is about 22 KB (its
+/// weights and their encoding), so a full queue holds 0.7 MB; publishing one takes tens of µs,
+/// so a longer queue would only hold memory.
+const UPDATES_QUEUED: usize = 32;
 
 /// Adapt a plant model online from the samples published over Zenoh.
 #[derive(Debug, Parser)]
@@ -233,8 +235,7 @@ async fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-#[tokio::main]
-async fn main() -> ExitCode {
-    common::init_logging();
-    common::exit_code(run(Args::parse()).await)
+fn main() -> ExitCode {
+    common::start();
+    common::serve(run(Args::parse()))
 }

@@ -177,12 +177,11 @@ async fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-#[tokio::main]
-async fn main() -> ExitCode {
-    common::init_logging();
+fn main() -> ExitCode {
+    common::start();
     let args: Args = common::parse_with_config();
     if let Some(path) = &args.config {
         tracing::info!("settings from {}", path.display());
     }
-    common::exit_code(run(args).await)
+    common::serve(run(args))
 }

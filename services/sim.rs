@@ -271,8 +271,7 @@ async fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-#[tokio::main]
-async fn main() -> ExitCode {
-    common::init_logging();
-    common::exit_code(run(Args::parse()).await)
+fn main() -> ExitCode {
+    common::start();
+    common::serve(run(Args::parse()))
 }

@@ -24,6 +24,8 @@ const STALL: Duration = Duration::from_secs(10);
 #[derive(Debug, Clone, Serialize)]
 pub struct SoakPoint {
     pub samples: u64,
+    /// The median of the resident sizes read over the last tenth of the samples up to here: one
+    /// reading swings by a megabyte with the inbox's fill and the allocator's trimming.
     pub rss_mib: f64,
     pub open_files: u64,
     pub threads: u64,
@@ -36,6 +38,10 @@ pub struct SoakFigures {
     pub points: Vec<SoakPoint>,
     /// RSS at the last point over the second, the end of the warm-up [%].
     pub rss_growth_percent: f64,
+    /// The largest single RSS reading after the warm-up over the warm-up's RSS [%].
+    pub rss_peak_growth_percent: f64,
+    /// RSS readings taken, one every 100 ms.
+    pub rss_readings: u64,
     pub open_files_growth: i64,
     pub threads_growth: i64,
     pub windows_expected: u64,
@@ -103,15 +109,18 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     let mut next = sizes.soak_points.iter().copied().peekable();
     let deadline = started + Duration::from_secs(900);
     let (mut last_used, mut last_change) = (0, Instant::now());
+    // (samples taken, RSS [KiB]) every 100 ms.
+    let mut readings: Vec<(u64, u64)> = Vec::new();
     let last = loop {
         let metrics = latest.get();
         let used = metrics.as_ref().map_or(0, |m| m.samples_used);
         progress.set_position(used);
+        let pid = adapter.pid();
+        readings.push((used, proc_status_field(pid, "VmRSS:")?));
         while next.peek().is_some_and(|&p| used >= p) {
-            let pid = adapter.pid();
             points.push(SoakPoint {
                 samples: used,
-                rss_mib: proc_status_field(pid, "VmRSS:")? as f64 / 1024.0,
+                rss_mib: median_rss_before(&readings, used) / 1024.0,
                 open_files: std::fs::read_dir(format!("/proc/{pid}/fd"))?.count() as u64,
                 threads: proc_status_field(pid, "Threads:")?,
             });
@@ -140,10 +149,13 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     // The first point is the warm-up's end: what a fresh process allocates as it meets its first
     // bursts is not growth.
     let (first, end) = (&points[1.min(points.len() - 1)], &points[points.len() - 1]);
+    let peak_kib = readings.iter().filter(|(used, _)| *used > first.samples).map(|r| r.1).max().unwrap_or(0);
     let figures = SoakFigures {
         samples,
         seconds,
         rss_growth_percent: (end.rss_mib / first.rss_mib - 1.0) * 100.0,
+        rss_peak_growth_percent: (peak_kib as f64 / 1024.0 / first.rss_mib - 1.0) * 100.0,
+        rss_readings: readings.len() as u64,
         open_files_growth: end.open_files as i64 - first.open_files as i64,
         threads_growth: end.threads as i64 - first.threads as i64,
         windows_expected: windows_on(last.samples_used),
@@ -154,6 +166,22 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     };
     print(&figures);
     Ok(figures)
+}
+
+/// The median RSS [KiB] of the readings over the last tenth of the samples up to `used`
+/// (the last reading at least).
+fn median_rss_before(readings: &[(u64, u64)], used: u64) -> f64 {
+    let mut window: Vec<u64> =
+        readings.iter().filter(|(u, _)| *u >= used - used / 10 && *u <= used).map(|r| r.1).collect();
+    if window.is_empty() {
+        window.extend(readings.last().map(|r| r.1));
+    }
+    window.sort_unstable();
+    match window.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => window[n / 2] as f64,
+        n => (window[n / 2 - 1] + window[n / 2]) as f64 / 2.0,
+    }
 }
 
 fn print(f: &SoakFigures) {
@@ -171,18 +199,21 @@ fn print(f: &SoakFigures) {
         .collect();
     print_table(
         &format!(
-            "soak: one lifelong-adapter process, {} samples in {:.0} s; RSS {:+.1} %, \
+            "soak: one lifelong-adapter process, {} samples in {:.0} s; RSS {:+.1} % (peak {:+.1} %), \
              open files {:+}, threads {:+} after the warm-up (the second row); windows {} of {}, gaps {}, \
-             refused {}",
+             refused {}. RSS: median of the readings (every 100 ms, {} in all) over the last tenth of \
+             the samples up to the row",
             f.samples,
             f.seconds,
             f.rss_growth_percent,
+            f.rss_peak_growth_percent,
             f.open_files_growth,
             f.threads_growth,
             f.windows_solved,
             f.windows_expected,
             f.gaps,
-            f.rejected
+            f.rejected,
+            f.rss_readings
         ),
         &["samples", "RSS MiB", "open files", "threads"],
         &rows,
@@ -196,6 +227,17 @@ mod tests {
     use lifelong::model_file::ModelFile;
     use lifelong::scenario::Scenario;
     use lifelong::service::{AdapterCore, SimCore};
+
+    #[test]
+    fn a_points_rss_is_the_median_over_its_last_tenth() {
+        let readings = [(10, 900), (85, 5000), (91, 100), (95, 300), (99, 200), (100, 400), (120, 7000)];
+        // 91..=100: 100, 300, 200, 400.
+        assert_eq!(median_rss_before(&readings, 100), 250.0);
+        // 99..=110: 200, 400.
+        assert_eq!(median_rss_before(&readings, 110), 300.0);
+        // None in 45..=50: the last reading.
+        assert_eq!(median_rss_before(&readings, 50), 7000.0);
+    }
 
     #[test]
     fn the_window_count_is_the_adapters() {

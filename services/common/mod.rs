@@ -134,9 +134,38 @@ pub async fn close(session: zenoh::Session) {
     }
 }
 
+/// What every service does first, before any thread: caps malloc's arenas, then logging.
+///
+/// glibc gives each thread that meets contention its own arena, up to 8 per core, and keeps
+/// what each one freed; with Zenoh's, tokio's and the workers' threads allocating in turn, a
+/// service's resident size then creeps up for hours without any leak (+3 to +7 % from 10^5 to 10^6
+/// samples in the soak; +1.4 % with two arenas). `MALLOC_ARENA_MAX` in the environment wins.
+pub fn start() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    if std::env::var_os("MALLOC_ARENA_MAX").is_none() {
+        // SAFETY: mallopt only sets a tunable of the allocator; it is called before any thread.
+        unsafe {
+            libc::mallopt(libc::M_ARENA_MAX, MALLOC_ARENAS);
+        }
+    }
+    init_logging();
+}
+
+/// The malloc arenas a service uses (see [`start`]).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+const MALLOC_ARENAS: libc::c_int = 2;
+
+/// Runs a service's future on a multi-thread runtime; its exit status as in [`exit_code`].
+pub fn serve(service: impl std::future::Future<Output = Result<()>>) -> std::process::ExitCode {
+    match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+        Ok(runtime) => exit_code(runtime.block_on(service)),
+        Err(e) => exit_code(Err(anyhow!("cannot start the async runtime: {e}"))),
+    }
+}
+
 /// Logs to stderr, filtered by `RUST_LOG` (default: info, zenoh's own at warn, less its
 /// notices about gossip and scouting being off, which is how these services run).
-pub fn init_logging() {
+fn init_logging() {
     const DEFAULT: &str =
         "info,zenoh=warn,zenoh::net::routing::hat=error,zenoh::net::runtime::orchestrator=error";
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()

@@ -42,7 +42,9 @@ pub struct AdapterServiceConfig {
     pub name: String,
     /// Worker threads solving windows; 0: one per core.
     pub workers: usize,
-    /// Samples waiting per plant before the adapter holds back the publisher.
+    /// Samples waiting per plant before the adapter holds back the publisher. The default, 256,
+    /// is 25 s of a plant at 10 Hz and four of a worker's turns; a larger inbox only holds more
+    /// memory while a fast replay floods the adapter.
     pub backlog: usize,
     /// The model file to start from.
     pub model: PathBuf,
@@ -67,7 +69,7 @@ impl Default for AdapterServiceConfig {
             plants: None,
             name: "adapter".into(),
             workers: 0,
-            backlog: 4096,
+            backlog: 256,
             model: PathBuf::from("models/lstm.json"),
             checkpoint_dir: None,
             checkpoint_fsync: true,
