@@ -39,6 +39,10 @@ pub struct SweepArgs {
     /// Also run every row with the curvature-weighted prior of this strength β.
     #[arg(long, value_name = "BETA")]
     curvature: Option<f64>,
+    /// Also run every row with the split readout prior: μ for the recurrent weights, this
+    /// weight μ_y for the readout (LSTM, GRU).
+    #[arg(long, value_name = "MU_Y")]
+    readout_mu: Option<f64>,
     /// Also run every row with the information prior of this forgetting factor (ESN only).
     #[arg(long, value_name = "DECAY")]
     information: Option<f64>,
@@ -182,6 +186,7 @@ impl Experiment<'_> {
     ) -> Result<(Row, AdaptationRun)> {
         let label = match prior {
             PriorWeighting::Scalar => "scalar",
+            PriorWeighting::SplitReadout { .. } => "split readout",
             PriorWeighting::Curvature { .. } => "curvature",
             PriorWeighting::Information { .. } => "information",
             PriorWeighting::ArrivalCost { .. } => "arrival cost",
@@ -236,6 +241,11 @@ pub fn run(args: SweepArgs) -> Result<()> {
         for &(mu, n) in &grid {
             let prior = PriorWeighting::Curvature { strength, decay: args.decay };
             rows.push(experiment.row(&samples, mu, n, prior)?.0);
+        }
+    }
+    if let Some(readout_mu) = args.readout_mu {
+        for &(mu, n) in &grid {
+            rows.push(experiment.row(&samples, mu, n, PriorWeighting::SplitReadout { readout_mu })?.0);
         }
     }
     if let Some(decay) = args.information {

@@ -323,3 +323,55 @@ fn the_reference_recording_is_small_and_reproduces_offline() {
     assert!(out.status.success(), "{text}");
     assert!(text.contains("50 of 50 recorded versions reproduced bit for bit"), "{text}");
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn recorder_and_replay_read_their_settings_files_and_refuse_bad_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = PlantId::default();
+    let (sim_ep, recorder_ep, replay_ep) = (ep(free_port()), ep(free_port()), ep(free_port()));
+    let out = dir.path().join("io-only.mcap");
+    // A list (keys) and strings from the file; the simulator's truth is not among the keys.
+    let recorder_toml = dir.path().join("recorder.toml");
+    let text = format!(
+        "out = {:?}\nkeys = [\"lifelong/*/io\"]\nconnect = {sim_ep:?}\nlisten = {recorder_ep:?}\n",
+        out.display().to_string()
+    );
+    std::fs::write(&recorder_toml, text).unwrap();
+    let recorder_toml = recorder_toml.display().to_string();
+    let sim_args = ["--listen", &sim_ep, "--speed", "1", "--duration", "2", "--wait-for", "recorder"];
+    let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
+    let mut recorder = Proc::spawn(RECORDER, &["--config", &recorder_toml], dir.path());
+    assert!(sim.exit(LONG).await.success(), "{}", sim.log());
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    recorder.stop().await;
+    assert!(recorder.log().contains(&format!("settings from {recorder_toml}")), "{}", recorder.log());
+    let summary = Recording::from_bytes(&std::fs::read(&out).unwrap()).unwrap().summary();
+    let topics: Vec<(&str, u64)> = summary.channels.iter().map(|c| (c.topic.as_str(), c.messages)).collect();
+    assert_eq!(topics, [(topics::io_key(&plant).as_str(), 20)]);
+
+    // The replay: the rate and the topics from the file, the recording on the command line.
+    let replay_toml = dir.path().join("replay.toml");
+    let text = format!("rate = 0\ntopics = [\"lifelong/*/io\"]\nlisten = {replay_ep:?}\nconnect = \"\"\n");
+    std::fs::write(&replay_toml, text).unwrap();
+    let replay_toml = replay_toml.display().to_string();
+    let out_s = out.display().to_string();
+    let mut replay = Proc::spawn(REPLAY, &["--config", &replay_toml, &out_s], dir.path());
+    assert!(replay.exit(LONG).await.success(), "{}", replay.log());
+    assert!(replay.log().contains(&format!("settings from {replay_toml}")), "{}", replay.log());
+
+    // An unknown setting is named as the flag it would be; a file that is not TOML by its path.
+    let unknown = dir.path().join("unknown.toml");
+    std::fs::write(&unknown, "out = \"x.mcap\"\nbogus_setting = 3\n").unwrap();
+    let broken = dir.path().join("broken.toml");
+    std::fs::write(&broken, "rate = = 1\n").unwrap();
+    for exe in [RECORDER, REPLAY] {
+        let run =
+            |file: &Path| Command::new(exe).args(["--config", &file.display().to_string()]).output().unwrap();
+        let refused = run(&unknown);
+        assert_eq!(refused.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&refused.stderr).contains("--bogus-setting"), "{exe}");
+        let refused = run(&broken);
+        assert_eq!(refused.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&refused.stderr).contains(&broken.display().to_string()), "{exe}");
+    }
+}

@@ -119,6 +119,16 @@ pub struct Adapter {
     pub(super) counters: AdapterCounters,
 }
 
+/// Number of readout weights (U_y, b_y), the last of the parameter vector, for the families
+/// whose output is a linear map of the hidden state: the LSTM (of h, half its state) and the GRU.
+pub(super) fn readout_len(model: &AnyModel) -> Option<usize> {
+    match model.family() {
+        Family::Lstm => Some(model.n_outputs() * (model.n_states() / 2 + 1)),
+        Family::Gru => Some(model.n_outputs() * (model.n_states() + 1)),
+        _ => None,
+    }
+}
+
 impl Adapter {
     /// An adapter starting from `model`'s weights as Θ*_0.
     ///
@@ -143,14 +153,22 @@ impl Adapter {
         if matches!(config.prior, PriorWeighting::Information { .. }) && model.family() != Family::Esn {
             return Err("the information prior needs a linear readout (the ESN family)".into());
         }
+        if matches!(config.prior, PriorWeighting::SplitReadout { .. }) && readout_len(&model).is_none() {
+            return Err(format!(
+                "the split readout prior applies to the LSTM and GRU, not the {}",
+                model.family()
+            ));
+        }
         let arrival = match config.prior {
             PriorWeighting::ArrivalCost { readout_scale, .. } => {
-                let readout = match model.family() {
-                    Family::Lstm => model.n_outputs() * (model.n_states() / 2 + 1),
-                    Family::Gru => model.n_outputs() * (model.n_states() + 1),
-                    _ if readout_scale == 1.0 => 0,
-                    family => {
-                        return Err(format!("readout_scale applies to the LSTM and GRU, not the {family}"))
+                let readout = match readout_len(&model) {
+                    Some(len) => len,
+                    None if readout_scale == 1.0 => 0,
+                    None => {
+                        return Err(format!(
+                            "readout_scale applies to the LSTM and GRU, not the {}",
+                            model.family()
+                        ))
                     }
                 };
                 let mut variance = vec![1.0 / config.mu; n];
@@ -360,6 +378,12 @@ impl Adapter {
             | PriorWeighting::Information { .. }
             | PriorWeighting::ArrivalCost { .. } => {
                 vec![self.config.mu; n]
+            }
+            PriorWeighting::SplitReadout { readout_mu } => {
+                let mut weights = vec![self.config.mu; n];
+                let readout = readout_len(&self.model).unwrap_or(0);
+                weights[n - readout..].iter_mut().for_each(|w| *w = readout_mu);
+                weights
             }
             PriorWeighting::Curvature { strength, .. } => {
                 self.curvature.iter().map(|f| self.config.mu + strength * f).collect()

@@ -11,6 +11,14 @@ use serde::{Deserialize, Serialize};
 pub enum PriorWeighting {
     /// The paper's μ ‖Θ − Θ*_{k-N}‖².
     Scalar,
+    /// The paper's prior with its own weight for the linear output layer (U_y, b_y of the LSTM
+    /// and GRU): μ ‖Θ_rec − Θ*_rec‖² + μ_y ‖Θ_y − Θ*_y‖². A drift of the plant's parameters is
+    /// mostly a change of what the hidden state means for the outputs: a nearly free readout
+    /// (small μ_y) follows it while a strong μ keeps the dynamics the offline training found.
+    SplitReadout {
+        /// Weight μ_y of the readout's distance to its previous value, > 0.
+        readout_mu: f64,
+    },
     /// μ ‖Θ − Θ*‖² plus Σ_j β F_j (Θ_j − Θ*_j)², F the diagonal of the Gauss-Newton curvature
     /// JᵀJ accumulated over past windows with a forgetting factor: weights that past data
     /// pinned down move less (an online form of elastic weight consolidation / arrival cost).
@@ -133,6 +141,11 @@ impl AdapterConfig {
         if let PriorWeighting::Curvature { strength, decay } = self.prior {
             if !(strength.is_finite() && strength >= 0.0 && decay > 0.0 && decay <= 1.0) {
                 return Err("curvature prior needs strength >= 0 and decay in (0, 1]".into());
+            }
+        }
+        if let PriorWeighting::SplitReadout { readout_mu } = self.prior {
+            if !(readout_mu.is_finite() && readout_mu > 0.0) {
+                return Err(format!("split readout prior needs readout_mu finite and > 0, got {readout_mu}"));
             }
         }
         if let PriorWeighting::Information { decay } = self.prior {

@@ -36,3 +36,5 @@ pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationRe
 mod tests;
 #[cfg(test)]
 mod tests_arrival;
+#[cfg(test)]
+mod tests_split_readout;
