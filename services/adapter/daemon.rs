@@ -132,8 +132,7 @@ impl Daemon {
             return Ok(());
         }
         let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
-        let io_key =
-            self.session.declare_keyexpr(topics::io_key(&plant)).await.map_err(zerr("samples key"))?;
+        let io_key = common::declare_incoming_key(&self.session, topics::io_key(&plant)).await?;
         let weights = common::declare_blocking_publisher(&self.session, topics::weights_key(&plant)).await?;
         let metrics_key =
             self.session.declare_keyexpr(topics::metrics_key(&plant)).await.map_err(zerr("metrics key"))?;
