@@ -22,6 +22,7 @@
 //! (d = Θ − Θ̄) is carried along the iterations from P⁻¹ δ = −(g − Jᵀ s) / (1 + λ), so P is
 //! never inverted. With P = I/μ this is the scalar-prior solver's problem and step.
 
+use super::damping::{converged, Damping, Verdict};
 use super::problem::{ProblemError, WindowProblem};
 use super::solver::{SolveOutcome, SolverSettings, TerminationReason};
 use crate::models::{RecurrentModel, WindowJacobian, Workspace};
@@ -173,10 +174,8 @@ pub fn solve_with_arrival_cost(
     // Damping relative to the prior: with P = I/μ, λ here is the scalar solver's λ / μ.
     let max_diag = lin.j.column_iter().map(|c| c.norm_squared()).fold(0.0, f64::max);
     let min_prior = (0..n).map(|i| 1.0 / p[(i, i)]).fold(f64::INFINITY, f64::min);
-    let mut lambda = (settings.initial_damping * max_diag / min_prior).max(1e-12);
-    let mut nu = 2.0;
+    let mut damping = Damping::new(settings.initial_damping * max_diag / min_prior);
     let mut iterations = 0;
-    let mut rejections = 0;
     let mut termination = TerminationReason::MaxIterations;
     let mut trial_residuals = Vec::new();
     while iterations < settings.max_iterations {
@@ -190,9 +189,9 @@ pub fn solve_with_arrival_cost(
             termination = TerminationReason::GradientConverged;
             break;
         }
+        let lambda = damping.lambda();
         let Some((delta, m_delta)) = step(&lin, &d, &md, lambda) else {
-            lambda *= nu;
-            nu *= 2.0;
+            damping.no_step();
             continue;
         };
         let predicted = -g.dot(&delta) + lambda * delta.dot(&m_delta);
@@ -206,33 +205,22 @@ pub fn solve_with_arrival_cost(
                 .unwrap_or(f64::INFINITY),
             Err(_) => f64::INFINITY,
         };
-        let rho = if predicted > 0.0 { (cost - trial_cost) / predicted } else { -1.0 };
-        if trial_cost.is_finite() && trial_cost < cost && rho > 0.0 {
-            let decrease = cost - trial_cost;
-            let step_norm = delta.norm();
-            theta = trial;
-            d = trial_d;
-            md = trial_md;
-            cost = trial_cost;
-            lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
-            nu = 2.0;
-            rejections = 0;
-            if decrease < settings.cost_tolerance * cost {
-                termination = TerminationReason::CostConverged;
-                break;
+        match damping.judge(cost, trial_cost, predicted) {
+            Verdict::Accept { decrease } => {
+                theta = trial;
+                d = trial_d;
+                md = trial_md;
+                cost = trial_cost;
+                if let Some(reason) = converged(settings, decrease, cost, delta.norm(), theta.norm()) {
+                    termination = reason;
+                    break;
+                }
+                if iterations < settings.max_iterations {
+                    lin = linearise(model, problem, p, &mut workspace, &mut jacobian)?;
+                }
             }
-            if step_norm < settings.step_tolerance * (theta.norm() + settings.step_tolerance) {
-                termination = TerminationReason::StepConverged;
-                break;
-            }
-            if iterations < settings.max_iterations {
-                lin = linearise(model, problem, p, &mut workspace, &mut jacobian)?;
-            }
-        } else {
-            lambda *= nu;
-            nu *= 2.0;
-            rejections += 1;
-            if rejections >= 12 {
+            Verdict::Reject => {}
+            Verdict::GiveUp => {
                 termination = TerminationReason::NoProgress;
                 break;
             }

@@ -5,6 +5,7 @@
 //! * `problem`: [`WindowProblem`], one window's data, cost, residuals and Jacobian.
 //! * `problem_file`: [`WindowProblemFile`], a standalone problem with its model.
 //! * `solver`: [`LevenbergMarquardt`], Gauss-Newton with damping in residual space.
+//! * `damping`: the damping schedule and step tests both Levenberg-Marquardt solvers share.
 //! * `config`: [`AdapterConfig`], horizon, μ, prior form, warm-up, guard, solver settings.
 //! * `adapter`: [`Adapter`], the state machine fed sample by sample.
 //! * `checkpoint`: [`AdapterCheckpoint`], its whole state, to resume it.
@@ -16,6 +17,7 @@ mod adapter;
 mod arrival;
 mod checkpoint;
 mod config;
+mod damping;
 mod problem;
 mod problem_file;
 mod readout;

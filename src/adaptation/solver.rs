@@ -10,8 +10,10 @@
 //!
 //! which costs one m × m Cholesky factorisation (m = number of residuals) instead of an n × n
 //! one. With the paper's scalar prior, J D⁻¹ Jᵀ = JJᵀ / (μ + λ), so a change of the damping
-//! λ reuses JJᵀ and costs only the small factorisation. The damping follows Nielsen's rule.
+//! λ reuses JJᵀ and costs only the small factorisation. The damping follows Nielsen's rule
+//! (`damping`).
 
+use super::damping::{converged, Damping, Verdict};
 use super::problem::{ProblemError, WindowProblem};
 use crate::models::{RecurrentModel, WindowJacobian, Workspace};
 use nalgebra::{DMatrix, DVector};
@@ -132,11 +134,9 @@ impl LevenbergMarquardt {
         let uniform = problem.prior_weights.windows(2).all(|w| w[0] == w[1]);
         self.refresh_gram(uniform);
         let max_diag = self.column_norms().fold(0.0, f64::max);
-        let mut lambda = (settings.initial_damping * max_diag).max(1e-12);
-        let mut nu = 2.0;
+        let mut damping = Damping::new(settings.initial_damping * max_diag);
         let mut iterations = 0;
         let mut termination = TerminationReason::MaxIterations;
-        let mut rejections = 0;
         while iterations < settings.max_iterations {
             if settings.max_ms > 0.0 && clock.elapsed().as_secs_f64() * 1e3 > settings.max_ms {
                 termination = TerminationReason::Timeout;
@@ -148,9 +148,9 @@ impl LevenbergMarquardt {
                 termination = TerminationReason::GradientConverged;
                 break;
             }
+            let lambda = damping.lambda();
             let Some(delta) = self.step(problem, &g, lambda, uniform) else {
-                lambda *= nu;
-                nu *= 2.0;
+                damping.no_step();
                 continue;
             };
             let predicted = -g.dot(&delta) + lambda * delta.norm_squared();
@@ -162,32 +162,26 @@ impl LevenbergMarquardt {
                     .unwrap_or(f64::INFINITY),
                 Err(_) => f64::INFINITY,
             };
-            let rho = if predicted > 0.0 { (cost - trial_cost) / predicted } else { -1.0 };
-            if trial_cost.is_finite() && trial_cost < cost && rho > 0.0 {
-                let decrease = cost - trial_cost;
-                let step_norm = delta.norm();
-                theta = trial;
-                cost = trial_cost;
-                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
-                nu = 2.0;
-                rejections = 0;
-                if decrease < settings.cost_tolerance * cost {
-                    termination = TerminationReason::CostConverged;
-                    break;
+            match damping.judge(cost, trial_cost, predicted) {
+                Verdict::Accept { decrease } => {
+                    theta = trial;
+                    cost = trial_cost;
+                    if let Some(reason) = converged(&settings, decrease, cost, delta.norm(), norm(&theta)) {
+                        termination = reason;
+                        break;
+                    }
+                    if iterations < settings.max_iterations {
+                        problem.linearise(
+                            model,
+                            &mut self.workspace,
+                            &mut self.jacobian,
+                            &mut self.residuals,
+                        )?;
+                        self.refresh_gram(uniform);
+                    }
                 }
-                if step_norm < settings.step_tolerance * (norm(&theta) + settings.step_tolerance) {
-                    termination = TerminationReason::StepConverged;
-                    break;
-                }
-                if iterations < settings.max_iterations {
-                    problem.linearise(model, &mut self.workspace, &mut self.jacobian, &mut self.residuals)?;
-                    self.refresh_gram(uniform);
-                }
-            } else {
-                lambda *= nu;
-                nu *= 2.0;
-                rejections += 1;
-                if rejections >= 12 {
+                Verdict::Reject => {}
+                Verdict::GiveUp => {
                     termination = TerminationReason::NoProgress;
                     break;
                 }
