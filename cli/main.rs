@@ -68,7 +68,7 @@ enum Command {
     AdaptOffline(adapt_offline::AdaptOfflineArgs),
     /// A finished copy of a recording that was cut off.
     Recover(recover::RecoverArgs),
-    /// Every speed figure on this machine: MHE updates, recorder, sample latency, memory.
+    /// Every speed figure on this machine: MHE updates, recorder, sample latency, memory, fleet, soak.
     Bench(bench::BenchArgs),
 }
 

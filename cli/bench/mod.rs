@@ -28,11 +28,12 @@ use std::time::Instant;
 pub use report::BenchReport;
 
 /// Measure the project's speed on this machine: MHE update latency per model family, MCAP
-/// recorder throughput (in process and through Zenoh), pub/sub sample latency on loopback and
-/// the adapter's resident memory. The service binaries must sit beside this one.
+/// recorder throughput (in process and through Zenoh), pub/sub sample latency on loopback, the
+/// adapter's resident memory, the largest fleet one adapter process keeps up with, and a soak
+/// of 10^6 samples. The service binaries must sit beside this one.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Fewer windows and smaller counts: about half a minute instead of about three.
+    /// Fewer windows and smaller counts: about a minute instead of 5 to 7.
     #[arg(long)]
     quick: bool,
     /// Also write every figure and the machine description as one JSON object into FILE.
