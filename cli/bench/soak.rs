@@ -5,7 +5,7 @@
 
 use super::latest::{proc_status_field, Latest};
 use super::procs::{endpoint, free_port, Service, WorkDir};
-use super::stats::{bar, print_table};
+use super::stats::{bar, percentile, print_table};
 use super::Sizes;
 use anyhow::{anyhow, bail, Result};
 use lifelong::messages::Metrics;
@@ -171,17 +171,12 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
 /// The median RSS [KiB] of the readings over the last tenth of the samples up to `used`
 /// (the last reading at least).
 fn median_rss_before(readings: &[(u64, u64)], used: u64) -> f64 {
-    let mut window: Vec<u64> =
-        readings.iter().filter(|(u, _)| *u >= used - used / 10 && *u <= used).map(|r| r.1).collect();
+    let mut window: Vec<f64> =
+        readings.iter().filter(|(u, _)| *u >= used - used / 10 && *u <= used).map(|r| r.1 as f64).collect();
     if window.is_empty() {
-        window.extend(readings.last().map(|r| r.1));
+        window.extend(readings.last().map(|r| r.1 as f64));
     }
-    window.sort_unstable();
-    match window.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => window[n / 2] as f64,
-        n => (window[n / 2 - 1] + window[n / 2]) as f64 / 2.0,
-    }
+    percentile(&window, 0.5)
 }
 
 fn print(f: &SoakFigures) {
@@ -231,10 +226,10 @@ mod tests {
     #[test]
     fn a_points_rss_is_the_median_over_its_last_tenth() {
         let readings = [(10, 900), (85, 5000), (91, 100), (95, 300), (99, 200), (100, 400), (120, 7000)];
-        // 91..=100: 100, 300, 200, 400.
-        assert_eq!(median_rss_before(&readings, 100), 250.0);
+        // 91..=100: 100, 300, 200, 400 (the nearest rank of an even count is the upper one).
+        assert_eq!(median_rss_before(&readings, 100), 300.0);
         // 99..=110: 200, 400.
-        assert_eq!(median_rss_before(&readings, 110), 300.0);
+        assert_eq!(median_rss_before(&readings, 110), 400.0);
         // None in 45..=50: the last reading.
         assert_eq!(median_rss_before(&readings, 50), 7000.0);
     }
