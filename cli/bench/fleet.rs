@@ -7,7 +7,7 @@
 //! M that does not. Both processes share this machine's cores, as they would on one box.
 
 use super::latest::{proc_status_field, Latest};
-use super::procs::{endpoint, free_port, Service, WorkDir};
+use super::procs::{Service, SimAndAdapter, WorkDir};
 use super::stats::print_table;
 use super::Sizes;
 use anyhow::{anyhow, bail, Context, Result};
@@ -114,55 +114,32 @@ fn trial(
     window_ms: f64,
 ) -> Result<FleetTrial> {
     let work = WorkDir::new("fleet")?;
-    let settings = work.path().join("adapter.toml");
-    std::fs::write(&settings, format!("[adapter]\nwarmup = {WARMUP}\nadapt_between_s = [0.0, inf]\n"))?;
-    let (sim_port, adapter_port) = (free_port()?, free_port()?);
-    let s = |v: &str| v.to_string();
-    let mut adapter = Service::spawn(
+    let pair = SimAndAdapter::new(&work, WARMUP as u64)?;
+    let pattern = format!("{PREFIX}-*");
+    let mut adapter = pair.spawn_adapter(
         bin_dir,
-        work.path(),
-        "adapter",
-        &[
-            s("--config"),
-            settings.display().to_string(),
-            s("--plants"),
-            format!("{PREFIX}-*"),
-            s("--name"),
-            s(PREFIX),
-            s("--listen"),
-            endpoint(adapter_port),
-            s("--connect"),
-            endpoint(sim_port),
-            s("--metrics-interval"),
-            s("1"),
-        ],
+        &work,
+        &["--plants", &pattern, "--name", PREFIX, "--metrics-interval", "1"],
     )?;
     let latest: Latest<FleetStatus> =
-        Latest::subscribe(adapter_port, topics::fleet_key(&PlantId::new(PREFIX)?))?;
-    let mut sim = Service::spawn(
+        Latest::subscribe(pair.adapter_port, topics::fleet_key(&PlantId::new(PREFIX)?))?;
+    let (plants_s, run_s_s) = (plants.to_string(), run_s.to_string());
+    let mut sim = pair.spawn_sim(
         bin_dir,
-        work.path(),
-        "sim",
+        &work,
         &[
-            s("--listen"),
-            endpoint(sim_port),
-            s("--plant"),
-            s(PREFIX),
-            s("--plants"),
-            plants.to_string(),
-            s("--drift-spread"),
-            s("0.3"),
-            s("--speed"),
-            s("1"),
-            s("--duration"),
-            run_s.to_string(),
-            s("--truth-every"),
-            s("10"),
-            s("--wait-for"),
-            s("adapter"),
-            // Bounds the wait for the adapter to take the last samples, too.
-            s("--wait-timeout"),
-            s("60"),
+            "--plant",
+            PREFIX,
+            "--plants",
+            &plants_s,
+            "--drift-spread",
+            "0.3",
+            "--speed",
+            "1",
+            "--duration",
+            &run_s_s,
+            "--truth-every",
+            "10",
         ],
     )?;
     // The simulator starts publishing once every plant has its adapter state: from then on the

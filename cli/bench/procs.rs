@@ -177,3 +177,46 @@ impl Drop for WorkDir {
         }
     }
 }
+
+/// A simulator feeding one adapter, as the fleet and soak sections run them: on free loopback
+/// ports, the adapter updating all along after a warm-up, the simulator waiting for the
+/// adapter's tokens before its first sample and, at its end, for the adapter to take every
+/// sample (at most 60 s).
+pub struct SimAndAdapter {
+    /// The adapter's listening port, where a bench subscriber connects.
+    pub adapter_port: u16,
+    sim_port: u16,
+    settings: PathBuf,
+}
+
+impl SimAndAdapter {
+    /// Picks the ports and writes the adapter's settings (warm-up `warmup` samples) into `work`.
+    pub fn new(work: &WorkDir, warmup: u64) -> Result<Self> {
+        let settings = work.path().join("adapter.toml");
+        std::fs::write(&settings, format!("[adapter]\nwarmup = {warmup}\nadapt_between_s = [0.0, inf]\n"))?;
+        Ok(Self { adapter_port: free_port()?, sim_port: free_port()?, settings })
+    }
+
+    /// Starts the adapter with these flags besides its settings and endpoints.
+    pub fn spawn_adapter(&self, bin_dir: &Path, work: &WorkDir, flags: &[&str]) -> Result<Service> {
+        let mut args = vec![
+            "--config".to_string(),
+            self.settings.display().to_string(),
+            "--listen".into(),
+            endpoint(self.adapter_port),
+            "--connect".into(),
+            endpoint(self.sim_port),
+        ];
+        args.extend(flags.iter().map(|f| f.to_string()));
+        Service::spawn(bin_dir, work.path(), "adapter", &args)
+    }
+
+    /// Starts the simulator with these flags besides its endpoint and its waits.
+    pub fn spawn_sim(&self, bin_dir: &Path, work: &WorkDir, flags: &[&str]) -> Result<Service> {
+        let mut args = vec!["--listen".to_string(), endpoint(self.sim_port)];
+        args.extend(flags.iter().map(|f| f.to_string()));
+        // The wait's bound is also that of the adapter taking the last samples.
+        args.extend(["--wait-for", "adapter", "--wait-timeout", "60"].map(String::from));
+        Service::spawn(bin_dir, work.path(), "sim", &args)
+    }
+}

@@ -4,7 +4,7 @@
 //! adapter keeps only its window, so nothing may grow after the warm-up.
 
 use super::latest::{proc_status_field, Latest};
-use super::procs::{endpoint, free_port, Service, WorkDir};
+use super::procs::{SimAndAdapter, WorkDir};
 use super::stats::{bar, percentile, print_table};
 use super::Sizes;
 use anyhow::{anyhow, bail, Result};
@@ -59,49 +59,15 @@ fn windows_on(samples: u64) -> u64 {
 pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     let samples = *sizes.soak_points.last().ok_or_else(|| anyhow!("no soak points"))?;
     let work = WorkDir::new("soak")?;
-    let settings = work.path().join("adapter.toml");
-    std::fs::write(&settings, format!("[adapter]\nwarmup = {WARMUP}\nadapt_between_s = [0.0, inf]\n"))?;
-    let (sim_port, adapter_port) = (free_port()?, free_port()?);
-    let s = |v: &str| v.to_string();
-    let adapter = Service::spawn(
-        bin_dir,
-        work.path(),
-        "adapter",
-        &[
-            s("--config"),
-            settings.display().to_string(),
-            s("--plant"),
-            s(PLANT),
-            s("--listen"),
-            endpoint(adapter_port),
-            s("--connect"),
-            endpoint(sim_port),
-            s("--metrics-interval"),
-            s("0.2"),
-        ],
-    )?;
+    let pair = SimAndAdapter::new(&work, WARMUP)?;
+    let adapter = pair.spawn_adapter(bin_dir, &work, &["--plant", PLANT, "--metrics-interval", "0.2"])?;
     let latest: Latest<Metrics> =
-        Latest::subscribe(adapter_port, topics::metrics_key(&PlantId::new(PLANT)?))?;
-    let mut sim = Service::spawn(
+        Latest::subscribe(pair.adapter_port, topics::metrics_key(&PlantId::new(PLANT)?))?;
+    let duration = (samples as f64 / 10.0).to_string();
+    let mut sim = pair.spawn_sim(
         bin_dir,
-        work.path(),
-        "sim",
-        &[
-            s("--listen"),
-            endpoint(sim_port),
-            s("--plant"),
-            s(PLANT),
-            s("--speed"),
-            s("0"),
-            s("--duration"),
-            (samples as f64 / 10.0).to_string(),
-            s("--truth-every"),
-            s("1000"),
-            s("--wait-for"),
-            s("adapter"),
-            s("--wait-timeout"),
-            s("60"),
-        ],
+        &work,
+        &["--plant", PLANT, "--speed", "0", "--duration", &duration, "--truth-every", "1000"],
     )?;
     let progress = bar(samples, "soak");
     let started = Instant::now();
