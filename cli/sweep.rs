@@ -237,31 +237,21 @@ pub fn run(args: SweepArgs) -> Result<()> {
         }
         rows.push(row);
     }
-    if let Some(strength) = args.curvature {
+    // The priors beyond the paper's asked for, each over the whole grid, in this order.
+    let priors = [
+        args.curvature.map(|strength| PriorWeighting::Curvature { strength, decay: args.decay }),
+        args.readout_mu.map(|readout_mu| PriorWeighting::SplitReadout { readout_mu }),
+        args.information.map(|decay| PriorWeighting::Information { decay }),
+        args.arrival.map(|forgetting| PriorWeighting::ArrivalCost {
+            forgetting,
+            process_noise: args.process_noise,
+            relaxation: args.relaxation,
+            readout_scale: args.readout_scale,
+        }),
+    ];
+    for prior in priors.into_iter().flatten() {
         for &(mu, n) in &grid {
-            let prior = PriorWeighting::Curvature { strength, decay: args.decay };
-            rows.push(experiment.row(&samples, mu, n, prior)?.0);
-        }
-    }
-    if let Some(readout_mu) = args.readout_mu {
-        for &(mu, n) in &grid {
-            rows.push(experiment.row(&samples, mu, n, PriorWeighting::SplitReadout { readout_mu })?.0);
-        }
-    }
-    if let Some(decay) = args.information {
-        for &(mu, n) in &grid {
-            rows.push(experiment.row(&samples, mu, n, PriorWeighting::Information { decay })?.0);
-        }
-    }
-    if let Some(forgetting) = args.arrival {
-        for &(mu, n) in &grid {
-            let prior = PriorWeighting::ArrivalCost {
-                forgetting,
-                process_noise: args.process_noise,
-                relaxation: args.relaxation,
-                readout_scale: args.readout_scale,
-            };
-            rows.push(experiment.row(&samples, mu, n, prior)?.0);
+            rows.push(experiment.row(&samples, mu, n, prior.clone())?.0);
         }
     }
     let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar)?.0;
