@@ -18,6 +18,7 @@ mod recover;
 mod schemas;
 mod simulate;
 mod sweep;
+mod tracking;
 mod train;
 // The services' Zenoh glue, which the demo uses to fetch the adapted weights.
 #[path = "../services/common/mod.rs"]

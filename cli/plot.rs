@@ -25,6 +25,8 @@ pub const TRUTH: RGBColor = RGBColor(230, 170, 0);
 pub const MODEL: RGBColor = RGBColor(30, 90, 200);
 /// The adapted model.
 pub const TUNED: RGBColor = RGBColor(210, 40, 40);
+/// A second adapted model (the best of a sweep).
+pub const BEST: RGBColor = RGBColor(20, 150, 70);
 
 /// Output `i` of `outputs` against time, from sample `skip` on (the washout is not plotted).
 pub fn output_points(outputs: &[lifelong::plant::State], i: usize, skip: usize) -> Vec<(f64, f64)> {
@@ -47,6 +49,25 @@ fn ensure_font() {
 
 /// Draws `curves` into a PNG at `path` (written whole or not at all).
 pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, curves: &[Curve]) -> Result<()> {
+    chart(path, title, [x_label, y_label], curves, false)
+}
+
+/// As [`line_chart`], with a logarithmic y axis (every y must be > 0), for errors that span
+/// decades.
+pub fn log_line_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+) -> Result<()> {
+    if curves.iter().flat_map(|c| &c.points).any(|&(_, y)| y.is_nan() || y <= 0.0) {
+        return Err(anyhow!("{}: a logarithmic axis needs every value > 0", path.display()));
+    }
+    chart(path, title, [x_label, y_label], curves, true)
+}
+
+fn chart(path: &Path, title: &str, labels: [&str; 2], curves: &[Curve], log_y: bool) -> Result<()> {
     ensure_font();
     let points = curves.iter().flat_map(|c| &c.points);
     let (mut x0, mut x1, mut y0, mut y1) =
@@ -57,49 +78,65 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, curves
     if !(x0.is_finite() && x1 > x0) {
         return Err(anyhow!("nothing to plot in {}", path.display()));
     }
-    let pad = ((y1 - y0) * 0.08).max(1e-9);
     let tmp = path.with_extension("tmp.png");
     {
         let root = BitMapBackend::new(&tmp, (1000, 420)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .label_style(("sans-serif", 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
-        for c in curves {
-            let style = ShapeStyle { color: c.color.to_rgba(), filled: false, stroke_width: 2 };
-            let series = if c.dashed {
-                chart.draw_series(DashedLineSeries::new(c.points.iter().copied(), 6, 4, style))
-            } else {
-                chart.draw_series(LineSeries::new(c.points.iter().copied(), style))
-            }
-            .map_err(|e| anyhow!("{e}"))?;
-            let color = c.color;
-            series
-                .label(c.label.as_str())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+        let mut builder = ChartBuilder::on(&root);
+        builder.caption(title, ("sans-serif", 22)).margin(12).x_label_area_size(40).y_label_area_size(70);
+        if log_y {
+            let span = (y0 / 1.2)..(y1 * 1.2);
+            let chart = builder.build_cartesian_2d(x0..x1, span.log_scale()).map_err(|e| anyhow!("{e}"))?;
+            draw(chart, labels, curves)?;
+        } else {
+            let pad = ((y1 - y0) * 0.08).max(1e-9);
+            let chart =
+                builder.build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad)).map_err(|e| anyhow!("{e}"))?;
+            draw(chart, labels, curves)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The mesh, the curves and their legend, on either kind of y axis.
+fn draw<'a, Y>(
+    mut chart: ChartContext<'a, BitMapBackend<'a>, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>,
+    [x_label, y_label]: [&str; 2],
+    curves: &[Curve],
+) -> Result<()>
+where
+    Y: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    for c in curves {
+        let style = ShapeStyle { color: c.color.to_rgba(), filled: false, stroke_width: 2 };
+        let series = if c.dashed {
+            chart.draw_series(DashedLineSeries::new(c.points.iter().copied(), 6, 4, style))
+        } else {
+            chart.draw_series(LineSeries::new(c.points.iter().copied(), style))
+        }
+        .map_err(|e| anyhow!("{e}"))?;
+        let color = c.color;
+        series
+            .label(c.label.as_str())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    Ok(())
 }
 
 /// Figures 5 and 6 of the paper: xA2 and xB2 on one drift sequence, the ground truth against the

@@ -2,8 +2,9 @@
 //! each μ and N), the baselines, the forgetting trade-off, and Figures 5 and 6.
 
 use crate::eval::read_model;
-use crate::plot::{adaptation_figures, line_chart, Curve, MODEL};
-use anyhow::Result;
+use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
+use crate::tracking::{track, TrackedRun, Tracking};
+use anyhow::{Context, Result};
 use clap::Args;
 use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample};
 use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, Sequence, Split};
@@ -77,7 +78,9 @@ pub struct SweepArgs {
     #[arg(long)]
     max_iterations: Option<usize>,
     /// Write Figures 5 and 6 (xA2, xB2 on drift sequence 0: unadapted, tuned with μ = 0.1 and
-    /// N = 10, ground truth) and the kA drift into DIR.
+    /// N = 10, ground truth), the kA drift, and the tracking error (tracking.png: the error of
+    /// the weights in force at each time against the plant as it is then, for the unadapted
+    /// model, the tuned one and the best row) into DIR.
     #[arg(long, value_name = "DIR")]
     figures: Option<PathBuf>,
 }
@@ -230,10 +233,19 @@ pub fn run(args: SweepArgs) -> Result<()> {
     };
     let mut rows = Vec::new();
     let mut tuned = None;
+    // The run with the lowest error after the drift, for the tracking figure.
+    let mut best: Option<(String, f64, AdaptationRun)> = None;
+    let mut keep_best = |row: &Row, run: &AdaptationRun| {
+        if best.as_ref().is_none_or(|(_, avg, _)| row.mse.avg < *avg) {
+            let label = format!("{}, μ = {}, N = {}", row.prior, row.mu, row.n);
+            best = Some((label, row.mse.avg, run.clone()));
+        }
+    };
     for &(mu, n) in &grid {
         let (row, run) = experiment.row(&samples, mu, n, PriorWeighting::Scalar)?;
+        keep_best(&row, &run);
         if (mu, n) == (0.1, 10) {
-            tuned = Some(run.adapted);
+            tuned = Some(run);
         }
         rows.push(row);
     }
@@ -251,7 +263,9 @@ pub fn run(args: SweepArgs) -> Result<()> {
     ];
     for prior in priors.into_iter().flatten() {
         for &(mu, n) in &grid {
-            rows.push(experiment.row(&samples, mu, n, prior.clone())?.0);
+            let (row, run) = experiment.row(&samples, mu, n, prior.clone())?;
+            keep_best(&row, &run);
+            rows.push(row);
         }
     }
     let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar)?.0;
@@ -285,8 +299,31 @@ pub fn run(args: SweepArgs) -> Result<()> {
         });
     }
 
-    if let (Some(dir), Some(tuned)) = (&args.figures, &tuned) {
-        write_figures(dir, &file, tuned, &drift[0], &scenario)?;
+    if let Some(dir) = &args.figures {
+        if let Some(tuned) = &tuned {
+            write_figures(dir, &file, &tuned.adapted, &drift[0], &scenario)?;
+        } else {
+            eprintln!("note: (μ, N) = (0.1, 10) is not among the rows, so Figures 5 and 6 are not drawn");
+        }
+        let mut followed = Vec::new();
+        if let Some(tuned) = &tuned {
+            followed.push(TrackedRun { label: "tuned (μ = 0.1, N = 10)".into(), updates: &tuned.updates });
+        }
+        if let Some((label, _, run)) = best.as_ref().filter(|(label, ..)| label != "scalar, μ = 0.1, N = 10")
+        {
+            followed.push(TrackedRun { label: format!("best: {label}"), updates: &run.updates });
+        }
+        let config = DatasetConfig::paper(file.provenance.data_seed);
+        let tracking = track(
+            &file,
+            &followed,
+            &scenario.plant(),
+            &config,
+            measure,
+            washout,
+            [90.0, scenario.duration_s, 2.5],
+        )?;
+        write_tracking(dir, &tracking, &followed)?;
     }
     let report =
         Report { model: args.model.display().to_string(), unadapted, rows, naive, retrained, forgetting };
@@ -361,5 +398,37 @@ fn write_figures(
     let curve = [Curve { label: "kA".into(), color: MODEL, dashed: false, points: ka }];
     line_chart(&path, "Drift of kA", "t [s]", "kA [1/s]", &curve)?;
     eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+/// The tracking figure: each model's error against the plant as it is at each time, and the
+/// same figures at a few times on stderr.
+fn write_tracking(dir: &Path, tracking: &Tracking, runs: &[TrackedRun]) -> Result<()> {
+    let points = |errors: &[f64]| tracking.times.iter().copied().zip(errors.iter().copied()).collect();
+    let mut curves = vec![Curve {
+        label: "unadapted".into(),
+        color: MODEL,
+        dashed: true,
+        points: points(&tracking.unadapted),
+    }];
+    for ((run, errors), color) in runs.iter().zip(&tracking.runs).zip([TUNED, BEST]) {
+        curves.push(Curve { label: run.label.clone(), color, dashed: false, points: points(errors) });
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join("tracking.png");
+    log_line_chart(
+        &path,
+        "Error against the plant of the moment (35 drift-validation inputs)",
+        "t [s]",
+        "average MSE [1e-5]",
+        &curves,
+    )?;
+    eprintln!("wrote {}", path.display());
+    for t in [150.0, 200.0, 250.0, 300.0] {
+        let Some(i) = tracking.times.iter().position(|&s| (s - t).abs() < 1e-9) else { continue };
+        let others: Vec<String> =
+            runs.iter().zip(&tracking.runs).map(|(run, e)| format!("{} {:.2}", run.label, e[i])).collect();
+        eprintln!("tracking at {t} s: unadapted {:.2}, {}", tracking.unadapted[i], others.join(", "));
+    }
     Ok(())
 }

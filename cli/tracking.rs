@@ -1,0 +1,123 @@
+//! Tracking error over a drift run: how well the weights in force at time t explain the plant
+//! as it is at t. Table III scores only the last weights against the drifted plant; this shows
+//! the way there, and what happens to a model that keeps adapting once the plant stops moving.
+
+use anyhow::Result;
+use lifelong::adaptation::Update;
+use lifelong::data::{generate_dataset, DatasetConfig, Normalisation, Split};
+use lifelong::evaluation::evaluate;
+use lifelong::model_file::ModelFile;
+use lifelong::models::RecurrentModel;
+use lifelong::plant::Plant;
+
+/// One adaptation run to follow: its label and its updates, in order.
+pub struct TrackedRun<'a> {
+    /// Legend entry.
+    pub label: String,
+    /// Every update of the run.
+    pub updates: &'a [Update],
+}
+
+/// The average MSE [1e-5] of each run's weights in force at the times `times`, on the
+/// drift-validation inputs with the plant's parameters at that time held constant (the
+/// sequences the drift split has, simulated on the plant of that moment).
+pub struct Tracking {
+    /// Times [s].
+    pub times: Vec<f64>,
+    /// The unadapted model at each time.
+    pub unadapted: Vec<f64>,
+    /// Each run's model at each time, in the order of the runs given.
+    pub runs: Vec<Vec<f64>>,
+}
+
+/// Scores `runs` every `every_s` seconds over [from, until] against `plant` as it is at each
+/// time; `config` gives the drift split's inputs (its plant is replaced), `measure` the table's
+/// normalisation.
+pub fn track(
+    file: &ModelFile,
+    runs: &[TrackedRun],
+    plant: &Plant,
+    config: &DatasetConfig,
+    measure: &Normalisation,
+    washout: usize,
+    [from, until, every_s]: [f64; 3],
+) -> Result<Tracking> {
+    let mut tracking =
+        Tracking { times: Vec::new(), unadapted: Vec::new(), runs: vec![Vec::new(); runs.len()] };
+    let points = ((until - from) / every_s).floor() as usize;
+    let mut model = file.clone();
+    for t in (0..=points).map(|i| from + i as f64 * every_s) {
+        let counts = [0, 0, config.counts[Split::Drift as usize]];
+        let moment = DatasetConfig { counts, drifted: plant.parameters_at(t), ..config.clone() };
+        let sequences = &generate_dataset(&moment).sequences[Split::Drift as usize];
+        tracking.times.push(t);
+        tracking.unadapted.push(evaluate(file, sequences, measure, washout)?.avg * 1e5);
+        for (run, errors) in runs.iter().zip(&mut tracking.runs) {
+            model.model.set_params(weights_in_force(run.updates, t).unwrap_or(file.model.params()))?;
+            errors.push(evaluate(&model, sequences, measure, washout)?.avg * 1e5);
+        }
+    }
+    Ok(tracking)
+}
+
+/// The weights in force at time `t`: those of the last update whose window ended by then;
+/// `None` before the first.
+fn weights_in_force(updates: &[Update], t: f64) -> Option<&[f64]> {
+    let last = updates.iter().rev().find(|u| Plant::sample_time(u.seq_end as usize) <= t)?;
+    Some(&last.theta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lifelong::adaptation::TerminationReason;
+
+    fn update(seq_end: u64, weight: f64) -> Update {
+        Update {
+            version: seq_end,
+            seq_end,
+            theta: vec![weight],
+            cost_before: 1.0,
+            cost_after: 0.5,
+            iterations: 1,
+            termination: TerminationReason::CostConverged,
+            solve_ms: 0.1,
+            accepted: true,
+            guarded: false,
+        }
+    }
+
+    #[test]
+    fn the_weights_in_force_are_the_last_update_ended_by_then() {
+        let updates = [update(1000, 1.0), update(1010, 2.0), update(1020, 3.0)];
+        assert_eq!(weights_in_force(&updates, 99.9), None);
+        assert_eq!(weights_in_force(&updates, 100.0), Some(&[1.0][..]));
+        assert_eq!(weights_in_force(&updates, 101.5), Some(&[2.0][..]));
+        assert_eq!(weights_in_force(&updates, 250.0), Some(&[3.0][..]));
+    }
+
+    #[test]
+    fn once_the_plant_has_drifted_the_error_is_table_two_after_the_drift() {
+        let file = crate::eval::read_model(std::path::Path::new("models/lstm.json")).unwrap();
+        let config = DatasetConfig::paper(file.provenance.data_seed);
+        let dataset = generate_dataset(&config);
+        let (measure, washout) = (&dataset.manifest.normalisation, dataset.manifest.washout_samples);
+        let plant = lifelong::scenario::Scenario::paper().plant();
+        let mut moved = update(1000, 0.0);
+        moved.theta = file.model.params().to_vec();
+        moved.theta[0] += 0.5;
+        let moved = [moved];
+        let runs = [TrackedRun { label: "moved".into(), updates: &moved }];
+        let tracking = track(&file, &runs, &plant, &config, measure, washout, [50.0, 250.0, 100.0]).unwrap();
+        assert_eq!(tracking.times, [50.0, 150.0, 250.0]);
+        let drifted = &dataset.sequences[Split::Drift as usize];
+        let table = evaluate(&file, drifted, measure, washout).unwrap().avg * 1e5;
+        assert_eq!(tracking.unadapted[2], table);
+        // Before the drift the plant is the nominal one: far better than after it.
+        assert!(tracking.unadapted[0] < table / 10.0, "{:?}", tracking.unadapted);
+        assert!(tracking.unadapted[0] < tracking.unadapted[1] && tracking.unadapted[1] < table);
+        // Before its first update a run is the unadapted model; after it, its own weights.
+        assert_eq!(tracking.runs[0][0], tracking.unadapted[0]);
+        assert_ne!(tracking.runs[0][2], tracking.unadapted[2]);
+    }
+}
