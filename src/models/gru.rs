@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::backprop;
 use super::error::{check_finite_len, sizes_ok, ModelError};
+use super::gated::{gated_param_count, GatedLayout};
 use super::init::{fan_in_scale, SplitMix64};
 use super::linalg::{dot, gate_row_bound, inf_norm, sigmoid, tanh, to_matrix, with_scratch};
 use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
@@ -53,8 +54,7 @@ pub struct Gru {
 impl Gru {
     /// Number of parameters for the given sizes.
     pub fn param_count(config: &GruConfig, n_inputs: usize, n_outputs: usize) -> usize {
-        let h = config.hidden;
-        3 * (h * n_inputs + h * h + h) + n_outputs * h + n_outputs
+        gated_param_count(Self::GATES, [n_inputs, config.hidden, n_outputs])
     }
 
     /// A randomly initialised GRU: weights uniform in `±1/sqrt(fan_in)`,
@@ -106,31 +106,6 @@ impl Gru {
     /// Number of units.
     pub fn hidden(&self) -> usize {
         self.config.hidden
-    }
-
-    fn gate_len(&self) -> usize {
-        let h = self.config.hidden;
-        h * self.n_inputs + h * h + h
-    }
-    /// Offset of `W_gate` in Θ.
-    pub(crate) fn w(&self, gate: usize) -> usize {
-        gate * self.gate_len()
-    }
-    /// Offset of `U_gate` in Θ.
-    pub(crate) fn u(&self, gate: usize) -> usize {
-        self.w(gate) + self.config.hidden * self.n_inputs
-    }
-    /// Offset of `b_gate` in Θ.
-    pub(crate) fn b(&self, gate: usize) -> usize {
-        self.u(gate) + self.config.hidden * self.config.hidden
-    }
-    /// Offset of `U_y` in Θ.
-    pub(crate) fn uy(&self) -> usize {
-        3 * self.gate_len()
-    }
-    /// Offset of `b_y` in Θ.
-    pub(crate) fn by(&self) -> usize {
-        self.uy() + self.n_outputs * self.config.hidden
     }
 
     /// Pre-activation of unit `i` of `gate` with recurrent argument `s`.
@@ -189,6 +164,14 @@ impl Gru {
         let sf = sigmoid(bound(FG));
         let phi_r = bound(R).tanh();
         norm_u(R) * (0.25 * norm_u(FG) + sf) + 0.25 * (1.0 + phi_r) / (1.0 - sz) * norm_u(Z) - 1.0
+    }
+}
+
+impl GatedLayout for Gru {
+    const GATES: usize = 3;
+
+    fn sizes(&self) -> [usize; 3] {
+        [self.n_inputs, self.config.hidden, self.n_outputs]
     }
 }
 

@@ -5,6 +5,7 @@
 //! `U_r (f∘x)`, handled by one transposed product.
 
 use super::backprop::{StepAdjoint, StepData};
+use super::gated::GatedLayout;
 use super::gru::{Gru, FG, R, Z};
 use super::linalg::{axpy, gemv_t_acc, ger_acc};
 use super::traits::RecurrentModel;

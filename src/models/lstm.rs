@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::backprop;
 use super::error::{check_finite_len, sizes_ok, ModelError};
+use super::gated::{gated_param_count, GatedLayout};
 use super::init::{fan_in_scale, SplitMix64};
 use super::linalg::{dot, gate_row_bound, gemv_acc, sigmoid, spectral_norm, tanh, with_scratch};
 use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
@@ -56,8 +57,7 @@ pub struct Lstm {
 impl Lstm {
     /// Number of parameters for the given sizes.
     pub fn param_count(config: &LstmConfig, n_inputs: usize, n_outputs: usize) -> usize {
-        let h = config.hidden;
-        4 * (h * n_inputs + h * h + h) + n_outputs * h + n_outputs
+        gated_param_count(Self::GATES, [n_inputs, config.hidden, n_outputs])
     }
 
     /// A randomly initialised LSTM: weights uniform in `±1/sqrt(fan_in)`,
@@ -114,31 +114,6 @@ impl Lstm {
     /// Number of units.
     pub fn hidden(&self) -> usize {
         self.config.hidden
-    }
-
-    fn gate_len(&self) -> usize {
-        let h = self.config.hidden;
-        h * self.n_inputs + h * h + h
-    }
-    /// Offset of `W_gate` in Θ.
-    pub(crate) fn w(&self, gate: usize) -> usize {
-        gate * self.gate_len()
-    }
-    /// Offset of `U_gate` in Θ.
-    pub(crate) fn u(&self, gate: usize) -> usize {
-        self.w(gate) + self.config.hidden * self.n_inputs
-    }
-    /// Offset of `b_gate` in Θ.
-    pub(crate) fn b(&self, gate: usize) -> usize {
-        self.u(gate) + self.config.hidden * self.config.hidden
-    }
-    /// Offset of `U_y` in Θ.
-    pub(crate) fn uy(&self) -> usize {
-        4 * self.gate_len()
-    }
-    /// Offset of `b_y` in Θ.
-    pub(crate) fn by(&self) -> usize {
-        self.uy() + self.n_outputs * self.config.hidden
     }
 
     /// One step; stores `[f, i, o, c̃, tanh(c⁺)]` (5 x hidden) in `cache`.
@@ -214,6 +189,14 @@ impl Lstm {
         let alpha = 0.25 * norm_u(F) * si * phi_c / (1.0 - sf) + si * norm_u(C) + 0.25 * norm_u(I) * phi_c;
         let uo = norm_u(O);
         -1.0 + sf + so * alpha + 0.25 * phi * uo - 0.25 * sf * phi * uo
+    }
+}
+
+impl GatedLayout for Lstm {
+    const GATES: usize = 4;
+
+    fn sizes(&self) -> [usize; 3] {
+        [self.n_inputs, self.config.hidden, self.n_outputs]
     }
 }
 

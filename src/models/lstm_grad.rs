@@ -6,6 +6,7 @@
 //! per-step Jacobian matrix.
 
 use super::backprop::{StepAdjoint, StepData};
+use super::gated::GatedLayout;
 use super::linalg::{axpy, gemv_t_acc, ger_acc};
 use super::lstm::{Lstm, C, F, I, O};
 use super::traits::RecurrentModel;

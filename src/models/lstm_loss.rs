@@ -11,6 +11,7 @@ use nalgebra::DMatrixView;
 
 use super::backprop::{ensure_shape, BatchBuffers};
 use super::error::check_len;
+use super::gated::GatedLayout;
 use super::linalg::{axpy, dot};
 use super::lstm::{Lstm, C, F, I, O};
 use super::traits::{validate_sequence, validate_targets, RecurrentModel, Workspace};

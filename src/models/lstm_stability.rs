@@ -6,6 +6,7 @@
 //! of the top singular vectors. The chain rule through the eight scalars then costs four small
 //! SVDs instead of a finite difference per weight.
 
+use super::gated::GatedLayout;
 use super::linalg::{gate_row_bound, sigmoid};
 use super::lstm::{Lstm, C, F, I, O};
 use nalgebra::DMatrix;

@@ -14,6 +14,7 @@
 //!   out so that each parameter's column of `∂ŷ/∂Θ` is one contiguous copy.
 
 use super::backprop::{ensure_shape, forward_pass, BatchBuffers};
+use super::gated::GatedLayout;
 use super::lstm::{Lstm, C, F, I, O};
 use super::traits::{RecurrentModel, WindowJacobian, Workspace};
 use super::ModelError;

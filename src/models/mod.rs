@@ -14,6 +14,7 @@
 //! * `lstm`, `lstm_grad`, `lstm_loss`, `lstm_window`: [`Lstm`], its step
 //!   adjoint, and its batched loss gradient and window Jacobian.
 //! * `esn`: [`Esn`], its reservoir, step adjoint and ridge readout fit.
+//! * `gated`: the parameter layout the LSTM and GRU share.
 //! * `gru`, `gru_grad`: [`Gru`] and its step adjoint.
 //! * `nnarx`, `nnarx_grad`: [`Nnarx`] and its step adjoint.
 //! * `init`: the seeded generator used for initial weights.
@@ -26,6 +27,7 @@ mod any;
 mod backprop;
 mod error;
 mod esn;
+mod gated;
 mod gru;
 mod gru_grad;
 mod init;
