@@ -1,5 +1,6 @@
 //! `lifelong sweep`: the paper's drift experiment: Table II (unadapted), Table III (adapted, for
-//! each μ and N), the baselines, the forgetting trade-off, and Figures 5 and 6.
+//! each μ and N), the baselines, the forgetting trade-off, Figures 5 and 6, and the tracking
+//! error over the run.
 
 use crate::eval::read_model;
 use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
