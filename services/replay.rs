@@ -157,9 +157,5 @@ async fn run(args: Args) -> Result<()> {
 
 fn main() -> ExitCode {
     common::start();
-    let args: Args = common::parse_with_config();
-    if let Some(path) = &args.config {
-        tracing::info!("settings from {}", path.display());
-    }
-    common::serve(run(args))
+    common::serve(run(common::parse_with_config()))
 }

@@ -386,7 +386,8 @@ pub fn read_text(path: &Path) -> Result<String> {
 /// Parses the command line of a service whose settings file holds its flags by name: each
 /// `key = value` of the `--config FILE.toml` becomes `--key value` ahead of the command line, so
 /// a flag given there wins (the `Args` set `args_override_self`). Arrays become comma-separated
-/// lists, `true` a bare flag. An unknown key is refused as an unknown flag would be.
+/// lists, `true` a bare flag. An unknown key is refused as an unknown flag would be. The file
+/// read is logged, so call this after [`start`].
 pub fn parse_with_config<A: clap::Parser>() -> A {
     let argv: Vec<String> = std::env::args().collect();
     let path = argv
@@ -395,6 +396,7 @@ pub fn parse_with_config<A: clap::Parser>() -> A {
         .map(|w| w[1].clone())
         .or_else(|| argv.iter().find_map(|a| a.strip_prefix("--config=").map(String::from)));
     let Some(path) = path else { return A::parse() };
+    tracing::info!("settings from {path}");
     let table: toml::Table = match std::fs::read_to_string(&path)
         .map_err(|e| e.to_string())
         .and_then(|text| toml::from_str(&text).map_err(|e| e.to_string()))
