@@ -234,18 +234,22 @@ pub fn run(args: SweepArgs) -> Result<()> {
     };
     let mut rows = Vec::new();
     let mut tuned = None;
-    // The run with the lowest error after the drift, for the tracking figure.
-    let mut best: Option<(String, f64, AdaptationRun)> = None;
-    let mut keep_best = |row: &Row, run: &AdaptationRun| {
-        if best.as_ref().is_none_or(|(_, avg, _)| row.mse.avg < *avg) {
+    // The row with the lowest error after the drift and its run, for the tracking figure;
+    // `None` while that is the tuned run, which the figure draws anyway.
+    let mut best: Option<(String, AdaptationRun)> = None;
+    let mut best_avg = f64::INFINITY;
+    let mut keep_best = |row: &Row, run: &AdaptationRun, is_tuned: bool| {
+        if row.mse.avg < best_avg {
+            best_avg = row.mse.avg;
             let label = format!("{}, μ = {}, N = {}", row.prior, row.mu, row.n);
-            best = Some((label, row.mse.avg, run.clone()));
+            best = (!is_tuned).then(|| (label, run.clone()));
         }
     };
     for &(mu, n) in &grid {
         let (row, run) = experiment.row(&samples, mu, n, PriorWeighting::Scalar)?;
-        keep_best(&row, &run);
-        if (mu, n) == (0.1, 10) {
+        let is_tuned = (mu, n) == (0.1, 10);
+        keep_best(&row, &run, is_tuned);
+        if is_tuned {
             tuned = Some(run);
         }
         rows.push(row);
@@ -265,7 +269,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
     for prior in priors.into_iter().flatten() {
         for &(mu, n) in &grid {
             let (row, run) = experiment.row(&samples, mu, n, prior.clone())?;
-            keep_best(&row, &run);
+            keep_best(&row, &run, false);
             rows.push(row);
         }
     }
@@ -310,8 +314,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         if let Some(tuned) = &tuned {
             followed.push(TrackedRun { label: "tuned (μ = 0.1, N = 10)".into(), updates: &tuned.updates });
         }
-        if let Some((label, _, run)) = best.as_ref().filter(|(label, ..)| label != "scalar, μ = 0.1, N = 10")
-        {
+        if let Some((label, run)) = &best {
             followed.push(TrackedRun { label: format!("best: {label}"), updates: &run.updates });
         }
         let config = DatasetConfig::paper(file.provenance.data_seed);

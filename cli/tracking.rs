@@ -4,11 +4,11 @@
 
 use anyhow::Result;
 use lifelong::adaptation::Update;
-use lifelong::data::{generate_dataset, DatasetConfig, Normalisation, Split};
+use lifelong::data::{generate_dataset, DatasetConfig, Normalisation, Sequence, Split};
 use lifelong::evaluation::evaluate;
 use lifelong::model_file::ModelFile;
 use lifelong::models::RecurrentModel;
-use lifelong::plant::Plant;
+use lifelong::plant::{Parameters, Plant};
 
 /// One adaptation run to follow: its label and its updates, in order.
 pub struct TrackedRun<'a> {
@@ -46,10 +46,20 @@ pub fn track(
         Tracking { times: Vec::new(), unadapted: Vec::new(), runs: vec![Vec::new(); runs.len()] };
     let points = ((until - from) / every_s).floor() as usize;
     let mut model = file.clone();
+    // The sequences of the plant last simulated: they stay valid while it does not move.
+    let mut simulated: Option<(Parameters, Vec<Sequence>)> = None;
     for t in (0..=points).map(|i| from + i as f64 * every_s) {
-        let counts = [0, 0, config.counts[Split::Drift as usize]];
-        let moment = DatasetConfig { counts, drifted: plant.parameters_at(t), ..config.clone() };
-        let sequences = &generate_dataset(&moment).sequences[Split::Drift as usize];
+        let parameters = plant.parameters_at(t);
+        if simulated.as_ref().is_some_and(|(p, _)| *p != parameters) {
+            simulated = None;
+        }
+        let (_, sequences) = simulated.get_or_insert_with(|| {
+            let counts = [0, 0, config.counts[Split::Drift as usize]];
+            let moment = DatasetConfig { counts, drifted: parameters, ..config.clone() };
+            let mut dataset = generate_dataset(&moment);
+            (parameters, std::mem::take(&mut dataset.sequences[Split::Drift as usize]))
+        });
+        let sequences = &*sequences;
         tracking.times.push(t);
         tracking.unadapted.push(evaluate(file, sequences, measure, washout)?.avg * 1e5);
         for (run, errors) in runs.iter().zip(&mut tracking.runs) {
