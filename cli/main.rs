@@ -17,6 +17,7 @@ mod plot;
 mod recover;
 mod schemas;
 mod simulate;
+mod stationary;
 mod sweep;
 mod tracking;
 mod train;

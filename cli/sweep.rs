@@ -4,10 +4,11 @@
 
 use crate::eval::read_model;
 use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
+use crate::stationary::{stationary_rows, StationaryRow};
 use crate::tracking::{track, TrackedRun, Tracking};
 use anyhow::{Context, Result};
 use clap::Args;
-use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample};
+use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample, WindowLoss};
 use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, Sequence, Split};
 use lifelong::evaluation::evaluate;
 use lifelong::experiment::{run_adaptation, scenario_samples, AdaptationRun};
@@ -61,6 +62,17 @@ pub struct SweepArgs {
     /// Factor on the arrival cost's initial variance for the readout weights (LSTM, GRU).
     #[arg(long, default_value_t = 1.0, value_name = "S")]
     readout_scale: f64,
+    /// Also run every row, with the paper's prior and each prior asked for, under Huber's loss:
+    /// residuals beyond K times their running median size count linearly, so that a few
+    /// samples the model cannot explain do not drag every weight towards them.
+    #[arg(long, value_name = "K")]
+    huber: Option<f64>,
+    /// Also run every row on three plants that do not drift while it adapts: no drift at all
+    /// (scored on the test split, against the unadapted before-drift error), kA at its drifted
+    /// value from t = 0 and kA stepped to it at 100 s (both scored on the drift split). This
+    /// separates what adapting costs a model that is already right from what it gains.
+    #[arg(long)]
+    stationary: bool,
     /// Forgetting factor of the accumulated curvature, per window.
     #[arg(long, default_value_t = 0.99)]
     decay: f64,
@@ -104,18 +116,34 @@ fn parse_pair(text: &str) -> Result<(f64, usize), String> {
 
 /// One adapted configuration.
 #[derive(Debug, Serialize)]
-struct Row {
-    prior: &'static str,
-    mu: f64,
+pub(crate) struct Row {
+    pub(crate) prior: &'static str,
+    /// The paper's squared residuals, or Huber's loss.
+    pub(crate) loss: WindowLoss,
+    pub(crate) mu: f64,
     #[serde(rename = "N")]
-    n: usize,
-    solve_ms_median: f64,
-    solve_ms_p99: f64,
-    updates: usize,
-    accepted: usize,
-    guarded: usize,
+    pub(crate) n: usize,
+    pub(crate) solve_ms_median: f64,
+    pub(crate) solve_ms_p99: f64,
+    pub(crate) updates: usize,
+    pub(crate) accepted: usize,
+    pub(crate) guarded: usize,
     /// After adaptation, on the drift-validation sequences.
-    mse: OutputErrors,
+    pub(crate) mse: OutputErrors,
+    /// The settings it ran with.
+    #[serde(skip)]
+    pub(crate) config: AdapterConfig,
+}
+
+impl Row {
+    /// The prior's name, with the loss when it is not the paper's.
+    pub(crate) fn label(&self) -> String {
+        let prior = if self.mu < 1e-6 { "naive" } else { self.prior };
+        match self.loss {
+            WindowLoss::Huber { .. } => format!("{prior} + Huber"),
+            WindowLoss::Squared => prior.to_string(),
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -144,6 +172,8 @@ struct Report {
     #[serde(skip_serializing_if = "Option::is_none")]
     retrained: Option<OutputErrors>,
     forgetting: Vec<Forgetting>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    stationary: Vec<StationaryRow>,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -162,11 +192,12 @@ struct Experiment<'a> {
 }
 
 impl Experiment<'_> {
-    fn config(&self, mu: f64, n: usize, prior: PriorWeighting) -> AdapterConfig {
+    fn config(&self, mu: f64, n: usize, prior: PriorWeighting, loss: WindowLoss) -> AdapterConfig {
         let mut config = AdapterConfig {
             horizon: n,
             mu,
             prior,
+            loss,
             estimator: self.args.estimator.clone(),
             window: self.args.window.map(|w| w.max(n)),
             ..AdapterConfig::default()
@@ -187,6 +218,7 @@ impl Experiment<'_> {
         mu: f64,
         n: usize,
         prior: PriorWeighting,
+        loss: WindowLoss,
     ) -> Result<(Row, AdaptationRun)> {
         let label = match prior {
             PriorWeighting::Scalar => "scalar",
@@ -195,11 +227,13 @@ impl Experiment<'_> {
             PriorWeighting::Information { .. } => "information",
             PriorWeighting::ArrivalCost { .. } => "arrival cost",
         };
-        let run = self.adapt(samples, &self.config(mu, n, prior))?;
+        let config = self.config(mu, n, prior, loss);
+        let run = self.adapt(samples, &config)?;
         let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
         times.sort_by(f64::total_cmp);
         let row = Row {
             prior: label,
+            loss,
             mu,
             n,
             solve_ms_median: percentile(&times, 0.5),
@@ -208,6 +242,7 @@ impl Experiment<'_> {
             accepted: run.updates.iter().filter(|u| u.accepted).count(),
             guarded: run.updates.iter().filter(|u| u.guarded).count(),
             mse: evaluate(&run.adapted, self.drift, self.measure, self.washout)?,
+            config,
         };
         Ok((row, run))
     }
@@ -241,12 +276,12 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let mut keep_best = |row: &Row, run: &AdaptationRun, is_tuned: bool| {
         if row.mse.avg < best_avg {
             best_avg = row.mse.avg;
-            let label = format!("{}, μ = {}, N = {}", row.prior, row.mu, row.n);
+            let label = format!("{}, μ = {}, N = {}", row.label(), row.mu, row.n);
             best = (!is_tuned).then(|| (label, run.clone()));
         }
     };
     for &(mu, n) in &grid {
-        let (row, run) = experiment.row(&samples, mu, n, PriorWeighting::Scalar)?;
+        let (row, run) = experiment.row(&samples, mu, n, PriorWeighting::Scalar, WindowLoss::Squared)?;
         let is_tuned = (mu, n) == (0.1, 10);
         keep_best(&row, &run, is_tuned);
         if is_tuned {
@@ -266,14 +301,24 @@ pub fn run(args: SweepArgs) -> Result<()> {
             readout_scale: args.readout_scale,
         }),
     ];
-    for prior in priors.into_iter().flatten() {
+    let priors: Vec<PriorWeighting> = priors.into_iter().flatten().collect();
+    for prior in &priors {
         for &(mu, n) in &grid {
-            let (row, run) = experiment.row(&samples, mu, n, prior.clone())?;
+            let (row, run) = experiment.row(&samples, mu, n, prior.clone(), WindowLoss::Squared)?;
             keep_best(&row, &run, false);
             rows.push(row);
         }
     }
-    let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar)?.0;
+    if let Some(k) = args.huber {
+        for prior in [PriorWeighting::Scalar].iter().chain(&priors) {
+            for &(mu, n) in &grid {
+                let (row, run) = experiment.row(&samples, mu, n, prior.clone(), WindowLoss::huber(k))?;
+                keep_best(&row, &run, false);
+                rows.push(row);
+            }
+        }
+    }
+    let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar, WindowLoss::Squared)?.0;
     let retrained = if args.retrained.exists() {
         Some(evaluate(&read_model(&args.retrained)?, drift, measure, washout)?)
     } else {
@@ -285,7 +330,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let narrow_samples = scenario_samples(&narrow);
     let mut forgetting = Vec::new();
     for mu in [0.01, 0.1, 1.0, 10.0] {
-        let config = experiment.config(mu, 10, PriorWeighting::Scalar);
+        let config = experiment.config(mu, 10, PriorWeighting::Scalar, WindowLoss::Squared);
         forgetting.push(Forgetting {
             mu,
             n: 10,
@@ -329,8 +374,20 @@ pub fn run(args: SweepArgs) -> Result<()> {
         )?;
         write_tracking(dir, &tracking, &followed)?;
     }
-    let report =
-        Report { model: args.model.display().to_string(), unadapted, rows, naive, retrained, forgetting };
+    let stationary = if args.stationary {
+        stationary_rows(&file, &rows, [test, drift], measure, washout, args.adapt_until)?
+    } else {
+        Vec::new()
+    };
+    let report = Report {
+        model: args.model.display().to_string(),
+        unadapted,
+        rows,
+        naive,
+        retrained,
+        forgetting,
+        stationary,
+    };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -357,9 +414,9 @@ fn print_tables(r: &Report) {
     );
     println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     for row in r.rows.iter().chain([&r.naive]) {
-        let prior = if row.mu < 1e-6 { "naive" } else { row.prior };
         println!(
-            "| {prior} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} |",
+            "| {} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} |",
+            row.label(),
             row.mu,
             row.n,
             row.solve_ms_median,
@@ -380,6 +437,9 @@ fn print_tables(r: &Report) {
     for f in &r.forgetting {
         println!("| {} | full range | {} |", f.mu, cells(&f.mse_full_range_data));
         println!("| {} | narrow band | {} |", f.mu, cells(&f.mse_narrow_data));
+    }
+    if !r.stationary.is_empty() {
+        crate::stationary::print_table(&r.stationary, &r.unadapted.before);
     }
 }
 

@@ -73,6 +73,11 @@ struct Args {
     /// μ: weight of the prior.
     #[arg(long)]
     mu: Option<f64>,
+    /// Count the window's residuals by Huber's loss with this threshold K (in units of their
+    /// running median size) instead of squaring them: a model that is already right then stays
+    /// so while the plant does not move (0.1 is a good start).
+    #[arg(long, value_name = "K")]
+    huber: Option<f64>,
     /// Update only for samples at t in [FROM, UNTIL) seconds (e.g. 100:200, the paper's drift);
     /// default: always.
     #[arg(long, value_name = "FROM:UNTIL", value_parser = lifelong::service::parse_seconds_interval)]
@@ -99,6 +104,9 @@ fn settings(args: &Args) -> Result<AdapterServiceConfig> {
     c.checkpoint_fsync &= !args.no_fsync;
     c.adapter.horizon = args.horizon.unwrap_or(c.adapter.horizon);
     c.adapter.mu = args.mu.unwrap_or(c.adapter.mu);
+    if let Some(k) = args.huber {
+        c.adapter.loss = lifelong::adaptation::WindowLoss::huber(k);
+    }
     c.adapter.adapt_between_s = args.adapt_between.or(c.adapter.adapt_between_s);
     c.metrics_interval_s = args.metrics_interval.unwrap_or(c.metrics_interval_s);
     Ok(c.validate()?)

@@ -11,6 +11,7 @@ use super::arrival::{solve_with_arrival_cost, ArrivalCost};
 use super::config::{AdapterConfig, PriorWeighting};
 use super::problem::{ProblemError, WindowProblem};
 use super::readout::{reservoir_features, solve_readout, solve_readout_with_information};
+use super::robust::WindowLoss;
 use super::solver::{LevenbergMarquardt, TerminationReason};
 use crate::data::Normalisation;
 use crate::models::{AnyModel, Family, RecurrentModel};
@@ -112,6 +113,9 @@ pub struct Adapter {
     pub(super) information: Option<DMatrix<f64>>,
     /// Covariance of the weights of the arrival-cost prior, n × n.
     pub(super) arrival: Option<ArrivalCost>,
+    /// Running size σ̂ of the residuals at the prior weights, for Huber's loss; `None` before
+    /// the first window.
+    pub(super) residual_scale: Option<f64>,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
     pub(super) estimator: Option<AnyEstimator>,
     pub(super) last_problem: Option<WindowProblem>,
@@ -153,6 +157,11 @@ impl Adapter {
         if matches!(config.prior, PriorWeighting::Information { .. }) && model.family() != Family::Esn {
             return Err("the information prior needs a linear readout (the ESN family)".into());
         }
+        if matches!(config.prior, PriorWeighting::Information { .. }) && config.loss != WindowLoss::Squared {
+            return Err(
+                "the information prior accumulates unweighted windows; use the squared loss with it".into()
+            );
+        }
         if matches!(config.prior, PriorWeighting::SplitReadout { .. }) && readout_len(&model).is_none() {
             return Err(format!(
                 "the split readout prior applies to the LSTM and GRU, not the {}",
@@ -180,6 +189,7 @@ impl Adapter {
         Ok(Self {
             information: None,
             arrival,
+            residual_scale: None,
             estimator,
             warmup_left: config.warmup,
             updating: true,
@@ -389,13 +399,39 @@ impl Adapter {
                 self.curvature.iter().map(|f| self.config.mu + strength * f).collect()
             }
         };
-        Ok(WindowProblem { initial_state, inputs, outputs, prior: self.theta_star.clone(), prior_weights })
+        Ok(WindowProblem {
+            initial_state,
+            inputs,
+            outputs,
+            prior: self.theta_star.clone(),
+            prior_weights,
+            residual_weights: Vec::new(),
+        })
+    }
+
+    /// Sets the residual weights of a robust loss, from the residuals at the weights in force
+    /// (which the model holds between windows), and moves the running residual scale on.
+    fn weigh_residuals(&mut self, problem: &mut WindowProblem) -> Result<(), ProblemError> {
+        if self.config.loss == WindowLoss::Squared {
+            return Ok(());
+        }
+        let mut residuals = Vec::new();
+        problem.residuals(&self.model, &mut residuals)?;
+        if let Some((weights, scale)) = self.config.loss.residual_weights(&residuals, self.residual_scale) {
+            problem.residual_weights = weights;
+            self.residual_scale = Some(scale);
+        }
+        Ok(())
     }
 
     fn solve_window(&mut self, seq_end: u64) -> Update {
         self.counters.windows += 1;
         self.version += 1;
-        let result = self.window_problem().and_then(|problem| {
+        let problem = self.window_problem().and_then(|mut problem| {
+            self.weigh_residuals(&mut problem)?;
+            Ok(problem)
+        });
+        let result = problem.and_then(|problem| {
             let outcome = if let PriorWeighting::Information { decay } = self.config.prior {
                 let phi = reservoir_features(&self.model, &problem)?;
                 let features = phi.ncols();

@@ -8,7 +8,8 @@ use crate::plant::{Input, State};
 use nalgebra::DMatrix;
 
 /// Everything needed to resume an adapter where it stopped: Θ*, the version, the window, the
-/// state estimate and the accumulated curvature. Bounded in size like the adapter itself.
+/// state estimate, the accumulated curvature and the running residual scale. Bounded in size
+/// like the adapter itself.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AdapterCheckpoint {
@@ -35,6 +36,9 @@ pub struct AdapterCheckpoint {
     /// The observer's current estimate, when one runs (its covariance restarts on restore).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator_state: Option<Vec<f64>>,
+    /// The running residual scale of Huber's loss, once a window has set it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_scale: Option<f64>,
 }
 
 /// Why a checkpoint does not fit an adapter.
@@ -56,6 +60,7 @@ impl Adapter {
             information: self.information.as_ref().map(|m| m.transpose().as_slice().to_vec()),
             arrival_covariance: self.arrival.as_ref().map(|a| a.covariance.transpose().as_slice().to_vec()),
             estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
+            residual_scale: self.residual_scale,
         }
     }
 
@@ -91,6 +96,13 @@ impl Adapter {
         if let Some(x) = &checkpoint.estimator_state {
             fits("estimator_state", x, self.model.n_states())?;
         }
+        if let Some(scale) = checkpoint.residual_scale {
+            if !(scale.is_finite() && scale >= 0.0) {
+                return Err(CheckpointMismatch(format!(
+                    "residual_scale must be finite and >= 0, got {scale}"
+                )));
+            }
+        }
         let features = self.model.n_states() + 1;
         if let Some(m) = &checkpoint.information {
             fits("information", m, features * features)?;
@@ -115,6 +127,7 @@ impl Adapter {
         self.start_state = checkpoint.start_state.clone();
         self.warmup_left = checkpoint.warmup_left;
         self.curvature = checkpoint.curvature.clone();
+        self.residual_scale = checkpoint.residual_scale;
         self.information =
             checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
         if let (Some(arrival), Some(p)) = (self.arrival.as_mut(), &checkpoint.arrival_covariance) {

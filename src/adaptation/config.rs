@@ -1,5 +1,6 @@
 //! Settings of the moving-horizon adapter.
 
+use super::robust::WindowLoss;
 use super::solver::SolverSettings;
 use crate::observer::EstimatorConfig;
 use schemars::JsonSchema;
@@ -75,6 +76,8 @@ pub struct AdapterConfig {
     pub mu: f64,
     /// The prior's form.
     pub prior: PriorWeighting,
+    /// How the window's residuals are counted: the paper's squares, or Huber's loss.
+    pub loss: WindowLoss,
     /// Samples the state estimate runs before the first window (and after a gap), so that it
     /// forgets its arbitrary start: the 10 s washout.
     pub warmup: usize,
@@ -103,6 +106,7 @@ impl Default for AdapterConfig {
             window: None,
             mu: 0.1,
             prior: PriorWeighting::Scalar,
+            loss: WindowLoss::Squared,
             warmup: crate::data::WASHOUT_SAMPLES,
             stability_guard: true,
             adapt_between_s: None,
@@ -135,6 +139,7 @@ impl AdapterConfig {
                 return Err(format!("adapt_between_s needs a finite from < until, got [{from}, {until}]"));
             }
         }
+        self.loss.validate()?;
         if !(self.mu.is_finite() && self.mu >= 0.0) {
             return Err(format!("mu must be finite and >= 0, got {}", self.mu));
         }

@@ -11,6 +11,7 @@
 //! * `checkpoint`: [`AdapterCheckpoint`], its whole state, to resume it.
 //! * `arrival`: [`ArrivalCost`], a full-matrix prior from past windows, and its solver.
 //! * `readout`: [`solve_readout`], the ESN's update in closed form.
+//! * `robust`: [`WindowLoss`], the paper's squared residuals or Huber's loss.
 //! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;
@@ -22,6 +23,7 @@ mod problem;
 mod problem_file;
 mod readout;
 mod reference;
+mod robust;
 mod solver;
 
 pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
@@ -32,11 +34,14 @@ pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};
 pub use readout::{reservoir_features, solve_readout, solve_readout_with_information};
 pub use reference::reference_solve;
+pub use robust::WindowLoss;
 pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationReason};
 
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
 mod tests_arrival;
+#[cfg(test)]
+mod tests_robust;
 #[cfg(test)]
 mod tests_split_readout;

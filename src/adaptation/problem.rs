@@ -6,7 +6,8 @@
 //!
 //! where ŷ is the model simulated from the state estimate x̂_{k-N} with the window's inputs, and
 //! Θ̄ = Θ*_{k-N} is the prior. The paper's prior weight is a scalar, w_j = μ; a curvature-weighted
-//! prior gives each weight its own w_j.
+//! prior gives each weight its own w_j. A robust loss (see `robust`) weighs each residual too:
+//! Σ_i v_i r_i², all v_i = 1 in the paper's problem.
 
 use crate::models::{ModelError, RecurrentModel, WindowJacobian, Workspace};
 
@@ -24,6 +25,10 @@ pub struct WindowProblem {
     pub prior: Vec<f64>,
     /// Prior weight of each parameter (all μ for the paper's problem).
     pub prior_weights: Vec<f64>,
+    /// Weight of each squared residual, one per output value (flat like `outputs`); empty for
+    /// the paper's problem, where every weight is 1.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub residual_weights: Vec<f64>,
 }
 
 /// Why a problem cannot be solved as given.
@@ -70,6 +75,17 @@ impl WindowProblem {
         if self.prior_weights.iter().any(|&w| w < 0.0) {
             return Err(ProblemError::NotFinite("prior_weights"));
         }
+        let weights = &self.residual_weights;
+        if !weights.is_empty() && weights.len() != self.outputs.len() {
+            return Err(ProblemError::Dimension {
+                what: "residual_weights",
+                expected: self.outputs.len(),
+                found: weights.len(),
+            });
+        }
+        if weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) {
+            return Err(ProblemError::NotFinite("residual_weights"));
+        }
         Ok(())
     }
 
@@ -83,7 +99,8 @@ impl WindowProblem {
         theta.iter().zip(&self.prior).zip(&self.prior_weights).map(|((t, p), w)| w * (t - p) * (t - p)).sum()
     }
 
-    /// Output residuals ŷ − y of the model's current weights, written into `residuals`.
+    /// Output residuals ŷ − y of the model's current weights, each scaled by the square root of
+    /// its weight, written into `residuals`.
     pub fn residuals(
         &self,
         model: &dyn RecurrentModel,
@@ -92,6 +109,7 @@ impl WindowProblem {
         let sim = model.simulate(&self.initial_state, &self.inputs)?;
         residuals.clear();
         residuals.extend(sim.outputs.iter().zip(&self.outputs).map(|(p, m)| p - m));
+        self.weigh(residuals, None);
         Ok(())
     }
 
@@ -102,7 +120,8 @@ impl WindowProblem {
         Ok(r.iter().map(|v| v * v).sum::<f64>() + self.prior_cost(model.params()))
     }
 
-    /// Residuals and their Jacobian with respect to Θ at the model's current weights.
+    /// Residuals and their Jacobian with respect to Θ at the model's current weights, both
+    /// weighted as in [`residuals`](Self::residuals).
     pub fn linearise(
         &self,
         model: &dyn RecurrentModel,
@@ -113,6 +132,22 @@ impl WindowProblem {
         model.window_jacobian_in(workspace, &self.initial_state, &self.inputs, jacobian)?;
         residuals.clear();
         residuals.extend(jacobian.outputs.iter().zip(&self.outputs).map(|(p, m)| p - m));
+        self.weigh(residuals, Some(&mut jacobian.d_theta));
         Ok(())
+    }
+
+    /// Scales each residual, and its row of the Jacobian, by the square root of its weight, so
+    /// that the plain sum of squares is the weighted cost.
+    fn weigh(&self, residuals: &mut [f64], jacobian: Option<&mut nalgebra::DMatrix<f64>>) {
+        if self.residual_weights.is_empty() {
+            return;
+        }
+        let roots: Vec<f64> = self.residual_weights.iter().map(|w| w.sqrt()).collect();
+        residuals.iter_mut().zip(&roots).for_each(|(r, s)| *r *= s);
+        if let Some(j) = jacobian {
+            for (mut row, s) in j.row_iter_mut().zip(&roots) {
+                row *= *s;
+            }
+        }
     }
 }

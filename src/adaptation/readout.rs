@@ -14,6 +14,7 @@ use super::problem::{ProblemError, WindowProblem};
 use super::solver::{SolveOutcome, TerminationReason};
 use crate::models::RecurrentModel;
 use nalgebra::{DMatrix, DVector};
+use std::borrow::Cow;
 use std::time::Instant;
 
 /// Smallest prior weight used, so that μ = 0 (naive re-tuning) stays solvable.
@@ -74,8 +75,20 @@ pub fn solve_readout(
             problem.prior_weights[row.clone()].iter().map(|w| 1.0 / w.max(MIN_WEIGHT)),
         );
         let y = DVector::from_iterator(samples, (0..samples).map(|k| problem.outputs[k * ny + i]));
-        let innovation = y - &phi * &prior;
-        let mut scaled = phi.clone();
+        // A robust loss weighs each sample's residual of this output: scale its row of Φ and y.
+        let (phi, y) = match problem.residual_weights.as_slice() {
+            [] => (Cow::Borrowed(&phi), y),
+            weights => {
+                let roots = DVector::from_fn(samples, |k, _| weights[k * ny + i].sqrt());
+                let mut weighted = phi.clone();
+                for (mut sample, root) in weighted.row_iter_mut().zip(roots.iter()) {
+                    sample *= *root;
+                }
+                (Cow::Owned(weighted), y.component_mul(&roots))
+            }
+        };
+        let innovation = y - &*phi * &prior;
+        let mut scaled = phi.clone().into_owned();
         for (mut column, d) in scaled.column_iter_mut().zip(dinv.iter()) {
             column *= *d;
         }

@@ -44,6 +44,7 @@ pub(super) fn window_problem(model: &AnyModel, samples: &[Sample], mu: f64) -> W
         outputs: samples.iter().flat_map(|s| s.y).collect(),
         prior: model.params().to_vec(),
         prior_weights: vec![mu; model.n_params()],
+        residual_weights: Vec::new(),
     }
 }
 

@@ -212,6 +212,11 @@ fn configs_are_checked() {
     assert!(bad.validate().is_err());
     let bad = AdapterServiceConfig::from_toml("[adapter]\nhorizon = 0\n").unwrap();
     assert!(bad.validate().is_err());
+    let huber = "[adapter.loss]\nkind = \"huber\"\nthreshold = 0.1\n";
+    let c = AdapterServiceConfig::from_toml(huber).unwrap();
+    assert_eq!(c.adapter.loss, crate::adaptation::WindowLoss::huber(0.1));
+    let bad = AdapterServiceConfig::from_toml(&huber.replace("0.1", "-1")).unwrap();
+    assert!(bad.validate().unwrap_err().to_string().contains("Huber threshold"));
     let s = SimConfig::from_toml("speed = 0\nwait_for = [\"adapter\"]\n").unwrap().validate().unwrap();
     assert_eq!(s.speed, 0.0);
     assert!(SimConfig::from_toml("wait_for = [\"nobody\"]\n").unwrap().validate().is_err());
