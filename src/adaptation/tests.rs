@@ -305,8 +305,9 @@ fn a_restored_checkpoint_continues_bit_for_bit() {
     assert!(resumed.restore(&bad).is_err());
 }
 
-#[test]
-fn the_esn_readout_update_is_the_exact_minimiser() {
+/// A 30-unit ESN whose readout is the teacher's moved by up to 0.1, one window of the
+/// teacher's samples, and the moved readout.
+pub(super) fn perturbed_esn() -> (AnyModel, Vec<Sample>, Vec<f64>) {
     use crate::models::EsnConfig;
     let config = ModelConfig::Esn(EsnConfig { units: 30, ..EsnConfig::default() });
     let teacher = AnyModel::new(config.clone(), 6, 4, 1).unwrap();
@@ -315,6 +316,12 @@ fn the_esn_readout_update_is_the_exact_minimiser() {
     let mut rng = Rng::new(2);
     let perturbed: Vec<f64> = teacher.params().iter().map(|t| t + 0.1 * rng.uniform_in(-1.0, 1.0)).collect();
     model.set_params(&perturbed).unwrap();
+    (model, samples, perturbed)
+}
+
+#[test]
+fn the_esn_readout_update_is_the_exact_minimiser() {
+    let (mut model, samples, perturbed) = perturbed_esn();
     let mut problem = window_problem(&model, &samples, 0.05);
     problem.prior_weights[3] = 2.0; // a non-uniform weight, as the curvature prior gives
     let exact = solve_readout(&mut model, &problem).unwrap();

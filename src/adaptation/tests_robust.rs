@@ -2,7 +2,7 @@
 //! form under weights, an outlier's pull on the weights, and a checkpoint that carries the
 //! running residual scale.
 
-use super::tests::{identity, lstm, teacher_samples, window_problem};
+use super::tests::{identity, lstm, perturbed_esn, teacher_samples, window_problem};
 use super::*;
 use crate::models::{AnyModel, EsnConfig, ModelConfig, RecurrentModel, WindowJacobian, Workspace};
 use crate::rng::Rng;
@@ -59,13 +59,7 @@ fn bad_residual_weights_are_refused() {
 
 #[test]
 fn the_esn_closed_form_solves_the_weighted_problem_as_levenberg_marquardt_does() {
-    let config = ModelConfig::Esn(EsnConfig { units: 30, ..EsnConfig::default() });
-    let teacher = AnyModel::new(config.clone(), 6, 4, 1).unwrap();
-    let samples = teacher_samples(&teacher, 11, 3);
-    let mut model = AnyModel::new(config, 6, 4, 1).unwrap();
-    let mut rng = Rng::new(2);
-    let perturbed: Vec<f64> = teacher.params().iter().map(|t| t + 0.1 * rng.uniform_in(-1.0, 1.0)).collect();
-    model.set_params(&perturbed).unwrap();
+    let (mut model, samples, perturbed) = perturbed_esn();
     let plain = window_problem(&model, &samples, 0.05);
     let problem = WindowProblem { residual_weights: some_weights(&plain, 9), ..plain };
     let exact = solve_readout(&mut model, &problem).unwrap();
