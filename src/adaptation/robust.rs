@@ -2,10 +2,11 @@
 //! beyond a threshold linearly instead of quadratically.
 //!
 //! Why: on a plant that does not move at all, the squared loss alone degrades a correct model
-//! (the LSTM's 0.20e-5 becomes 0.46e-5 after 100 s of adapting with μ = 10 and a readout μ_y
-//! of 0.03). Most windows are explained to the model's own structural error, but a few, around
-//! transients the model was never right about, have residuals a hundred times larger; squared,
-//! they dominate their window and drag every weight towards them, and the model random-walks.
+//! (the LSTM's 0.20e-5 becomes 0.46e-5 after 100 s of adapting with μ = 30 and a readout μ_y
+//! of 0.03). Most windows are explained to the model's own structural error, but one in a
+//! hundred, around a transient the model was never right about, costs a hundred times the
+//! median window; squared, its few large residuals drag every weight towards them, and the
+//! model random-walks.
 //! A drift, by contrast, shows as many moderate residuals of one sign, which Huber's loss still
 //! follows. The threshold is relative, k times a running median of the residuals' size, so it
 //! needs no units and follows the drift's own level.
