@@ -25,6 +25,10 @@ pub struct AdaptOfflineArgs {
     /// The recorded adapter's settings file (lifelong-adapter --config).
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
+    /// The recorded adapter's --preset (`default` or `paper`), if it had one; the shipped
+    /// reference recording was made with `paper`.
+    #[arg(long, value_name = "NAME", conflicts_with = "config")]
+    preset: Option<lifelong::adaptation::Preset>,
     /// Plant id (default: the config's, reactor2).
     #[arg(long, value_name = "ID")]
     plant: Option<String>,
@@ -43,6 +47,9 @@ pub fn run(args: AdaptOfflineArgs) -> Result<()> {
             .with_context(|| format!("{}", path.display()))?,
         None => AdapterServiceConfig::default(),
     };
+    if let Some(preset) = args.preset {
+        config.adapter = preset.config();
+    }
     config.model = args.model.clone().unwrap_or(config.model);
     config.plant = args.plant.clone().unwrap_or(config.plant);
     config.adapter.adapt_between_s = args.adapt_between.or(config.adapter.adapt_between_s);

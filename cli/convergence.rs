@@ -44,7 +44,7 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
     let file = read_model(&args.model)?;
     let mut reports = Vec::new();
     for &mu in &args.mu {
-        let config = AdapterConfig { mu, horizon: args.horizon, ..AdapterConfig::default() };
+        let config = AdapterConfig { mu, horizon: args.horizon, ..AdapterConfig::paper() };
         reports.push(
             convergence_run(&file.model, &config, args.perturbation, args.samples, args.seed)
                 .map_err(anyhow::Error::msg)?,

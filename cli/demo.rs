@@ -40,6 +40,10 @@ pub struct DemoArgs {
     /// `0:inf` adapts all along.
     #[arg(long, default_value = "100:200", value_name = "FROM:UNTIL")]
     adapt_between: String,
+    /// The adapter's settings: `default` (the setting the scenario suite chose) or `paper`
+    /// (μ = 0.1, N = 10).
+    #[arg(long, default_value = "default", value_name = "NAME")]
+    preset: lifelong::adaptation::Preset,
     /// Simulator speed: 0 as fast as the subscribers take the samples, 1 real time.
     #[arg(long, default_value_t = 0.0)]
     speed: f64,
@@ -218,6 +222,8 @@ async fn demo(args: DemoArgs) -> Result<()> {
             s("0.25"),
             s("--adapt-between"),
             args.adapt_between.clone(),
+            s("--preset"),
+            args.preset.name().to_string(),
         ],
     )?;
     let mut recorder = Service::spawn(
@@ -263,8 +269,9 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let washout = dataset.manifest.washout_samples;
     let (test, drift) = (&dataset.sequences[Split::Test as usize], &dataset.sequences[Split::Drift as usize]);
     println!(
-        "Drift table (MSE [1e-5] of the normalised outputs, {} model, μ = 0.1, N = 10)",
-        file.model.family()
+        "Drift table (MSE [1e-5] of the normalised outputs, {} model, adapter preset {})",
+        file.model.family(),
+        args.preset.name()
     );
     println!("| model | scenario | H2 | xA2 | xB2 | T2 | average |\n| --- | --- | ---: | ---: | ---: | ---: | ---: |");
     println!("| unadapted | before drift | {} |", cells(&evaluate(&file, test, measure, washout)?));

@@ -18,8 +18,8 @@ mod recover;
 mod schemas;
 mod simulate;
 mod stationary;
+mod suite;
 mod sweep;
-mod tracking;
 mod train;
 // The services' Zenoh glue, which the demo uses to fetch the adapted weights.
 #[path = "../services/common/mod.rs"]
@@ -57,8 +57,8 @@ enum Command {
     Mhe(mhe::MheArgs),
     /// Compare the state estimators on plants whose true state is known.
     Observers(observers::ObserversArgs),
-    /// The paper's drift experiment: Tables II and III.
-    Sweep(sweep::SweepArgs),
+    /// The paper's drift experiment (Tables II and III), any scenario, or a suite of them.
+    Sweep(Box<sweep::SweepArgs>),
     /// Write the JSON Schemas of every file format.
     Schemas(schemas::SchemasArgs),
     /// The services on loopback through the paper's drift scenario: the drift table of the
@@ -86,7 +86,7 @@ fn main() -> ExitCode {
         Command::Figures(args) => figures::run(args),
         Command::Mhe(args) => mhe::run(args),
         Command::Observers(args) => observers::run(args),
-        Command::Sweep(args) => sweep::run(args),
+        Command::Sweep(args) => sweep::run(*args),
         Command::Schemas(args) => schemas::run(args),
         Command::Demo(args) => demo::run(args),
         Command::Inspect(args) => inspect::run(args),

@@ -77,7 +77,7 @@ pub fn run(args: MheArgs) -> Result<()> {
 
 fn export(args: &MheArgs, path: &Path) -> Result<()> {
     let file = read_model(&args.model)?;
-    let config = AdapterConfig { horizon: args.horizon, mu: args.mu, ..AdapterConfig::default() };
+    let config = AdapterConfig { horizon: args.horizon, mu: args.mu, ..AdapterConfig::paper() };
     let samples = scenario_samples(&Scenario::paper());
     let problem = export_window(&file, &config, &samples, 100.0, args.at).map_err(anyhow::Error::msg)?;
     write_atomic(path, problem.to_json().as_bytes())?;

@@ -60,6 +60,11 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
+/// Reads and checks a scenario file (schemas/scenario.schema.json), naming it in the error.
+pub fn read_scenario(path: &Path) -> Result<Scenario> {
+    read_toml::<Scenario>(path)?.validate().with_context(|| format!("{}: invalid scenario", path.display()))
+}
+
 /// `paper` or a drift file.
 pub fn load_drift(spec: &str) -> Result<DriftSchedule> {
     let schedule =
@@ -75,9 +80,7 @@ pub fn read_sequence(path: &Path) -> Result<Sequence> {
 
 pub fn run(args: SimulateArgs) -> Result<()> {
     let scenario = match &args.scenario {
-        Some(path) => read_toml::<Scenario>(path)?
-            .validate()
-            .with_context(|| format!("{}: invalid scenario", path.display()))?,
+        Some(path) => read_scenario(path)?,
         None => Scenario { drift: vec![], ..Scenario::paper() },
     };
     let mut plant = scenario.plant();

@@ -44,20 +44,19 @@ fn held_from(t: f64) -> Vec<Change> {
         .collect()
 }
 
-/// Runs every row's settings on the three plants, adapting for t in [100 s, `adapt_until`).
+/// Runs every row's settings on the three plants, adapting for t in `adapt_between_s`.
 pub fn stationary_rows(
     file: &ModelFile,
     rows: &[Row],
     [test, drift]: [&[Sequence]; 2],
     measure: &Normalisation,
     washout: usize,
-    adapt_until: f64,
+    [from, until]: [f64; 2],
 ) -> Result<Vec<StationaryRow>> {
     let plant = |changes: Vec<Change>| scenario_samples(&Scenario { drift: changes, ..Scenario::paper() });
     let [still, from_start, stepped] = [plant(Vec::new()), plant(held_from(0.0)), plant(held_from(100.0))];
     let score = |row: &Row, samples: &[_], sequences: &[Sequence]| -> Result<OutputErrors> {
-        let run =
-            run_adaptation(file, &row.config, samples, 100.0, adapt_until).map_err(anyhow::Error::msg)?;
+        let run = run_adaptation(file, &row.config, samples, from, until).map_err(anyhow::Error::msg)?;
         Ok(evaluate(&run.adapted, sequences, measure, washout)?)
     };
     rows.iter()
@@ -128,7 +127,7 @@ mod tests {
         let before = evaluate(&file, splits[0], measure, washout).unwrap();
         let after = evaluate(&file, splits[1], measure, washout).unwrap();
         // A window longer than the whole run: the adapter never updates.
-        let never = AdapterConfig { horizon: 5000, loss: WindowLoss::huber(0.1), ..AdapterConfig::default() };
+        let never = AdapterConfig { horizon: 5000, loss: WindowLoss::huber(0.1), ..AdapterConfig::paper() };
         let row = Row {
             prior: "scalar",
             loss: WindowLoss::huber(0.1),
@@ -143,14 +142,15 @@ mod tests {
             config: never,
         };
         let rows =
-            stationary_rows(&file, std::slice::from_ref(&row), splits, measure, washout, 300.0).unwrap();
+            stationary_rows(&file, std::slice::from_ref(&row), splits, measure, washout, [100.0, 300.0])
+                .unwrap();
         assert_eq!(rows[0].prior, "scalar + Huber");
         assert_eq!(rows[0].no_drift, before);
         assert_eq!(rows[0].drifted_from_start, after);
         assert_eq!(rows[0].step_at_100_s, after);
         // With updates, adapting changes what the model predicts.
         let row = Row { config: AdapterConfig { horizon: 10, ..row.config }, ..row };
-        let adapted = stationary_rows(&file, &[row], splits, measure, washout, 110.0).unwrap();
+        let adapted = stationary_rows(&file, &[row], splits, measure, washout, [100.0, 110.0]).unwrap();
         assert_ne!(adapted[0].no_drift, before);
         assert!(adapted[0].step_at_100_s.avg < after.avg);
     }

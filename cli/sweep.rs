@@ -4,14 +4,18 @@
 
 use crate::eval::read_model;
 use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
+use crate::simulate::read_scenario;
 use crate::stationary::{stationary_rows, StationaryRow};
-use crate::tracking::{track, TrackedRun, Tracking};
+use crate::suite::run_suite;
 use anyhow::{Context, Result};
 use clap::Args;
 use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample, WindowLoss};
-use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, Sequence, Split};
+use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, Sequence};
 use lifelong::evaluation::evaluate;
-use lifelong::experiment::{run_adaptation, scenario_samples, AdaptationRun};
+use lifelong::experiment::{
+    percentile, run_adaptation, scenario_samples, track, AdaptationRun, ScenarioValidation, TrackedRun,
+    Tracking,
+};
 use lifelong::model_file::ModelFile;
 use lifelong::observer::EstimatorConfig;
 use lifelong::plant::Plant;
@@ -24,7 +28,9 @@ use std::path::{Path, PathBuf};
 /// Table III, and evaluate each adapted model on the 35 drift-validation sequences. Also: naive
 /// re-tuning (μ ≈ 0), a model retrained from scratch on drifted data, and the forgetting
 /// experiment (adaptation fed only a narrow band of inputs, evaluated on the full range).
-/// The dataset is regenerated in memory from the model's data seed.
+/// The dataset is regenerated in memory from the model's data seed. With `--scenario`, any
+/// other drift scenario instead of the paper's; with `--suite`, a directory of them, each run
+/// with the default setting and the paper's and scored with the harm ratio.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// Model file to adapt.
@@ -35,7 +41,25 @@ pub struct SweepArgs {
     retrained: PathBuf,
     /// Print one JSON object instead of tables.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
+    /// A scenario file (schemas/scenario.schema.json) instead of the paper's drift: its
+    /// samples, noise included, feed the adapter over its drift (or its `adapt_between_s`),
+    /// and the adapted model is scored, against the noise-free plant, on the drift inputs
+    /// simulated with the parameters in force at the scenario's end.
+    #[arg(long, value_name = "FILE", conflicts_with = "suite")]
+    scenario: Option<PathBuf>,
+    /// Score every scenario file of DIR (sorted by name) with the default setting, the
+    /// paper's and each `--setting`: one row per scenario and setting, with the unadapted and
+    /// adapted error after the drift, the reduction, the ratio to the before-drift error, the
+    /// solve median and the harm ratio (the worst, over the run scored every 5 s, of the
+    /// adapted model's error over the unadapted model's).
+    #[arg(long, value_name = "DIR")]
+    suite: Option<PathBuf>,
+    /// With `--suite`: another adapter setting to score, a TOML file of the adapter's
+    /// settings (the `[adapter]` table of a service's file, schemas/adapter-service.schema.json),
+    /// labelled by its file name. Repeatable.
+    #[arg(long = "setting", value_name = "FILE", requires = "suite")]
+    pub(crate) settings: Vec<PathBuf>,
     /// Instead of the paper's grid, these (μ, N) pairs, e.g. `0.1:10,0.02:10`.
     #[arg(long, value_name = "MU:N,...", value_delimiter = ',', value_parser = parse_pair)]
     rows: Vec<(f64, usize)>,
@@ -76,9 +100,10 @@ pub struct SweepArgs {
     /// Forgetting factor of the accumulated curvature, per window.
     #[arg(long, default_value_t = 0.99)]
     decay: f64,
-    /// Updates run for t in [100 s, UNTIL); the paper adapts during the drift only.
-    #[arg(long, default_value_t = 200.0, value_name = "UNTIL")]
-    adapt_until: f64,
+    /// Updates run until UNTIL seconds instead of the scenario's end of drift (the paper
+    /// adapts during the drift only, [100, 200) s).
+    #[arg(long, value_name = "UNTIL")]
+    adapt_until: Option<f64>,
     /// State estimate at each window's start: `open-loop` (the model run with the weights in
     /// force), `kalman` (extended Kalman filter on the model) or `lstm-gates` (the Terzi et al.
     /// observer, LSTM only).
@@ -96,6 +121,13 @@ pub struct SweepArgs {
     /// model, the tuned one and the best row) into DIR.
     #[arg(long, value_name = "DIR")]
     figures: Option<PathBuf>,
+}
+
+impl SweepArgs {
+    /// The model file adapted.
+    pub(crate) fn model_path(&self) -> &Path {
+        &self.model
+    }
 }
 
 fn parse_estimator(text: &str) -> Result<EstimatorConfig, String> {
@@ -166,6 +198,9 @@ struct Forgetting {
 #[derive(Debug, Serialize)]
 struct Report {
     model: String,
+    /// The scenario's name, when it is not the paper's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    scenario: Option<String>,
     unadapted: Unadapted,
     rows: Vec<Row>,
     naive: Row,
@@ -176,18 +211,13 @@ struct Report {
     stationary: Vec<StationaryRow>,
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
 struct Experiment<'a> {
     file: &'a ModelFile,
     drift: &'a [Sequence],
     measure: &'a lifelong::data::Normalisation,
     washout: usize,
+    /// Updates run for t in this interval [s].
+    adapt_between_s: [f64; 2],
     args: &'a SweepArgs,
 }
 
@@ -200,7 +230,7 @@ impl Experiment<'_> {
             loss,
             estimator: self.args.estimator.clone(),
             window: self.args.window.map(|w| w.max(n)),
-            ..AdapterConfig::default()
+            ..AdapterConfig::paper()
         };
         if let Some(m) = self.args.max_iterations {
             config.solver.max_iterations = m;
@@ -209,7 +239,8 @@ impl Experiment<'_> {
     }
 
     fn adapt(&self, samples: &[Sample], config: &AdapterConfig) -> Result<AdaptationRun> {
-        run_adaptation(self.file, config, samples, 100.0, self.args.adapt_until).map_err(anyhow::Error::msg)
+        let [from, until] = self.adapt_between_s;
+        run_adaptation(self.file, config, samples, from, until).map_err(anyhow::Error::msg)
     }
 
     fn row(
@@ -227,7 +258,17 @@ impl Experiment<'_> {
             PriorWeighting::Information { .. } => "information",
             PriorWeighting::ArrivalCost { .. } => "arrival cost",
         };
-        let config = self.config(mu, n, prior, loss);
+        self.scored(samples, label, self.config(mu, n, prior, loss))
+    }
+
+    /// The row of `config` run on `samples`, labelled `label`.
+    fn scored(
+        &self,
+        samples: &[Sample],
+        label: &'static str,
+        config: AdapterConfig,
+    ) -> Result<(Row, AdaptationRun)> {
+        let (mu, n, loss) = (config.mu, config.horizon, config.loss);
         let run = self.adapt(samples, &config)?;
         let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
         times.sort_by(f64::total_cmp);
@@ -250,16 +291,25 @@ impl Experiment<'_> {
 
 pub fn run(args: SweepArgs) -> Result<()> {
     let file = read_model(&args.model)?;
-    let dataset = generate_dataset(&DatasetConfig::paper(file.provenance.data_seed));
+    if let Some(dir) = &args.suite {
+        return run_suite(&args, &file, dir);
+    }
+    let data = DatasetConfig::paper(file.provenance.data_seed);
+    let dataset = generate_dataset(&data);
     let measure = &dataset.manifest.normalisation;
     let washout = dataset.manifest.washout_samples;
-    let (test, drift) = (&dataset.sequences[Split::Test as usize], &dataset.sequences[Split::Drift as usize]);
-    let unadapted = Unadapted {
-        before: evaluate(&file, test, measure, washout)?,
-        after: evaluate(&file, drift, measure, washout)?,
+    let scenario = match &args.scenario {
+        Some(path) => read_scenario(path)?,
+        None => Scenario::paper(),
     };
-    let experiment = Experiment { file: &file, drift, measure, washout, args: &args };
-    let scenario = Scenario::paper();
+    // For the paper's scenario these are the dataset's test and drift splits.
+    let validation = ScenarioValidation::new(&scenario, &data, measure, washout);
+    let (test, drift) = (&validation.before[..], &validation.after[..]);
+    let [before, after] = validation.errors(&file)?;
+    let unadapted = Unadapted { before, after };
+    let [from, until] = validation.adapt_between_s;
+    let adapt_between_s = [from, args.adapt_until.unwrap_or(until)];
+    let experiment = Experiment { file: &file, drift, measure, washout, adapt_between_s, args: &args };
     let samples = scenario_samples(&scenario);
 
     let grid = if args.rows.is_empty() {
@@ -318,6 +368,10 @@ pub fn run(args: SweepArgs) -> Result<()> {
             }
         }
     }
+    // The service's default beside the paper's settings.
+    let (row, run) = experiment.scored(&samples, "default", AdapterConfig::default())?;
+    keep_best(&row, &run, false);
+    rows.push(row);
     let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar, WindowLoss::Squared)?.0;
     let retrained = if args.retrained.exists() {
         Some(evaluate(&read_model(&args.retrained)?, drift, measure, washout)?)
@@ -362,12 +416,11 @@ pub fn run(args: SweepArgs) -> Result<()> {
         if let Some((label, run)) = &best {
             followed.push(TrackedRun { label: format!("best: {label}"), updates: &run.updates });
         }
-        let config = DatasetConfig::paper(file.provenance.data_seed);
         let tracking = track(
             &file,
             &followed,
             &scenario.plant(),
-            &config,
+            &data,
             measure,
             washout,
             [90.0, scenario.duration_s, 2.5],
@@ -375,12 +428,13 @@ pub fn run(args: SweepArgs) -> Result<()> {
         write_tracking(dir, &tracking, &followed)?;
     }
     let stationary = if args.stationary {
-        stationary_rows(&file, &rows, [test, drift], measure, washout, args.adapt_until)?
+        stationary_rows(&file, &rows, [test, drift], measure, washout, adapt_between_s)?
     } else {
         Vec::new()
     };
     let report = Report {
         model: args.model.display().to_string(),
+        scenario: args.scenario.is_some().then(|| scenario.name.clone()),
         unadapted,
         rows,
         naive,

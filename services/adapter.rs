@@ -67,6 +67,11 @@ struct Args {
     /// loss (for large fleets).
     #[arg(long)]
     no_fsync: bool,
+    /// Named adapter settings to start from, before the flags below: `default` (the setting
+    /// the scenario suite chose: split readout prior, Huber's loss, a prior that follows the
+    /// measurement noise and the validation gate) or `paper` (the paper's μ = 0.1, N = 10).
+    #[arg(long, value_name = "NAME", conflicts_with = "config")]
+    preset: Option<lifelong::adaptation::Preset>,
     /// N: samples per window.
     #[arg(long)]
     horizon: Option<usize>,
@@ -95,6 +100,9 @@ fn settings(args: &Args) -> Result<AdapterServiceConfig> {
             .with_context(|| format!("{}", path.display()))?,
         None => AdapterServiceConfig::default(),
     };
+    if let Some(preset) = args.preset {
+        c.adapter = preset.config();
+    }
     c.model = args.model.clone().unwrap_or(c.model);
     c.checkpoint_dir = args.checkpoint_dir.clone().or(c.checkpoint_dir);
     c.plant = args.plant.clone().unwrap_or(c.plant);

@@ -127,7 +127,7 @@ mod tests {
     #[test]
     fn epsilon_decreases_for_a_small_mu() {
         let plant = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 4 }), 6, 4, 21).unwrap();
-        let config = AdapterConfig { mu: 1e-3, horizon: 10, warmup: 50, ..AdapterConfig::default() };
+        let config = AdapterConfig { mu: 1e-3, horizon: 10, warmup: 50, ..AdapterConfig::paper() };
         let report = convergence_run(&plant, &config, 0.05, 3000, 3).unwrap();
         let last = report.points.last().unwrap().epsilon;
         assert!(last < 0.7 * report.epsilon_0, "ε {:.3e} -> {last:.3e}", report.epsilon_0);

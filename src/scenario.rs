@@ -90,6 +90,10 @@ pub struct Scenario {
     /// Parameter changes over time.
     #[serde(default)]
     pub drift: Vec<Change>,
+    /// When an adapter scored on this scenario updates: t in [from, until) seconds. Absent:
+    /// over the drift (see [`Scenario::adaptation_interval`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adapt_between_s: Option<[f64; 2]>,
 }
 
 fn default_name() -> String {
@@ -128,6 +132,7 @@ impl Scenario {
             noise: NoiseLevels::default(),
             excitation: Excitation::paper(),
             drift: DriftSchedule::paper().drift,
+            adapt_between_s: None,
         }
     }
 
@@ -161,7 +166,35 @@ impl Scenario {
             ));
         }
         DriftSchedule { drift: self.drift.clone() }.validate()?;
+        if let Some([from, until]) = self.adapt_between_s {
+            if !(from.is_finite() && from >= 0.0 && from < until) {
+                return Err(ScenarioError::Invalid(format!(
+                    "adapt_between_s needs 0 <= from < until, got [{from}, {until}]"
+                )));
+            }
+        }
         Ok(self)
+    }
+
+    /// When an adapter scored on this scenario updates, [from, until) in seconds: the file's
+    /// `adapt_between_s`, else the drift's span (from the first change's start to the last
+    /// one's end, as the paper adapts during its ramp), running on to the end of the run when
+    /// that span is empty (a drift of steps only), and the whole run without a drift.
+    pub fn adaptation_interval(&self) -> [f64; 2] {
+        if let Some(interval) = self.adapt_between_s {
+            return interval;
+        }
+        let breakpoints = DriftSchedule { drift: self.drift.clone() }.breakpoints();
+        match (breakpoints.first(), breakpoints.last()) {
+            (Some(&from), Some(&until)) if until > from => [from, until],
+            (Some(&from), _) => [from, self.duration_s],
+            _ => [0.0, self.duration_s],
+        }
+    }
+
+    /// The plant's parameters at the end of the run, which the after-drift error is scored on.
+    pub fn final_parameters(&self) -> Parameters {
+        self.plant().parameters_at(self.duration_s)
     }
 
     /// The plant this scenario runs.
@@ -230,5 +263,21 @@ mod tests {
         assert!(toml::from_str::<Scenario>("speed = 1\n").is_err());
         let neg: Scenario = toml::from_str("duration_s = -1\n").unwrap();
         assert!(neg.validate().is_err());
+        let backwards: Scenario = toml::from_str("adapt_between_s = [200.0, 100.0]\n").unwrap();
+        assert!(backwards.validate().is_err());
+    }
+
+    #[test]
+    fn updates_run_over_the_drift_unless_told_otherwise() {
+        let paper = Scenario::paper();
+        assert_eq!(paper.adaptation_interval(), [100.0, 200.0]);
+        assert_eq!(paper.final_parameters().ka, 0.326);
+        let step = "[[drift]]\nparameter = \"kB\"\nshape = \"step\"\nt = 150.0\nto = 0.1\n";
+        let step: Scenario = toml::from_str(step).unwrap();
+        assert_eq!(step.adaptation_interval(), [150.0, 300.0]);
+        let still: Scenario = toml::from_str("duration_s = 400\n").unwrap();
+        assert_eq!(still.adaptation_interval(), [0.0, 400.0]);
+        let told: Scenario = toml::from_str("adapt_between_s = [100.0, 400.0]\n").unwrap();
+        assert_eq!(told.validate().unwrap().adaptation_interval(), [100.0, 400.0]);
     }
 }

@@ -81,6 +81,7 @@ fn forged(version: u64) -> Vec<u8> {
         solve_ms: 0.0,
         accepted: true,
         guarded: false,
+        candidate: None,
     };
     encode(&w).unwrap()
 }

@@ -246,6 +246,7 @@ fn bench_writes_every_figure_finite() {
     assert!(trial["windows_expected"].as_u64().unwrap() >= 3);
     for key in [
         "mhe_solve_ms_median",
+        "mhe_default_solve_ms_median",
         "sample_latency_p99_ms",
         "sample_latency_median_ms",
         "recorder_msgs_per_s",
@@ -258,11 +259,71 @@ fn bench_writes_every_figure_finite() {
     }
     assert!(report["machine"]["cores"].as_u64().unwrap() >= 1);
     assert!(report["machine"]["cpu_model"].is_string());
-    assert_eq!(report["mhe"]["rows"].as_array().unwrap().len(), 12, "4 families × 3 horizons");
+    assert_eq!(
+        report["mhe"]["rows"].as_array().unwrap().len(),
+        16,
+        "4 families × (3 horizons + the default)"
+    );
     assert!(!report["mhe"]["reference"].as_array().unwrap().is_empty());
     let recorder = &report["recorder"];
     assert_eq!(recorder["in_process"]["read_back"], recorder["in_process"]["messages"]);
     assert_eq!(recorder["zenoh"]["read_back"], recorder["zenoh"]["messages"]);
     assert!(report["latency"]["received"].as_u64().unwrap() > 0);
     assert!(report["memory"]["points"].as_array().unwrap().len() >= 2);
+}
+
+#[test]
+fn the_suite_scores_every_scenario_and_setting_and_refuses_a_bad_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let suite = dir.path().join("suite");
+    std::fs::create_dir(&suite).unwrap();
+    // The paper's drift cut at 130 s, and a noisy plant that does not drift.
+    let drift =
+        "name = \"short\"\nduration_s = 130.0\nseed = 7\n[[drift]]\nparameter = \"kA\"\nshape = \"ramp\"\n\
+                 t_start = 100.0\nt_end = 200.0\nto = 0.326\n";
+    let still = "name = \"still\"\nduration_s = 130.0\nseed = 7\nadapt_between_s = [100.0, 130.0]\n\
+                 [noise]\nH2 = 0.02\nxA2 = 0.0005\nxB2 = 0.0005\nT2 = 0.05\n";
+    std::fs::write(suite.join("a-drift.toml"), drift).unwrap();
+    std::fs::write(suite.join("b-still.toml"), still).unwrap();
+    std::fs::write(suite.join("notes.txt"), "not a scenario").unwrap();
+    let setting = dir.path().join("mu10.toml");
+    std::fs::write(&setting, "mu = 10.0\n").unwrap();
+    let run = lifelong(&[
+        "sweep",
+        "--suite",
+        suite.to_str().unwrap(),
+        "--setting",
+        setting.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    let names: Vec<(String, String)> = rows
+        .iter()
+        .map(|r| (r["scenario"].as_str().unwrap().into(), r["setting"].as_str().unwrap().into()))
+        .collect();
+    let expected: Vec<(String, String)> = ["a-drift", "b-still"]
+        .iter()
+        .flat_map(|s| ["default", "paper", "mu10"].map(|t| (s.to_string(), t.to_string())))
+        .collect();
+    assert_eq!(names, expected);
+    for r in rows {
+        let (after, adapted) =
+            (r["unadapted_after"]["avg"].as_f64().unwrap(), r["adapted_after"]["avg"].as_f64().unwrap());
+        assert!((r["reduction"].as_f64().unwrap() - (1.0 - adapted / after)).abs() < 1e-12);
+        assert!(r["harm_ratio"].as_f64().unwrap() >= 1.0, "{r}");
+        assert_eq!(r["updates"].as_u64().unwrap(), 30, "updates for t in [100, 130) s");
+    }
+    // The paper's first windows of the drift harm the model; the default's do less.
+    let harm = |i: usize| rows[i]["harm_ratio"].as_f64().unwrap();
+    assert!(harm(1) > 2.0, "paper: {}", harm(1));
+    assert!(harm(0) < harm(1), "default {} against paper {}", harm(0), harm(1));
+
+    std::fs::write(suite.join("c-bad.toml"), "duration_s = 100.0\n[parameters]\nkZ = 1.0\n").unwrap();
+    let run = lifelong(&["sweep", "--suite", suite.to_str().unwrap()]);
+    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("c-bad.toml") && stderr.contains("kZ"), "{stderr}");
+    assert!(run.stdout.is_empty(), "nothing is printed before every file is read");
 }

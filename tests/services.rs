@@ -218,7 +218,8 @@ async fn replaying_the_reference_recording_through_a_fresh_adapter_gives_its_wei
     )
     .unwrap();
     let zenoh_config = zenoh_config.display().to_string();
-    let adapter_args = ["--zenoh-config", &zenoh_config, "--model", &model];
+    // The reference recording was made with the paper's setting.
+    let adapter_args = ["--zenoh-config", &zenoh_config, "--model", &model, "--preset", "paper"];
     let mut adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
     let zs = session("peer", &adapter_ep).await;
     let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
@@ -316,7 +317,15 @@ fn the_reference_recording_is_small_and_reproduces_offline() {
     let reference = shipped("recordings/reference.mcap");
     assert!(std::fs::metadata(&reference).unwrap().len() <= 5 << 20);
     let out = Command::new(CLI)
-        .args(["adapt-offline", "--recording", &reference.display().to_string(), "--model", &model_path()])
+        .args([
+            "adapt-offline",
+            "--recording",
+            &reference.display().to_string(),
+            "--model",
+            &model_path(),
+            "--preset",
+            "paper",
+        ])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);

@@ -1,5 +1,6 @@
-//! Section 1: the moving-horizon update's latency per model family and N (μ = 0.1) on the
-//! paper's drift scenario, measured as the sweep measures it (the adapter's own solve clock),
+//! Section 1: the moving-horizon update's latency per model family and N (the paper's μ = 0.1,
+//! and the default setting at N = 10) on the paper's drift scenario, measured as the sweep
+//! measures it (the adapter's own solve clock, the default's validation gate included),
 //! and a general-purpose L-BFGS solve of some of its windows, to show what the
 //! Levenberg-Marquardt solver buys: its time and how far from the tight optimum LM stops.
 
@@ -28,6 +29,8 @@ const REFERENCE_TOLERANCE: f64 = 1e-10;
 /// One family at one N.
 #[derive(Debug, Clone, Serialize)]
 pub struct MheRow {
+    /// `paper` (μ = 0.1) or `default` (the adapter's default setting).
+    pub setting: &'static str,
     pub family: String,
     pub weights: u64,
     #[serde(rename = "N")]
@@ -70,9 +73,12 @@ pub struct MheFigures {
 }
 
 impl MheFigures {
-    /// The headline: LSTM, N = 10.
-    pub fn lstm_n10_median(&self) -> Option<f64> {
-        self.rows.iter().find(|r| r.family == Family::Lstm.name() && r.n == 10).map(|r| r.solve_ms_median)
+    /// The headline: LSTM, N = 10, with `setting`.
+    pub fn lstm_n10_median(&self, setting: &str) -> Option<f64> {
+        self.rows
+            .iter()
+            .find(|r| r.setting == setting && r.family == Family::Lstm.name() && r.n == 10)
+            .map(|r| r.solve_ms_median)
     }
 }
 
@@ -83,25 +89,30 @@ pub fn run(sizes: &Sizes) -> Result<MheFigures> {
         sizes.mhe_adapt_until_s
     );
     let samples = scenario_samples(&Scenario::paper());
-    let progress = bar((MODELS.len() * HORIZONS.len()) as u64, "MHE");
+    let progress = bar((MODELS.len() * (HORIZONS.len() + 1)) as u64, "MHE");
     let mut rows = Vec::new();
     let mut reference = Vec::new();
     for path in MODELS {
         let file = read_model(Path::new(path))
             .context("the bench reads the shipped models: run it from the repository")?;
         let family = file.model.family();
-        for n in HORIZONS {
-            progress.set_message(format!("{family} N = {n}"));
-            let config = AdapterConfig { horizon: n, mu: MU, ..AdapterConfig::default() };
+        let settings = HORIZONS
+            .map(|n| ("paper", AdapterConfig { horizon: n, mu: MU, ..AdapterConfig::paper() }))
+            .into_iter()
+            .chain([("default", AdapterConfig::default())]);
+        for (setting, config) in settings {
+            let n = config.horizon;
+            progress.set_message(format!("{family} N = {n}, {setting}"));
             let run = run_adaptation(&file, &config, &samples, ADAPT_FROM_S, sizes.mhe_adapt_until_s)
-                .map_err(|e| anyhow!("{path}, N = {n}: {e}"))?;
+                .map_err(|e| anyhow!("{path}, N = {n}, {setting}: {e}"))?;
             let times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
             let (median, p99) = median_p99(&times);
             rows.push(MheRow {
+                setting,
                 family: family.to_string(),
                 weights: file.model.n_params() as u64,
                 n: n as u64,
-                mu: MU,
+                mu: config.mu,
                 solver: if family == Family::Esn { "closed-form readout" } else { "levenberg-marquardt" },
                 windows: times.len() as u64,
                 solve_ms_median: median,
@@ -132,7 +143,7 @@ fn compare_window(
     max_iterations: usize,
 ) -> Result<ReferenceRow> {
     let n = 10;
-    let config = AdapterConfig { horizon: n, mu: MU, ..AdapterConfig::default() };
+    let config = AdapterConfig { horizon: n, mu: MU, ..AdapterConfig::paper() };
     let problem = export_window(file, &config, samples, ADAPT_FROM_S, at).map_err(anyhow::Error::msg)?;
     let mut model = problem.model.model.clone();
     let start = problem.problem.prior.clone();
@@ -160,6 +171,7 @@ fn print(f: &MheFigures) {
         .iter()
         .map(|r| {
             vec![
+                r.setting.to_string(),
                 r.family.clone(),
                 r.weights.to_string(),
                 r.n.to_string(),
@@ -172,10 +184,10 @@ fn print(f: &MheFigures) {
         .collect();
     print_table(
         &format!(
-            "MHE update latency (μ = {MU}, paper drift scenario, updates over [{ADAPT_FROM_S}, {}) s)",
+            "MHE update latency (the paper's μ = {MU} and the default setting, paper drift scenario, updates over [{ADAPT_FROM_S}, {}) s)",
             f.adapt_until_s
         ),
-        &["family", "weights", "N", "solver", "windows", "median ms", "p99 ms"],
+        &["setting", "family", "weights", "N", "solver", "windows", "median ms", "p99 ms"],
         &rows,
     );
     let rows: Vec<Vec<String>> = f

@@ -22,6 +22,8 @@ pub struct BenchReport {
     pub fleet_max_plants: u64,
     /// One MHE update, LSTM, N = 10, μ = 0.1 [ms].
     pub mhe_solve_ms_median: f64,
+    /// One MHE update, LSTM, N = 10, the default setting (its validation gate included) [ms].
+    pub mhe_default_solve_ms_median: f64,
     /// io sample latency on loopback, 99th percentile [ms].
     pub sample_latency_p99_ms: f64,
     /// io sample latency on loopback, median [ms].
@@ -60,7 +62,10 @@ impl BenchReport {
             run,
             seconds,
             fleet_max_plants: fleet.max_plants,
-            mhe_solve_ms_median: mhe.lstm_n10_median().context("no LSTM N = 10 row")?,
+            mhe_solve_ms_median: mhe.lstm_n10_median("paper").context("no LSTM N = 10 row")?,
+            mhe_default_solve_ms_median: mhe
+                .lstm_n10_median("default")
+                .context("no LSTM row for the default setting")?,
             sample_latency_p99_ms: latency.p99_ms,
             sample_latency_median_ms: latency.median_ms,
             recorder_msgs_per_s: recorder.in_process.msgs_per_s,

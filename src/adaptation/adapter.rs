@@ -9,6 +9,7 @@
 
 use super::arrival::{solve_with_arrival_cost, ArrivalCost};
 use super::config::{AdapterConfig, PriorWeighting};
+use super::gate::ValidationGate;
 use super::problem::{ProblemError, WindowProblem};
 use super::readout::{reservoir_features, solve_readout, solve_readout_with_information};
 use super::robust::WindowLoss;
@@ -65,10 +66,15 @@ pub struct Update {
     pub termination: TerminationReason,
     /// Solve time in milliseconds (wall clock; the only field that varies between runs).
     pub solve_ms: f64,
-    /// False when the solution was refused (no decrease, or the stability guard).
+    /// False when the solution was refused (no decrease, the stability guard or the
+    /// validation gate).
     pub accepted: bool,
     /// True when the stability guard shrank or refused the step.
     pub guarded: bool,
+    /// The weights the validation gate refused, a candidate that predicted the recent
+    /// windows worse than the weights in force; `None` when the gate let the update through
+    /// or there is none.
+    pub candidate: Option<Vec<f64>>,
 }
 
 /// Counters of what the adapter has seen.
@@ -90,6 +96,8 @@ pub struct AdapterCounters {
     pub refused: u64,
     /// Updates shrunk or refused by the stability guard.
     pub guarded: u64,
+    /// Updates the validation gate kept out of force (candidates).
+    pub gated: u64,
 }
 
 /// The adapter; see the module documentation.
@@ -116,6 +124,10 @@ pub struct Adapter {
     /// Running size σ̂ of the residuals at the prior weights, for Huber's loss; `None` before
     /// the first window.
     pub(super) residual_scale: Option<f64>,
+    /// Running variance σ̂² of the white measurement noise, for the noise-following prior.
+    pub(super) noise_variance: Option<f64>,
+    /// The recent held-out windows of the validation gate, when it is on.
+    pub(super) gate: Option<ValidationGate>,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
     pub(super) estimator: Option<AnyEstimator>,
     pub(super) last_problem: Option<WindowProblem>,
@@ -162,12 +174,11 @@ impl Adapter {
                 "the information prior accumulates unweighted windows; use the squared loss with it".into()
             );
         }
-        if matches!(config.prior, PriorWeighting::SplitReadout { .. }) && readout_len(&model).is_none() {
-            return Err(format!(
-                "the split readout prior applies to the LSTM and GRU, not the {}",
-                model.family()
-            ));
+        if config.gate.is_some() && estimator.is_some() {
+            return Err("the validation gate needs the open-loop state estimate".into());
         }
+        let lag = model.as_nnarx().map_or(0, |m| m.config().lag);
+        let gate = config.gate.map(|g| ValidationGate::new(g, config.horizon, lag));
         let arrival = match config.prior {
             PriorWeighting::ArrivalCost { readout_scale, .. } => {
                 let readout = match readout_len(&model) {
@@ -190,6 +201,8 @@ impl Adapter {
             information: None,
             arrival,
             residual_scale: None,
+            noise_variance: None,
+            gate,
             estimator,
             warmup_left: config.warmup,
             updating: true,
@@ -366,6 +379,9 @@ impl Adapter {
         if let Some(estimator) = self.estimator.as_mut() {
             estimator.reset(&self.model);
         }
+        if let Some(gate) = self.gate.as_mut() {
+            gate.clear();
+        }
     }
 
     fn window_problem(&self) -> Result<WindowProblem, ProblemError> {
@@ -391,7 +407,11 @@ impl Adapter {
             }
             PriorWeighting::SplitReadout { readout_mu } => {
                 let mut weights = vec![self.config.mu; n];
-                let readout = readout_len(&self.model).unwrap_or(0);
+                // The ESN's weights are all readout; the NNARX has no separate one.
+                let readout = match self.model.family() {
+                    Family::Esn => n,
+                    _ => readout_len(&self.model).unwrap_or(0),
+                };
                 weights[n - readout..].iter_mut().for_each(|w| *w = readout_mu);
                 weights
             }
@@ -409,19 +429,36 @@ impl Adapter {
         })
     }
 
-    /// Sets the residual weights of a robust loss, from the residuals at the weights in force
-    /// (which the model holds between windows), and moves the running residual scale on.
+    /// What the residuals at the weights in force (which the model holds between windows)
+    /// set: the running noise variance and, through it, the prior weights of the
+    /// noise-following prior; the residual weights of a robust loss and its running scale.
     fn weigh_residuals(&mut self, problem: &mut WindowProblem) -> Result<(), ProblemError> {
-        if self.config.loss == WindowLoss::Squared {
+        if self.config.loss == WindowLoss::Squared && self.config.noise_following.is_none() {
             return Ok(());
         }
         let mut residuals = Vec::new();
         problem.residuals(&self.model, &mut residuals)?;
+        if let Some(noise) = &self.config.noise_following {
+            self.noise_variance = noise.next_variance(&residuals, N_OUTPUTS, self.noise_variance);
+            let factor = noise.factor(self.noise_variance);
+            problem.prior_weights.iter_mut().for_each(|w| *w *= factor);
+        }
         if let Some((weights, scale)) = self.config.loss.residual_weights(&residuals, self.residual_scale) {
             problem.residual_weights = weights;
             self.residual_scale = Some(scale);
         }
         Ok(())
+    }
+
+    /// The validation gate's verdict on `theta` against the weights in force: true when the
+    /// gate is off, or `theta` predicts its windows at least as well; false while it holds no
+    /// window to score (after a gap), since nothing then shows the update does no harm.
+    fn passes_gate(&mut self, theta: &[f64]) -> bool {
+        let Some(gate) = &self.gate else { return true };
+        match (gate.cost(&mut self.model, theta), gate.cost(&mut self.model, &self.theta_star)) {
+            (Ok(Some(candidate)), Ok(Some(in_force))) => candidate <= in_force,
+            _ => false,
+        }
     }
 
     fn solve_window(&mut self, seq_end: u64) -> Update {
@@ -456,15 +493,23 @@ impl Adapter {
                 let improved =
                     outcome.cost_after < outcome.cost_before && outcome.theta.iter().all(|v| v.is_finite());
                 let (theta, guarded) = if improved { self.guard(&outcome.theta) } else { (None, false) };
+                // The gate's verdict is part of the window's work: count it in its time.
+                let clock = std::time::Instant::now();
+                let (theta, candidate) = match theta {
+                    Some(theta) if !self.passes_gate(&theta) => (None, Some(theta)),
+                    theta => (theta, None),
+                };
+                let gate_seconds = clock.elapsed().as_secs_f64();
                 let accepted = theta.is_some();
                 if let Some(theta) = theta {
                     self.theta_star = theta;
                 }
+                self.counters.gated += u64::from(candidate.is_some());
                 if let PriorWeighting::Curvature { decay, .. } = self.config.prior {
                     self.accumulate_curvature(&problem, decay);
                 }
                 // The arrival cost's update is part of the window's work: count it in its time.
-                let mut seconds = outcome.seconds;
+                let mut seconds = outcome.seconds + gate_seconds;
                 if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation, .. } =
                     self.config.prior
                 {
@@ -484,6 +529,7 @@ impl Adapter {
                     solve_ms: seconds * 1e3,
                     accepted,
                     guarded,
+                    candidate,
                 };
                 (accepted, guarded, update)
             }
@@ -499,6 +545,7 @@ impl Adapter {
                     solve_ms: 0.0,
                     accepted: false,
                     guarded: false,
+                    candidate: None,
                 };
                 (false, false, update)
             }
@@ -568,6 +615,10 @@ impl Adapter {
         // the last sample; with a longer window W, its last W + 1 − N samples.
         let keep = lag + self.config.window_len() + 1 - self.config.horizon;
         let dropped = self.recent.len().saturating_sub(keep);
+        if let Some(gate) = self.gate.as_mut() {
+            let left: Vec<(Input, State)> = self.recent.iter().take(dropped).copied().collect();
+            gate.record(&left, &self.start_state, &self.model);
+        }
         if lag == 0 {
             let inputs: Vec<f64> = self.recent.iter().take(dropped).flat_map(|(u, _)| *u).collect();
             let mut x = self.start_state.clone();

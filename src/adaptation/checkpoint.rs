@@ -39,6 +39,15 @@ pub struct AdapterCheckpoint {
     /// The running residual scale of Huber's loss, once a window has set it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub residual_scale: Option<f64>,
+    /// The running noise variance of the noise-following prior, once a window has set it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_variance: Option<f64>,
+    /// The validation gate's held-out samples (normalised), oldest first, when it is on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gate_window: Option<Vec<(Input, State)>>,
+    /// The state estimate at the gate's first sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gate_start: Option<Vec<f64>>,
 }
 
 /// Why a checkpoint does not fit an adapter.
@@ -61,6 +70,9 @@ impl Adapter {
             arrival_covariance: self.arrival.as_ref().map(|a| a.covariance.transpose().as_slice().to_vec()),
             estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
             residual_scale: self.residual_scale,
+            noise_variance: self.noise_variance,
+            gate_window: self.gate.as_ref().map(|g| g.samples.iter().copied().collect()),
+            gate_start: self.gate.as_ref().map(|g| g.start.clone()),
         }
     }
 
@@ -103,6 +115,37 @@ impl Adapter {
                 )));
             }
         }
+        if let Some(variance) = checkpoint.noise_variance {
+            if !(variance.is_finite() && variance >= 0.0) {
+                return Err(CheckpointMismatch(format!(
+                    "noise_variance must be finite and >= 0, got {variance}"
+                )));
+            }
+        }
+        match (&self.gate, &checkpoint.gate_window, &checkpoint.gate_start) {
+            (Some(gate), Some(samples), Some(start)) => {
+                if samples.len() > gate.capacity() {
+                    return Err(CheckpointMismatch(format!(
+                        "gate_window of {} samples, this adapter's gate holds at most {}",
+                        samples.len(),
+                        gate.capacity()
+                    )));
+                }
+                if samples.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
+                    return Err(CheckpointMismatch("gate_window has a non-finite value".into()));
+                }
+                if !samples.is_empty() && self.nnarx_lag() == 0 {
+                    fits("gate_start", start, self.model.n_states())?;
+                }
+            }
+            (None, None, None) => {}
+            (Some(_), _, _) => {
+                return Err(CheckpointMismatch("the validation gate's samples are missing".into()))
+            }
+            (None, _, _) => {
+                return Err(CheckpointMismatch("gate samples without the validation gate".into()))
+            }
+        }
         let features = self.model.n_states() + 1;
         if let Some(m) = &checkpoint.information {
             fits("information", m, features * features)?;
@@ -128,6 +171,13 @@ impl Adapter {
         self.warmup_left = checkpoint.warmup_left;
         self.curvature = checkpoint.curvature.clone();
         self.residual_scale = checkpoint.residual_scale;
+        self.noise_variance = checkpoint.noise_variance;
+        if let (Some(gate), Some(samples), Some(start)) =
+            (self.gate.as_mut(), &checkpoint.gate_window, &checkpoint.gate_start)
+        {
+            gate.samples = samples.iter().copied().collect();
+            gate.start = start.clone();
+        }
         self.information =
             checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
         if let (Some(arrival), Some(p)) = (self.arrival.as_mut(), &checkpoint.arrival_covariance) {

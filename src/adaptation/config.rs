@@ -1,5 +1,6 @@
 //! Settings of the moving-horizon adapter.
 
+use super::noise::NoiseFollowing;
 use super::robust::WindowLoss;
 use super::solver::SolverSettings;
 use crate::observer::EstimatorConfig;
@@ -16,6 +17,7 @@ pub enum PriorWeighting {
     /// and GRU): μ ‖Θ_rec − Θ*_rec‖² + μ_y ‖Θ_y − Θ*_y‖². A drift of the plant's parameters is
     /// mostly a change of what the hidden state means for the outputs: a nearly free readout
     /// (small μ_y) follows it while a strong μ keeps the dynamics the offline training found.
+    /// The ESN's trained weights are all readout (μ_y); the NNARX has no separate readout (μ).
     SplitReadout {
         /// Weight μ_y of the readout's distance to its previous value, > 0.
         readout_mu: f64,
@@ -61,6 +63,14 @@ fn one() -> f64 {
     1.0
 }
 
+/// Settings of the validation gate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GateSettings {
+    /// Windows before the update's own that it must predict at least as well, >= 1.
+    pub windows: usize,
+}
+
 /// Settings of the adapter.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
@@ -78,6 +88,15 @@ pub struct AdapterConfig {
     pub prior: PriorWeighting,
     /// How the window's residuals are counted: the paper's squares, or Huber's loss.
     pub loss: WindowLoss,
+    /// Every prior weight multiplied by 1 + σ̂² / σ₀², σ̂ a running estimate of the white
+    /// measurement noise (see `noise`); absent: the weights as set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_following: Option<NoiseFollowing>,
+    /// The validation gate (see `gate`): an update is put in force only if it predicts the
+    /// windows before its own at least as well as the weights in force; absent: every update
+    /// that lowers its window's cost is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gate: Option<GateSettings>,
     /// Samples the state estimate runs before the first window (and after a gap), so that it
     /// forgets its arbitrary start: the 10 s washout.
     pub warmup: usize,
@@ -99,14 +118,38 @@ pub struct AdapterConfig {
     pub solver: SolverSettings,
 }
 
+/// The default setting, chosen on the scenario suite (`lifelong sweep --suite scenarios/suite`,
+/// the README's table): the paper's N = 10 with the split readout prior (μ = 30 on the dynamics,
+/// μ_y = 0.03 on the readout), Huber's loss (K = 0.1), a prior that follows the measurement
+/// noise (σ₀ = 1e-3) and the validation gate over the 10 windows before each update. On the
+/// paper's noise-free drift it ends at 0.51e-5 (the paper's setting 1.45e-5); with 0.1 %
+/// measurement noise at 1.16e-5 (32.46e-5); and a noisy plant that does not drift ends 300 s
+/// of updates at 1.07 times the unadapted error (the paper's setting: 145 times).
 impl Default for AdapterConfig {
     fn default() -> Self {
+        Self {
+            mu: 30.0,
+            prior: PriorWeighting::SplitReadout { readout_mu: 0.03 },
+            loss: WindowLoss::huber(0.1),
+            noise_following: Some(NoiseFollowing::with_reference(1e-3)),
+            gate: Some(GateSettings { windows: 10 }),
+            ..Self::paper()
+        }
+    }
+}
+
+impl AdapterConfig {
+    /// The paper's setting, Table III's best: N = 10, the scalar prior μ = 0.1, squared
+    /// residuals, every update that lowers its window's cost put in force.
+    pub fn paper() -> Self {
         Self {
             horizon: 10,
             window: None,
             mu: 0.1,
             prior: PriorWeighting::Scalar,
             loss: WindowLoss::Squared,
+            noise_following: None,
+            gate: None,
             warmup: crate::data::WASHOUT_SAMPLES,
             stability_guard: true,
             adapt_between_s: None,
@@ -114,9 +157,7 @@ impl Default for AdapterConfig {
             solver: SolverSettings::default(),
         }
     }
-}
 
-impl AdapterConfig {
     /// W, the window length in samples back from its last sample.
     pub fn window_len(&self) -> usize {
         self.window.unwrap_or(self.horizon)
@@ -140,6 +181,12 @@ impl AdapterConfig {
             }
         }
         self.loss.validate()?;
+        if let Some(noise) = &self.noise_following {
+            noise.validate()?;
+        }
+        if self.gate.is_some_and(|g| g.windows == 0) {
+            return Err("the validation gate needs at least 1 window".into());
+        }
         if !(self.mu.is_finite() && self.mu >= 0.0) {
             return Err(format!("mu must be finite and >= 0, got {}", self.mu));
         }
@@ -176,6 +223,45 @@ impl AdapterConfig {
             }
         }
         Ok(())
+    }
+}
+
+/// A named adapter setting, for the flag `--preset NAME`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Preset {
+    /// [`AdapterConfig::default`], the setting the scenario suite chose.
+    Default,
+    /// [`AdapterConfig::paper`], the paper's μ = 0.1, N = 10.
+    Paper,
+}
+
+impl Preset {
+    /// Every preset, by name.
+    pub const ALL: [(&'static str, Preset); 2] = [("default", Preset::Default), ("paper", Preset::Paper)];
+
+    /// Its name, as `--preset` takes it.
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(_, p)| *p == self).map_or("default", |(n, _)| n)
+    }
+
+    /// Its settings.
+    pub fn config(self) -> AdapterConfig {
+        match self {
+            Preset::Default => AdapterConfig::default(),
+            Preset::Paper => AdapterConfig::paper(),
+        }
+    }
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, p)| *p)
+            .ok_or_else(|| format!("unknown preset '{name}' (default, paper)"))
     }
 }
 

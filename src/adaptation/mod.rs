@@ -12,6 +12,9 @@
 //! * `arrival`: [`ArrivalCost`], a full-matrix prior from past windows, and its solver.
 //! * `readout`: [`solve_readout`], the ESN's update in closed form.
 //! * `robust`: [`WindowLoss`], the paper's squared residuals or Huber's loss.
+//! * `noise`: [`NoiseFollowing`], a prior that grows with the measurement noise.
+//! * `gate`: the validation gate, which puts an update in force only if it predicts the
+//!   windows before it at least as well.
 //! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;
@@ -19,6 +22,8 @@ mod arrival;
 mod checkpoint;
 mod config;
 mod damping;
+mod gate;
+mod noise;
 mod problem;
 mod problem_file;
 mod readout;
@@ -29,7 +34,8 @@ mod solver;
 pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
 pub use arrival::{solve_with_arrival_cost, ArrivalCost};
 pub use checkpoint::{AdapterCheckpoint, CheckpointMismatch};
-pub use config::{AdapterConfig, PriorWeighting};
+pub use config::{AdapterConfig, GateSettings, Preset, PriorWeighting};
+pub use noise::{white_noise_variance, NoiseFollowing};
 pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};
 pub use readout::{reservoir_features, solve_readout, solve_readout_with_information};
@@ -41,6 +47,8 @@ pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationRe
 mod tests;
 #[cfg(test)]
 mod tests_arrival;
+#[cfg(test)]
+mod tests_gate;
 #[cfg(test)]
 mod tests_robust;
 #[cfg(test)]

@@ -124,7 +124,7 @@ fn the_solver_lowers_the_cost_and_never_returns_non_finite_weights() {
 }
 
 fn adapter(model: AnyModel, horizon: usize, mu: f64) -> Adapter {
-    let config = AdapterConfig { horizon, mu, warmup: 20, ..AdapterConfig::default() };
+    let config = AdapterConfig { horizon, mu, warmup: 20, ..AdapterConfig::paper() };
     Adapter::new(model, identity(), config).unwrap()
 }
 
@@ -355,7 +355,7 @@ fn the_information_prior_with_no_forgetting_is_batch_least_squares() {
         mu,
         prior: PriorWeighting::Information { decay: 1.0 },
         warmup: 15,
-        ..AdapterConfig::default()
+        ..AdapterConfig::paper()
     };
     let mut a = Adapter::new(start, identity(), adapter_config).unwrap();
     let mut problems = Vec::new();
@@ -385,7 +385,7 @@ fn the_information_prior_with_no_forgetting_is_batch_least_squares() {
     let refused = Adapter::new(
         lstm(2, 1),
         identity(),
-        AdapterConfig { prior: PriorWeighting::Information { decay: 1.0 }, ..AdapterConfig::default() },
+        AdapterConfig { prior: PriorWeighting::Information { decay: 1.0 }, ..AdapterConfig::paper() },
     );
     assert!(refused.is_err());
 }
@@ -408,7 +408,7 @@ fn the_stability_guard_keeps_a_condition_that_held() {
             mu: 1e-6,
             warmup: 20,
             stability_guard: guard,
-            ..AdapterConfig::default()
+            ..AdapterConfig::paper()
         };
         let mut a = Adapter::new(student.clone(), identity(), config).unwrap();
         let mut residuals = Vec::new();
@@ -434,7 +434,7 @@ fn overlapping_windows_update_every_n_samples_with_w_plus_one_held() {
     let teacher = lstm(3, 1);
     let samples = teacher_samples(&teacher, 500, 5);
     let config =
-        AdapterConfig { horizon: 10, window: Some(25), mu: 0.1, warmup: 20, ..AdapterConfig::default() };
+        AdapterConfig { horizon: 10, window: Some(25), mu: 0.1, warmup: 20, ..AdapterConfig::paper() };
     let mut a = Adapter::new(lstm(3, 2), identity(), config).unwrap();
     let mut ends = Vec::new();
     for s in &samples {
@@ -447,6 +447,6 @@ fn overlapping_windows_update_every_n_samples_with_w_plus_one_held() {
     // The first window is full at 19 + 25 = 44, then one every 10 samples.
     assert_eq!(ends[0], 44);
     assert!(ends.windows(2).all(|w| w[1] - w[0] == 10));
-    let bad = AdapterConfig { horizon: 10, window: Some(5), ..AdapterConfig::default() };
+    let bad = AdapterConfig { horizon: 10, window: Some(5), ..AdapterConfig::paper() };
     assert!(Adapter::new(lstm(3, 2), identity(), bad).is_err());
 }

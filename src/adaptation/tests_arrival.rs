@@ -99,7 +99,7 @@ fn arrival_adapter() -> Adapter {
         relaxation: 0.05,
         readout_scale: 5.0,
     };
-    let config = AdapterConfig { horizon: 10, mu: 0.5, prior, warmup: 20, ..AdapterConfig::default() };
+    let config = AdapterConfig { horizon: 10, mu: 0.5, prior, warmup: 20, ..AdapterConfig::paper() };
     Adapter::new(lstm(3, 2), identity(), config).unwrap()
 }
 
@@ -140,5 +140,5 @@ fn the_arrival_cost_survives_a_checkpoint_bit_for_bit() {
         relaxation: 1.0,
         readout_scale: 1.0,
     };
-    assert!(AdapterConfig { prior: invalid, ..AdapterConfig::default() }.validate().is_err());
+    assert!(AdapterConfig { prior: invalid, ..AdapterConfig::paper() }.validate().is_err());
 }

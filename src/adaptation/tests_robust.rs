@@ -72,7 +72,7 @@ fn the_esn_closed_form_solves_the_weighted_problem_as_levenberg_marquardt_does()
 
 /// An adapter on `model` with the paper's μ and the given loss.
 fn adapter(model: AnyModel, loss: WindowLoss) -> Adapter {
-    let config = AdapterConfig { horizon: 10, mu: 0.1, loss, warmup: 20, ..AdapterConfig::default() };
+    let config = AdapterConfig { horizon: 10, mu: 0.1, loss, warmup: 20, ..AdapterConfig::paper() };
     Adapter::new(model, identity(), config).unwrap()
 }
 
@@ -130,7 +130,7 @@ fn the_information_prior_refuses_hubers_loss() {
     let config = AdapterConfig {
         prior: PriorWeighting::Information { decay: 0.9 },
         loss: WindowLoss::huber(1.0),
-        ..AdapterConfig::default()
+        ..AdapterConfig::paper()
     };
     assert!(Adapter::new(model, identity(), config).unwrap_err().contains("squared loss"));
 }

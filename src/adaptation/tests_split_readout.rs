@@ -1,5 +1,5 @@
 //! The split readout prior: which weights it treats as the readout, its reduction to the
-//! scalar prior, and the families it refuses.
+//! scalar prior, what it means for the families without a separate readout, and bad weights.
 
 use super::adapter::readout_len;
 use super::tests::{identity, lstm, teacher_samples};
@@ -11,7 +11,7 @@ fn gru(hidden: usize, seed: u64) -> AnyModel {
 }
 
 fn adapter(model: AnyModel, prior: PriorWeighting) -> Result<Adapter, String> {
-    let config = AdapterConfig { horizon: 10, mu: 0.5, prior, warmup: 20, ..AdapterConfig::default() };
+    let config = AdapterConfig { horizon: 10, mu: 0.5, prior, warmup: 20, ..AdapterConfig::paper() };
     Adapter::new(model, identity(), config)
 }
 
@@ -73,14 +73,19 @@ fn with_the_readout_weight_at_mu_it_is_the_scalar_prior_bit_for_bit() {
 }
 
 #[test]
-fn families_without_a_linear_readout_and_bad_weights_are_refused() {
+fn the_esn_is_all_readout_the_nnarx_all_dynamics_and_bad_weights_are_refused() {
     let prior = PriorWeighting::SplitReadout { readout_mu: 0.02 };
     let nnarx = AnyModel::new(ModelConfig::Nnarx(NnarxConfig::default()), 6, 4, 1).unwrap();
     let esn = AnyModel::new(ModelConfig::Esn(EsnConfig::default()), 6, 4, 1).unwrap();
-    for model in [nnarx, esn] {
+    for (model, weight) in [(nnarx, 0.5), (esn, 0.02)] {
         let family = model.family();
-        let Err(error) = adapter(model, prior.clone()) else { panic!("{family}: accepted") };
-        assert!(error.contains("LSTM and GRU"), "{family}: {error}");
+        let teacher = teacher_samples(&model, 80, 3);
+        let mut split = adapter(model, prior.clone()).unwrap();
+        for sample in &teacher {
+            split.push(sample).unwrap();
+        }
+        let problem = split.last_problem().expect("a window was solved");
+        assert!(problem.prior_weights.iter().all(|&w| w == weight), "{family}");
     }
     for readout_mu in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let Err(error) = adapter(gru(3, 1), PriorWeighting::SplitReadout { readout_mu }) else {

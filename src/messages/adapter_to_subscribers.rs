@@ -35,10 +35,15 @@ pub struct Weights {
     pub termination: Option<TerminationReason>,
     /// Solve time [ms] (wall clock: the one field that differs between identical runs).
     pub solve_ms: f64,
-    /// False when the solution was refused (no decrease, or the stability guard).
+    /// False when the solution was refused (no decrease, the stability guard or the
+    /// validation gate).
     pub accepted: bool,
     /// True when the stability guard shrank or refused the step.
     pub guarded: bool,
+    /// The update the validation gate kept out of force: weights that fit their window but
+    /// predicted the recent windows worse than `theta`; absent otherwise. Finite.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub candidate: Option<Vec<f64>>,
 }
 
 /// Wire form of [`Weights`].
@@ -58,6 +63,8 @@ pub struct WeightsWire {
     solve_ms: Option<f64>,
     accepted: bool,
     guarded: bool,
+    #[serde(default)]
+    candidate: Option<Vec<Option<f64>>>,
 }
 
 impl Message for Weights {
@@ -76,6 +83,8 @@ impl Message for Weights {
             return Err(MessageError::Invalid { field: "theta", reason: "no weights".into() });
         }
         let theta = finite_values("theta", &w.theta, None)?;
+        let candidate =
+            w.candidate.as_deref().map(|c| finite_values("candidate", c, Some(theta.len()))).transpose()?;
         let solve_ms = finite("solve_ms", w.solve_ms)?;
         if solve_ms < 0.0 {
             return Err(MessageError::Invalid { field: "solve_ms", reason: "negative".into() });
@@ -94,6 +103,7 @@ impl Message for Weights {
             solve_ms,
             accepted: w.accepted,
             guarded: w.guarded,
+            candidate,
         })
     }
 }
@@ -142,6 +152,9 @@ pub struct Metrics {
     pub windows_solved: u64,
     /// Updates whose solution was refused.
     pub updates_refused: u64,
+    /// Of those, the updates the validation gate kept out of force, published as candidates.
+    #[serde(default)]
+    pub updates_gated: u64,
     /// Weight messages published.
     pub weights_published: u64,
     /// Solve time of the last window [ms]; null before the first.

@@ -26,6 +26,7 @@ fn weights() -> Weights {
         solve_ms: 0.6,
         accepted: true,
         guarded: false,
+        candidate: None,
     }
 }
 
@@ -140,6 +141,7 @@ fn metrics_round_trip() {
         gaps: 0,
         windows_solved: 0,
         updates_refused: 0,
+        updates_gated: 0,
         weights_published: 0,
         last_solve_ms: None,
         median_solve_ms: None,

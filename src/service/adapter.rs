@@ -30,6 +30,9 @@ pub struct CoreCounters {
     pub windows: u64,
     /// Updates whose solution was refused.
     pub refused: u64,
+    /// Of those, the updates the validation gate kept out of force (published as candidates).
+    #[serde(default)]
+    pub gated: u64,
     /// Updates withheld because a weight was not finite (the adapter should never produce one).
     pub withheld: u64,
     /// Restarts of the plant (a new run id), each of which reset the window.
@@ -96,6 +99,7 @@ impl AdapterCore {
             solve_ms: 0.0,
             accepted: true,
             guarded: false,
+            candidate: None,
         };
         Ok(Self {
             adapter,
@@ -166,6 +170,7 @@ impl AdapterCore {
     fn publishable(&mut self, update: Update, t: f64) -> Option<Weights> {
         self.counters.windows += 1;
         self.counters.refused += u64::from(!update.accepted);
+        self.counters.gated += u64::from(update.candidate.is_some());
         self.last_solve_ms = Some(update.solve_ms);
         if self.solve_times.len() == SOLVE_TIMES_KEPT {
             self.solve_times.pop_front();
@@ -188,6 +193,7 @@ impl AdapterCore {
             solve_ms: if update.solve_ms.is_finite() { update.solve_ms.max(0.0) } else { 0.0 },
             accepted: update.accepted,
             guarded: update.guarded,
+            candidate: update.candidate,
         };
         self.latest = weights.clone();
         Some(weights)
@@ -234,6 +240,7 @@ impl AdapterCore {
             gaps: c.gaps,
             windows_solved: c.windows,
             updates_refused: c.refused,
+            updates_gated: c.gated,
             weights_published,
             last_solve_ms: self.last_solve_ms,
             median_solve_ms: median,

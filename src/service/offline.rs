@@ -62,6 +62,11 @@ pub fn update_difference(a: &Weights, b: &Weights) -> Option<String> {
     {
         return Some("iterations, termination, accepted, guarded or model differ".into());
     }
+    let candidate_bits =
+        |c: &Option<Vec<f64>>| c.as_ref().map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+    if candidate_bits(&a.candidate) != candidate_bits(&b.candidate) {
+        return Some("the gated candidates differ".into());
+    }
     None
 }
 

@@ -37,10 +37,12 @@ fn sim_core_reproduces_the_scenario_samples() {
 fn sim_core_adds_the_scenario_noise_and_reports_the_drift() {
     let mut scenario = Scenario { duration_s: 250.0, ..Scenario::paper() };
     scenario.noise.t2 = 0.5;
-    let clean = scenario_samples(&scenario);
+    let clean = scenario_samples(&Scenario { noise: Default::default(), ..scenario.clone() });
     let noisy: Vec<_> = SimCore::new(&scenario).collect();
     assert!(noisy.iter().zip(&clean).all(|((io, _), c)| io.u == c.u && io.y[0] == c.y[0]));
     assert!(noisy.iter().zip(&clean).any(|((io, _), c)| io.y[3] != c.y[3]));
+    // The experiments feed the adapter what the simulator publishes, noise and all.
+    assert!(noisy.iter().zip(scenario_samples(&scenario)).all(|((io, _), s)| io.to_sample() == s));
     let ka = |k: usize| noisy[k].1.params[&crate::plant::ParameterName::KA];
     assert_eq!(ka(0), 0.336);
     assert!((ka(2499) - 0.326).abs() < 1e-12);

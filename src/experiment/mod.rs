@@ -1,18 +1,42 @@
-//! The paper's drift experiment (Section III-D): a plant run excited by the data protocol while
-//! kA drifts, the adapter updating during the drift; and the plant samples it is fed.
+//! The paper's drift experiment (Section III-D) and any other scenario's: a plant run excited
+//! by the data protocol while its parameters drift, the adapter updating during the drift; the
+//! plant samples it is fed, and how the adapted model is scored.
+//!
+//! # Layout
+//! * `tracking`: [`track`], the error of the weights in force at each time against the plant
+//!   as it is then.
+//! * `scoring`: [`ScenarioValidation`] and [`score_scenario`], a scenario's before / after
+//!   errors, its reduction and its harm ratio.
+
+mod scoring;
+mod tracking;
+
+pub use scoring::{
+    percentile, score_scenario, ScenarioScore, ScenarioValidation, ScoringError, TRACKING_EVERY_S,
+};
+pub use tracking::{track, weights_in_force, TrackedRun, Tracking};
 
 use crate::adaptation::{Adapter, AdapterConfig, Sample, Update, WindowProblemFile, PROBLEM_FORMAT_VERSION};
+use crate::data::add_measurement_noise;
 use crate::model_file::ModelFile;
 use crate::models::RecurrentModel;
 use crate::plant::{simulate, Plant};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
 
-/// The samples of a scenario's run: excitation drawn from its seed, outputs of its plant.
+/// The samples of a scenario's run, as its simulator publishes them: excitation drawn from its
+/// seed (stream 0), outputs of its plant plus its measurement noise (stream 1).
 pub fn scenario_samples(scenario: &Scenario) -> Vec<Sample> {
     let mut rng = Rng::for_stream(scenario.seed, &[0]);
     let inputs = scenario.excitation.generate(&mut rng, scenario.samples());
-    let outputs = simulate(&scenario.plant(), &scenario.initial_state, &inputs);
+    let mut outputs = simulate(&scenario.plant(), &scenario.initial_state, &inputs);
+    if !scenario.noise.is_zero() {
+        add_measurement_noise(
+            &mut outputs,
+            &scenario.noise.as_array(),
+            &mut Rng::for_stream(scenario.seed, &[1]),
+        );
+    }
     inputs
         .iter()
         .zip(&outputs)

@@ -2,13 +2,12 @@
 //! as it is at t. Table III scores only the last weights against the drifted plant; this shows
 //! the way there, and what happens to a model that keeps adapting once the plant stops moving.
 
-use anyhow::Result;
-use lifelong::adaptation::Update;
-use lifelong::data::{generate_dataset, DatasetConfig, Normalisation, Sequence, Split};
-use lifelong::evaluation::evaluate;
-use lifelong::model_file::ModelFile;
-use lifelong::models::RecurrentModel;
-use lifelong::plant::{Parameters, Plant};
+use crate::adaptation::Update;
+use crate::data::{generate_dataset, DatasetConfig, Normalisation, Sequence, Split};
+use crate::evaluation::evaluate;
+use crate::model_file::ModelFile;
+use crate::models::{ModelError, RecurrentModel};
+use crate::plant::{Parameters, Plant};
 
 /// One adaptation run to follow: its label and its updates, in order.
 pub struct TrackedRun<'a> {
@@ -33,6 +32,9 @@ pub struct Tracking {
 /// Scores `runs` every `every_s` seconds over [from, until] against `plant` as it is at each
 /// time; `config` gives the drift split's inputs (its plant is replaced), `measure` the table's
 /// normalisation.
+///
+/// # Errors
+/// [`ModelError`] if a run's weights do not fit the model.
 pub fn track(
     file: &ModelFile,
     runs: &[TrackedRun],
@@ -41,7 +43,7 @@ pub fn track(
     measure: &Normalisation,
     washout: usize,
     [from, until, every_s]: [f64; 3],
-) -> Result<Tracking> {
+) -> Result<Tracking, ModelError> {
     let mut tracking =
         Tracking { times: Vec::new(), unadapted: Vec::new(), runs: vec![Vec::new(); runs.len()] };
     let points = ((until - from) / every_s).floor() as usize;
@@ -72,7 +74,7 @@ pub fn track(
 
 /// The weights in force at time `t`: those of the last update whose window ended by then;
 /// `None` before the first.
-fn weights_in_force(updates: &[Update], t: f64) -> Option<&[f64]> {
+pub fn weights_in_force(updates: &[Update], t: f64) -> Option<&[f64]> {
     let last = updates.iter().rev().find(|u| Plant::sample_time(u.seq_end as usize) <= t)?;
     Some(&last.theta)
 }
@@ -80,7 +82,7 @@ fn weights_in_force(updates: &[Update], t: f64) -> Option<&[f64]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lifelong::adaptation::TerminationReason;
+    use crate::adaptation::TerminationReason;
 
     fn update(seq_end: u64, weight: f64) -> Update {
         Update {
@@ -94,6 +96,7 @@ mod tests {
             solve_ms: 0.1,
             accepted: true,
             guarded: false,
+            candidate: None,
         }
     }
 
@@ -108,11 +111,11 @@ mod tests {
 
     #[test]
     fn once_the_plant_has_drifted_the_error_is_table_two_after_the_drift() {
-        let file = crate::eval::read_model(std::path::Path::new("models/lstm.json")).unwrap();
+        let file = ModelFile::from_json(include_str!("../../models/lstm.json")).unwrap();
         let config = DatasetConfig::paper(file.provenance.data_seed);
         let dataset = generate_dataset(&config);
         let (measure, washout) = (&dataset.manifest.normalisation, dataset.manifest.washout_samples);
-        let plant = lifelong::scenario::Scenario::paper().plant();
+        let plant = crate::scenario::Scenario::paper().plant();
         let mut moved = update(1000, 0.0);
         moved.theta = file.model.params().to_vec();
         moved.theta[0] += 0.5;

@@ -1,0 +1,138 @@
+//! `lifelong sweep --suite DIR`: every scenario of a directory, each scored with the default
+//! adapter setting, the paper's and any other asked for. One scenario is the paper's choice;
+//! a setting is right for real plants only if it helps on every drift of the suite, noise
+//! included, and never harms a plant that does not drift.
+
+use crate::simulate::{read_scenario, read_toml};
+use crate::sweep::SweepArgs;
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use lifelong::adaptation::AdapterConfig;
+use lifelong::data::{generate_dataset, DatasetConfig};
+use lifelong::experiment::{scenario_samples, score_scenario, ScenarioScore, ScenarioValidation};
+use lifelong::model_file::ModelFile;
+use lifelong::scenario::Scenario;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One scenario and setting.
+#[derive(Debug, Serialize)]
+struct SuiteRow {
+    /// The scenario's file name, without `.toml`.
+    scenario: String,
+    /// The setting's label: `default`, `paper` or a `--setting` file's name.
+    setting: String,
+    #[serde(flatten)]
+    score: ScenarioScore,
+}
+
+#[derive(Debug, Serialize)]
+struct SuiteReport {
+    model: String,
+    rows: Vec<SuiteRow>,
+}
+
+/// The scenario files of `dir`, sorted by name.
+fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    let mut files = Vec::new();
+    for entry in entries {
+        let path = entry.with_context(|| format!("cannot read {}", dir.display()))?.path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            files.push(path);
+        }
+    }
+    files.sort();
+    if files.is_empty() {
+        bail!("{}: no scenario files (*.toml)", dir.display());
+    }
+    Ok(files)
+}
+
+/// A file's name without its extension.
+fn stem(path: &Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+/// The settings scored: the default, the paper's, then each file asked for.
+fn settings(files: &[PathBuf]) -> Result<Vec<(String, AdapterConfig)>> {
+    let mut settings =
+        vec![("default".to_string(), AdapterConfig::default()), ("paper".into(), AdapterConfig::paper())];
+    for path in files {
+        let config: AdapterConfig = read_toml(path)?;
+        config
+            .validate()
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("{}: invalid settings", path.display()))?;
+        settings.push((stem(path), config));
+    }
+    Ok(settings)
+}
+
+pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
+    // Every file is read and checked before the first run.
+    let scenarios: Vec<(String, Scenario)> = scenario_files(dir)?
+        .iter()
+        .map(|path| Ok((stem(path), read_scenario(path)?)))
+        .collect::<Result<_>>()?;
+    let settings = settings(&args.settings)?;
+    let configs: Vec<AdapterConfig> = settings.iter().map(|(_, c)| c.clone()).collect();
+    let data = DatasetConfig::paper(file.provenance.data_seed);
+    let dataset = generate_dataset(&data);
+    let (measure, washout) = (&dataset.manifest.normalisation, dataset.manifest.washout_samples);
+    let bar = ProgressBar::new(scenarios.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>8} {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix("suite");
+    let mut rows = Vec::new();
+    for (name, scenario) in &scenarios {
+        bar.set_message(name.clone());
+        let validation = ScenarioValidation::new(scenario, &data, measure, washout);
+        let samples = scenario_samples(scenario);
+        let scores = score_scenario(file, &configs, &samples, &validation).with_context(|| name.clone())?;
+        for ((setting, _), (score, _)) in settings.iter().zip(scores) {
+            rows.push(SuiteRow { scenario: name.clone(), setting: setting.clone(), score });
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let report = SuiteReport { model: args_model(args), rows };
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print_table(&report);
+    }
+    Ok(())
+}
+
+fn args_model(args: &SweepArgs) -> String {
+    args.model_path().display().to_string()
+}
+
+fn print_table(report: &SuiteReport) {
+    println!("Scenario suite ({}): average MSE [1e-5] against the noise-free plant", report.model);
+    println!(
+        "| scenario | setting | before drift | after, unadapted | after, adapted | reduction | × before | solve median [ms] | harm ratio (at) | accepted |"
+    );
+    println!("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    for row in &report.rows {
+        let s = &row.score;
+        println!(
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} | {:.3} | {:.2} ({:.0} s) | {}/{} |",
+            row.scenario,
+            row.setting,
+            s.unadapted_before.avg * 1e5,
+            s.unadapted_after.avg * 1e5,
+            s.adapted_after.avg * 1e5,
+            s.reduction * 100.0,
+            s.ratio_to_before,
+            s.solve_ms_median,
+            s.harm_ratio,
+            s.harm_at_s,
+            s.accepted,
+            s.updates
+        );
+    }
+}

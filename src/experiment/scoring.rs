@@ -1,0 +1,237 @@
+//! How an adapter is scored on a scenario: the model's error before the drift, after it
+//! unadapted and after it adapted, and the harm ratio, the worst moment of the run for a model
+//! that adapts against one that does not.
+//!
+//! Every error is measured against the noise-free plant: the dataset's test inputs on the plant
+//! of t = 0 (before the drift) and its drift inputs on the plant of the run's end (after it),
+//! since what a user wants of the model is the plant, not the noise of one measurement. The
+//! adapter itself is fed the scenario's samples, noise included, as its simulator publishes them.
+
+use super::tracking::{track, TrackedRun};
+use super::{run_adaptation, AdaptationRun};
+use crate::adaptation::{AdapterConfig, Sample};
+use crate::data::{generate_dataset, DatasetConfig, Normalisation, OutputErrors, Sequence, Split};
+use crate::evaluation::evaluate;
+use crate::model_file::ModelFile;
+use crate::models::ModelError;
+use crate::plant::Plant;
+use crate::scenario::Scenario;
+use serde::Serialize;
+
+/// Seconds between two scored times of the tracking curve behind the harm ratio.
+pub const TRACKING_EVERY_S: f64 = 5.0;
+
+/// Why a scenario could not be scored.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScoringError {
+    /// The adapter refused its settings.
+    #[error("adapter settings: {0}")]
+    Settings(String),
+    /// The model refused its weights or the data.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+/// The noise-free sequences a scenario is scored on, and the measure of the model's dataset.
+#[derive(Debug, Clone)]
+pub struct ScenarioValidation {
+    /// The test split's inputs on the plant at t = 0.
+    pub before: Vec<Sequence>,
+    /// The drift split's inputs on the plant at the end of the run.
+    pub after: Vec<Sequence>,
+    /// The table's normalisation (the model's training set).
+    pub measure: Normalisation,
+    /// Samples discarded at the start of each sequence.
+    pub washout: usize,
+    /// Updates run for t in this interval [s].
+    pub adapt_between_s: [f64; 2],
+    data: DatasetConfig,
+    plant: Plant,
+    duration_s: f64,
+}
+
+impl ScenarioValidation {
+    /// The validation of `scenario` on the inputs of `data`, the model's dataset (its plants
+    /// are replaced by the scenario's), measured with `measure`. For the paper's scenario and
+    /// dataset, `before` and `after` are the dataset's test and drift splits, bit for bit.
+    pub fn new(scenario: &Scenario, data: &DatasetConfig, measure: &Normalisation, washout: usize) -> Self {
+        let plant = scenario.plant();
+        let config = DatasetConfig {
+            counts: [0, data.counts[Split::Test as usize], data.counts[Split::Drift as usize]],
+            nominal: plant.parameters_at(0.0),
+            drifted: scenario.final_parameters(),
+            ..data.clone()
+        };
+        let [_, before, after] = generate_dataset(&config).sequences;
+        Self {
+            before,
+            after,
+            measure: measure.clone(),
+            washout,
+            adapt_between_s: scenario.adaptation_interval(),
+            data: config,
+            plant,
+            duration_s: scenario.duration_s,
+        }
+    }
+
+    /// The model's error before the drift and after it.
+    ///
+    /// # Errors
+    /// [`ModelError`] if the model cannot run on the data.
+    pub fn errors(&self, file: &ModelFile) -> Result<[OutputErrors; 2], ModelError> {
+        Ok([
+            evaluate(file, &self.before, &self.measure, self.washout)?,
+            evaluate(file, &self.after, &self.measure, self.washout)?,
+        ])
+    }
+}
+
+/// One adapter setting on one scenario.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScenarioScore {
+    /// The unadapted model before the drift.
+    pub unadapted_before: OutputErrors,
+    /// The unadapted model after the drift.
+    pub unadapted_after: OutputErrors,
+    /// The adapted model (its last weights) after the drift.
+    pub adapted_after: OutputErrors,
+    /// 1 − adapted / unadapted average error after the drift.
+    pub reduction: f64,
+    /// Adapted error after the drift over the unadapted error before it.
+    pub ratio_to_before: f64,
+    /// Median window solve [ms].
+    pub solve_ms_median: f64,
+    /// 99th percentile of the window solves [ms].
+    pub solve_ms_p99: f64,
+    /// Windows solved.
+    pub updates: usize,
+    /// Updates put in force.
+    pub accepted: usize,
+    /// The largest, over the tracking curve's times (every [`TRACKING_EVERY_S`] over the run),
+    /// of the adapted model's error over the unadapted model's, both against the plant of
+    /// that moment; 1 for a run that never does worse than not adapting.
+    pub harm_ratio: f64,
+    /// When the harm ratio was reached [s].
+    pub harm_at_s: f64,
+}
+
+/// The sample at the `p` quantile of `sorted` (the rank rounded to the nearest); NaN when empty.
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Runs an adapter with each of `configs` on `samples` (the scenario's, updates over the
+/// validation's interval) and scores each; the runs are returned beside their scores.
+///
+/// # Errors
+/// [`ScoringError`] if a setting is invalid or the model cannot run.
+pub fn score_scenario(
+    file: &ModelFile,
+    configs: &[AdapterConfig],
+    samples: &[Sample],
+    validation: &ScenarioValidation,
+) -> Result<Vec<(ScenarioScore, AdaptationRun)>, ScoringError> {
+    let [from, until] = validation.adapt_between_s;
+    let runs = configs
+        .iter()
+        .map(|config| run_adaptation(file, config, samples, from, until).map_err(ScoringError::Settings))
+        .collect::<Result<Vec<_>, _>>()?;
+    let [before, after] = validation.errors(file)?;
+    let followed: Vec<TrackedRun> =
+        runs.iter().map(|run| TrackedRun { label: String::new(), updates: &run.updates }).collect();
+    let tracking = track(
+        file,
+        &followed,
+        &validation.plant,
+        &validation.data,
+        &validation.measure,
+        validation.washout,
+        [0.0, validation.duration_s, TRACKING_EVERY_S],
+    )?;
+    let mut scores = Vec::with_capacity(runs.len());
+    for (run, errors) in runs.into_iter().zip(&tracking.runs) {
+        let adapted = evaluate(&run.adapted, &validation.after, &validation.measure, validation.washout)?;
+        let (harm_ratio, harm_at_s) = errors
+            .iter()
+            .zip(&tracking.unadapted)
+            .zip(&tracking.times)
+            .map(|((adapted, unadapted), &t)| (adapted / unadapted, t))
+            .fold((f64::NEG_INFINITY, 0.0), |worst, here| if here.0 > worst.0 { here } else { worst });
+        let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
+        times.sort_by(f64::total_cmp);
+        let score = ScenarioScore {
+            unadapted_before: before,
+            unadapted_after: after,
+            adapted_after: adapted,
+            reduction: 1.0 - adapted.avg / after.avg,
+            ratio_to_before: adapted.avg / before.avg,
+            solve_ms_median: percentile(&times, 0.5),
+            solve_ms_p99: percentile(&times, 0.99),
+            updates: run.updates.len(),
+            accepted: run.updates.iter().filter(|u| u.accepted).count(),
+            harm_ratio,
+            harm_at_s,
+        };
+        scores.push((score, run));
+    }
+    Ok(scores)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::scenario_samples;
+
+    /// The shipped LSTM, its dataset's settings and the dataset.
+    fn lstm_and_data() -> (ModelFile, DatasetConfig, crate::data::Dataset) {
+        let file = ModelFile::from_json(include_str!("../../models/lstm.json")).unwrap();
+        let config = DatasetConfig::paper(file.provenance.data_seed);
+        let dataset = generate_dataset(&config);
+        (file, config, dataset)
+    }
+
+    #[test]
+    fn the_papers_validation_is_the_datasets_test_and_drift_splits() {
+        let (_, config, dataset) = lstm_and_data();
+        let (measure, washout) = (&dataset.manifest.normalisation, dataset.manifest.washout_samples);
+        let validation = ScenarioValidation::new(&Scenario::paper(), &config, measure, washout);
+        assert_eq!(validation.before, dataset.sequences[Split::Test as usize]);
+        assert_eq!(validation.after, dataset.sequences[Split::Drift as usize]);
+        assert_eq!(validation.adapt_between_s, [100.0, 200.0]);
+    }
+
+    #[test]
+    fn a_run_without_updates_does_no_harm_and_one_with_updates_is_scored() {
+        let (file, config, dataset) = lstm_and_data();
+        let (measure, washout) = (&dataset.manifest.normalisation, dataset.manifest.washout_samples);
+        let scenario = Scenario { duration_s: 130.0, ..Scenario::paper() };
+        let validation = ScenarioValidation::new(&scenario, &config, measure, washout);
+        let samples = scenario_samples(&scenario);
+        // A window longer than the run: no update, so the adapted model is the unadapted one.
+        let never = AdapterConfig { horizon: 5000, ..AdapterConfig::paper() };
+        let scores = score_scenario(&file, &[never, AdapterConfig::paper()], &samples, &validation).unwrap();
+        let (idle, _) = &scores[0];
+        assert_eq!(idle.updates, 0);
+        assert_eq!(idle.adapted_after, idle.unadapted_after);
+        assert_eq!((idle.harm_ratio, idle.reduction), (1.0, 0.0));
+        let (paper, run) = &scores[1];
+        assert_eq!(paper.updates, 30, "updates for t in [100, 130) s");
+        assert_eq!(paper.updates, run.updates.len());
+        assert!(paper.harm_ratio > 1.0, "the paper's first windows harm: {}", paper.harm_ratio);
+        assert!(paper.harm_at_s >= 100.0);
+        assert_eq!(paper.ratio_to_before, paper.adapted_after.avg / paper.unadapted_before.avg);
+        assert!(paper.solve_ms_median > 0.0 && paper.solve_ms_p99 >= paper.solve_ms_median);
+    }
+
+    #[test]
+    fn the_percentile_rounds_to_the_nearest_rank() {
+        assert!(percentile(&[], 0.5).is_nan());
+        assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 0.5), 3.0);
+        assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 0.99), 4.0);
+    }
+}
