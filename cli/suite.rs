@@ -98,17 +98,13 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let report = SuiteReport { model: args_model(args), rows };
+    let report = SuiteReport { model: args.model_path().display().to_string(), rows };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         print_table(&report);
     }
     Ok(())
-}
-
-fn args_model(args: &SweepArgs) -> String {
-    args.model_path().display().to_string()
 }
 
 fn print_table(report: &SuiteReport) {

@@ -455,10 +455,7 @@ impl Adapter {
     /// window to score (after a gap), since nothing then shows the update does no harm.
     fn passes_gate(&mut self, theta: &[f64]) -> bool {
         let Some(gate) = &self.gate else { return true };
-        match (gate.cost(&mut self.model, theta), gate.cost(&mut self.model, &self.theta_star)) {
-            (Ok(Some(candidate)), Ok(Some(in_force))) => candidate <= in_force,
-            _ => false,
-        }
+        gate.passes(&mut self.model, theta, &self.theta_star).unwrap_or(false)
     }
 
     fn solve_window(&mut self, seq_end: u64) -> Update {

@@ -2,6 +2,7 @@
 //! of the service, say) with the same updates it would have produced.
 
 use super::adapter::Adapter;
+use super::gate::GateState;
 use crate::models::RecurrentModel;
 use crate::observer::StateEstimator;
 use crate::plant::{Input, State};
@@ -42,12 +43,9 @@ pub struct AdapterCheckpoint {
     /// The running noise variance of the noise-following prior, once a window has set it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_variance: Option<f64>,
-    /// The validation gate's held-out samples (normalised), oldest first, when it is on.
+    /// What the validation gate holds, when it is on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub gate_window: Option<Vec<(Input, State)>>,
-    /// The state estimate at the gate's first sample.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub gate_start: Option<Vec<f64>>,
+    pub gate: Option<GateState>,
 }
 
 /// Why a checkpoint does not fit an adapter.
@@ -71,8 +69,7 @@ impl Adapter {
             estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
             residual_scale: self.residual_scale,
             noise_variance: self.noise_variance,
-            gate_window: self.gate.as_ref().map(|g| g.samples.iter().copied().collect()),
-            gate_start: self.gate.as_ref().map(|g| g.start.clone()),
+            gate: self.gate.as_ref().map(|g| g.snapshot()),
         }
     }
 
@@ -122,30 +119,21 @@ impl Adapter {
                 )));
             }
         }
-        match (&self.gate, &checkpoint.gate_window, &checkpoint.gate_start) {
-            (Some(gate), Some(samples), Some(start)) => {
-                if samples.len() > gate.capacity() {
-                    return Err(CheckpointMismatch(format!(
-                        "gate_window of {} samples, this adapter's gate holds at most {}",
-                        samples.len(),
-                        gate.capacity()
-                    )));
-                }
-                if samples.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
-                    return Err(CheckpointMismatch("gate_window has a non-finite value".into()));
-                }
-                if !samples.is_empty() && self.nnarx_lag() == 0 {
-                    fits("gate_start", start, self.model.n_states())?;
-                }
+        // Checked on a copy, so that a refused checkpoint leaves the adapter as it was.
+        let gate = match (&self.gate, &checkpoint.gate) {
+            (Some(gate), Some(state)) => {
+                let mut restored = gate.clone();
+                restored.restore(state, self.model.n_states()).map_err(CheckpointMismatch)?;
+                Some(restored)
             }
-            (None, None, None) => {}
-            (Some(_), _, _) => {
+            (None, None) => None,
+            (Some(_), None) => {
                 return Err(CheckpointMismatch("the validation gate's samples are missing".into()))
             }
-            (None, _, _) => {
+            (None, Some(_)) => {
                 return Err(CheckpointMismatch("gate samples without the validation gate".into()))
             }
-        }
+        };
         let features = self.model.n_states() + 1;
         if let Some(m) = &checkpoint.information {
             fits("information", m, features * features)?;
@@ -172,12 +160,7 @@ impl Adapter {
         self.curvature = checkpoint.curvature.clone();
         self.residual_scale = checkpoint.residual_scale;
         self.noise_variance = checkpoint.noise_variance;
-        if let (Some(gate), Some(samples), Some(start)) =
-            (self.gate.as_mut(), &checkpoint.gate_window, &checkpoint.gate_start)
-        {
-            gate.samples = samples.iter().copied().collect();
-            gate.start = start.clone();
-        }
+        self.gate = gate;
         self.information =
             checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
         if let (Some(arrival), Some(p)) = (self.arrival.as_mut(), &checkpoint.arrival_covariance) {

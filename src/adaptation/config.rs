@@ -64,11 +64,53 @@ fn one() -> f64 {
 }
 
 /// Settings of the validation gate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GateSettings {
     /// Windows before the update's own that it must predict at least as well, >= 1.
     pub windows: usize,
+    /// Older stretches kept besides, 0 for none.
+    #[serde(default)]
+    pub archive: usize,
+    /// Windows in one older stretch, >= 1 when `archive` > 0.
+    #[serde(default = "three")]
+    pub archive_windows: usize,
+    /// Windows between the starts of two older stretches, >= `archive_windows`.
+    #[serde(default = "ten")]
+    pub archive_every: usize,
+    /// κ >= 0: an update may lose on the older stretches (squared error summed) at most κ
+    /// times what it gains on the recent windows.
+    #[serde(default)]
+    pub archive_give_back: f64,
+}
+
+impl GateSettings {
+    /// A gate over the `windows` recent windows only.
+    pub fn recent(windows: usize) -> Self {
+        Self { windows, archive: 0, archive_windows: three(), archive_every: ten(), archive_give_back: 0.0 }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if self.windows == 0 {
+            return Err("the validation gate needs at least 1 window".into());
+        }
+        let older_fit = self.archive_windows >= 1
+            && self.archive_every >= self.archive_windows
+            && self.archive_give_back.is_finite()
+            && self.archive_give_back >= 0.0;
+        if self.archive > 0 && !older_fit {
+            return Err("the gate's older stretches need 1 <= archive_windows <= archive_every and a finite archive_give_back >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+fn three() -> usize {
+    3
+}
+
+fn ten() -> usize {
+    10
 }
 
 /// Settings of the adapter.
@@ -132,7 +174,7 @@ impl Default for AdapterConfig {
             prior: PriorWeighting::SplitReadout { readout_mu: 0.03 },
             loss: WindowLoss::huber(0.1),
             noise_following: Some(NoiseFollowing::with_reference(1e-3)),
-            gate: Some(GateSettings { windows: 10 }),
+            gate: Some(GateSettings::recent(10)),
             ..Self::paper()
         }
     }
@@ -184,8 +226,8 @@ impl AdapterConfig {
         if let Some(noise) = &self.noise_following {
             noise.validate()?;
         }
-        if self.gate.is_some_and(|g| g.windows == 0) {
-            return Err("the validation gate needs at least 1 window".into());
+        if let Some(gate) = &self.gate {
+            gate.validate()?;
         }
         if !(self.mu.is_finite() && self.mu >= 0.0) {
             return Err(format!("mu must be finite and >= 0, got {}", self.mu));

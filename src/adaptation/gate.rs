@@ -10,90 +10,298 @@
 //! samples (a bounded buffer, so memory stays constant) and the state estimate at their start,
 //! and compares the two weight vectors on them, open loop from that state. A refused update is
 //! still returned, as a candidate, and counted.
+//!
+//! The recent windows share their operating point with the update's own: a transient that
+//! spans them all passes, and the model may be worse everywhere else (on the scenario suite's
+//! still plants, one such update makes it 4.5 times worse for ten seconds). Optionally the gate
+//! also keeps a few short stretches from further back, one every so many windows, and refuses
+//! an update that loses more on them than a share κ of what it gains on the recent windows.
+//! It keeps a right model right (harm at most 1.5 on the suite's still plants with κ = 0.5),
+//! but the stretches hold the plant as it was, so it also holds a drift back, and the default
+//! leaves it off.
 
 use super::config::GateSettings;
 use crate::models::{AnyModel, ModelError, RecurrentModel};
 use crate::plant::{Input, State};
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
-/// The recent held-out samples and the state estimate at the first of them.
+/// Normalised samples and the state estimate at the first of them.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GateStretch {
+    /// State estimate at the first sample, under the weights in force when it was reached
+    /// (unused for the NNARX, whose state is read from its first `lag` samples).
+    pub start: Vec<f64>,
+    /// The samples, oldest first.
+    pub samples: Vec<(Input, State)>,
+}
+
+/// What the gate holds, as a checkpoint carries it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GateState {
+    /// The windows before the current one.
+    pub recent: GateStretch,
+    /// The older stretches, oldest first.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub archive: Vec<GateStretch>,
+    /// The older stretch being filled, if one is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub filling: Option<GateStretch>,
+    /// Samples that have left the recent windows since the last older stretch began.
+    #[serde(default)]
+    pub since_stretch: usize,
+}
+
+/// The gate: its settings in samples, and what it holds.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct ValidationGate {
-    /// Samples kept: the last `windows` windows before the current one and, for the NNARX,
-    /// the `lag` samples its first state is read from.
+    /// Recent samples kept: the last `windows` windows before the current one and, for the
+    /// NNARX, the `lag` samples its first state is read from.
     capacity: usize,
     /// The NNARX's lag, 0 for the families whose state is estimated.
     lag: usize,
-    /// Normalised samples, oldest first.
-    pub(super) samples: VecDeque<(Input, State)>,
-    /// State estimate at `samples[0]`, under the weights in force when it was reached.
-    pub(super) start: Vec<f64>,
+    /// Samples of one older stretch (lag included), 0 when the gate keeps none.
+    stretch_len: usize,
+    /// Samples between the starts of two older stretches.
+    stretch_every: usize,
+    /// Older stretches kept.
+    stretches: usize,
+    /// κ: the share of its gain on the recent windows an update may lose on the older ones.
+    give_back: f64,
+    /// The recent samples, oldest first.
+    recent: VecDeque<(Input, State)>,
+    /// State estimate at `recent[0]`, under the weights in force when it was reached.
+    recent_start: Vec<f64>,
+    /// The older stretches, oldest first.
+    archive: VecDeque<GateStretch>,
+    /// The older stretch being filled.
+    filling: Option<GateStretch>,
+    /// Samples that have left the recent windows since the last older stretch began.
+    since_stretch: usize,
 }
 
 impl ValidationGate {
-    /// A gate over `settings.windows` windows of `horizon` samples, for a model of NNARX lag
-    /// `lag` (0 for the other families).
+    /// A gate of `settings` over windows of `horizon` samples, for a model of NNARX lag `lag`
+    /// (0 for the other families).
     pub(super) fn new(settings: GateSettings, horizon: usize, lag: usize) -> Self {
-        Self { capacity: settings.windows * horizon + lag, lag, samples: VecDeque::new(), start: Vec::new() }
-    }
-
-    /// Most samples it holds.
-    pub(super) fn capacity(&self) -> usize {
-        self.capacity
+        Self {
+            capacity: settings.windows * horizon + lag,
+            lag,
+            stretch_len: if settings.archive > 0 { settings.archive_windows * horizon + lag } else { 0 },
+            stretch_every: settings.archive_every * horizon,
+            stretches: settings.archive,
+            give_back: settings.archive_give_back,
+            recent: VecDeque::new(),
+            recent_start: Vec::new(),
+            archive: VecDeque::new(),
+            filling: None,
+            since_stretch: 0,
+        }
     }
 
     /// Forgets every sample (after a gap in the stream).
     pub(super) fn clear(&mut self) {
-        self.samples.clear();
-        self.start.clear();
+        self.restore_unchecked(&GateState::default());
+    }
+
+    /// What it holds, for a checkpoint.
+    pub(super) fn snapshot(&self) -> GateState {
+        GateState {
+            recent: GateStretch {
+                start: self.recent_start.clone(),
+                samples: self.recent.iter().copied().collect(),
+            },
+            archive: self.archive.iter().cloned().collect(),
+            filling: self.filling.clone(),
+            since_stretch: self.since_stretch,
+        }
+    }
+
+    fn restore_unchecked(&mut self, state: &GateState) {
+        self.recent = state.recent.samples.iter().copied().collect();
+        self.recent_start = state.recent.start.clone();
+        self.archive = state.archive.iter().cloned().collect();
+        self.filling = state.filling.clone();
+        self.since_stretch = state.since_stretch;
+    }
+
+    /// Takes what a checkpoint holds; `Err` with what does not fit.
+    pub(super) fn restore(&mut self, state: &GateState, n_states: usize) -> Result<(), String> {
+        let stretches = std::iter::once(&state.recent).chain(&state.archive).chain(&state.filling);
+        for stretch in stretches {
+            if stretch.samples.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
+                return Err("a gate stretch has a non-finite value".into());
+            }
+            let estimated = self.lag == 0 && !stretch.samples.is_empty();
+            if estimated && (stretch.start.len() != n_states || stretch.start.iter().any(|v| !v.is_finite()))
+            {
+                return Err(format!("a gate stretch's start state needs {n_states} finite values"));
+            }
+        }
+        if state.recent.samples.len() > self.capacity {
+            return Err(format!(
+                "{} recent gate samples, this gate holds at most {}",
+                state.recent.samples.len(),
+                self.capacity
+            ));
+        }
+        if state.archive.len() > self.stretches
+            || state.archive.iter().chain(&state.filling).any(|s| s.samples.len() > self.stretch_len)
+        {
+            return Err("the gate's older stretches do not fit its settings".into());
+        }
+        self.restore_unchecked(state);
+        Ok(())
     }
 
     /// Takes the samples a window leaves behind, `state` being the estimate at the first of
-    /// them; the oldest samples beyond the capacity are dropped, the start state run past them
-    /// with `model`, the weights in force. (The NNARX reads its start state from the samples.)
+    /// them; the oldest samples beyond the capacity leave, the start state run past them with
+    /// `model`, the weights in force, and some of them start or fill an older stretch.
     pub(super) fn record(&mut self, left: &[(Input, State)], state: &[f64], model: &AnyModel) {
-        if self.samples.is_empty() {
-            self.start = state.to_vec();
+        if self.recent.is_empty() {
+            self.recent_start = state.to_vec();
         }
-        self.samples.extend(left.iter().copied());
-        let mut next = vec![0.0; self.start.len()];
-        while self.samples.len() > self.capacity {
-            let Some((u, _)) = self.samples.pop_front() else { break };
+        self.recent.extend(left.iter().copied());
+        let mut next = vec![0.0; self.recent_start.len()];
+        while self.recent.len() > self.capacity {
+            let Some(sample) = self.recent.pop_front() else { break };
+            self.keep_older(sample);
             if self.lag == 0 {
-                model.step(&self.start, &u, &mut next);
-                std::mem::swap(&mut self.start, &mut next);
+                model.step(&self.recent_start, &sample.0, &mut next);
+                std::mem::swap(&mut self.recent_start, &mut next);
             }
         }
     }
 
-    /// The squared prediction error on the held-out samples of `model` with weights `theta`;
-    /// `None` while the gate holds none. The model's weights are left at `theta`.
+    /// A sample leaving the recent windows, whose state estimate is the recent start: it
+    /// starts an older stretch every `stretch_every` samples, or goes into the one filling.
+    fn keep_older(&mut self, sample: (Input, State)) {
+        if self.stretch_len == 0 {
+            return;
+        }
+        if self.filling.is_none() && self.since_stretch >= self.stretch_every {
+            self.filling = Some(GateStretch { start: self.recent_start.clone(), samples: Vec::new() });
+            self.since_stretch = 0;
+        }
+        self.since_stretch += 1;
+        if let Some(filling) = self.filling.as_mut() {
+            filling.samples.push(sample);
+            if filling.samples.len() == self.stretch_len {
+                self.archive.extend(self.filling.take());
+                if self.archive.len() > self.stretches {
+                    self.archive.pop_front();
+                }
+            }
+        }
+    }
+
+    /// The verdict on `candidate` against `in_force`: true when it predicts the recent
+    /// windows at least as well, and loses on the older stretches at most κ times what it
+    /// gains on the recent ones;
+    /// false while there is no recent window to score (nothing then shows the update does no
+    /// harm). The model's weights are left at `in_force`.
     ///
     /// # Errors
-    /// [`ModelError`] if `theta` does not fit the model.
-    pub(super) fn cost(&self, model: &mut AnyModel, theta: &[f64]) -> Result<Option<f64>, ModelError> {
-        if self.samples.len() <= self.lag {
+    /// [`ModelError`] if a weight vector does not fit the model.
+    pub(super) fn passes(
+        &self,
+        model: &mut AnyModel,
+        candidate: &[f64],
+        in_force: &[f64],
+    ) -> Result<bool, ModelError> {
+        let costs = |model: &mut AnyModel, theta: &[f64]| -> Result<(Option<f64>, f64), ModelError> {
+            model.set_params(theta)?;
+            let mut older = 0.0;
+            for stretch in &self.archive {
+                older += self.cost(model, &stretch.start, stretch.samples.iter())?.unwrap_or(0.0);
+            }
+            Ok((self.cost(model, &self.recent_start, self.recent.iter())?, older))
+        };
+        let (recent_candidate, older_candidate) = costs(model, candidate)?;
+        let (recent_in_force, older_in_force) = costs(model, in_force)?;
+        Ok(match (recent_candidate, recent_in_force) {
+            (Some(c), Some(f)) => c <= f && older_candidate - older_in_force <= self.give_back * (f - c),
+            _ => false,
+        })
+    }
+
+    /// The squared prediction error of `model` on `samples`, open loop from `start` (for the
+    /// NNARX, from the state its first `lag` samples give); `None` with no sample to score.
+    fn cost<'a>(
+        &self,
+        model: &AnyModel,
+        start: &[f64],
+        samples: impl ExactSizeIterator<Item = &'a (Input, State)> + Clone,
+    ) -> Result<Option<f64>, ModelError> {
+        if samples.len() <= self.lag {
             return Ok(None);
         }
-        model.set_params(theta)?;
         let mut x = match model.as_nnarx() {
             Some(nnarx) if self.lag > 0 => {
-                let history = self.samples.iter().take(self.lag);
+                let history = samples.clone().take(self.lag);
                 let ys: Vec<f64> = history.clone().flat_map(|(_, y)| *y).collect();
                 let us: Vec<f64> = history.flat_map(|(u, _)| *u).collect();
                 nnarx.state_from_history(&ys, &us)?
             }
-            _ => self.start.clone(),
+            _ => start.to_vec(),
         };
         let mut next = vec![0.0; x.len()];
         let mut y = vec![0.0; model.n_outputs()];
         let mut cost = 0.0;
-        for (u, measured) in self.samples.iter().skip(self.lag) {
+        for (u, measured) in samples.skip(self.lag) {
             model.output(&x, u, &mut y);
             cost += y.iter().zip(measured).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
             model.step(&x, u, &mut next);
             std::mem::swap(&mut x, &mut next);
         }
         Ok(Some(cost))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{LstmConfig, ModelConfig};
+
+    #[test]
+    fn older_stretches_are_kept_one_every_so_many_windows_and_bounded() {
+        let model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 6, 4, 1).unwrap();
+        let settings = GateSettings {
+            windows: 2,
+            archive: 2,
+            archive_windows: 1,
+            archive_every: 3,
+            archive_give_back: 0.1,
+        };
+        let mut gate = ValidationGate::new(settings, 5, 0);
+        // Sample k carries k in its first output, so the stretches show where they came from.
+        let sample = |k: usize| ([0.0; 6], [k as f64, 0.0, 0.0, 0.0]);
+        for window in 0..12 {
+            let left: Vec<_> = (window * 5..window * 5 + 5).map(sample).collect();
+            gate.record(&left, &vec![0.0; model.n_states()], &model);
+        }
+        let first = |s: &GateStretch| s.samples[0].1[0] as usize;
+        let snapshot = gate.snapshot();
+        assert_eq!(snapshot.recent.samples.len(), 10, "the last two windows");
+        assert_eq!(first(&snapshot.recent), 50);
+        // 50 samples have left the recent windows: a stretch of one window begins every 15 of
+        // them (at 15, 30 and 45), and the last two are kept.
+        let starts: Vec<usize> = snapshot.archive.iter().map(first).collect();
+        assert_eq!(starts, [30, 45]);
+        assert!(snapshot.archive.iter().all(|s| s.samples.len() == 5));
+        assert_eq!(snapshot.filling, None);
+        // A snapshot restores to the same gate; one that does not fit is refused.
+        let mut copy = ValidationGate::new(settings, 5, 0);
+        copy.restore(&snapshot, model.n_states()).unwrap();
+        assert_eq!(copy, gate);
+        let mut long = snapshot.clone();
+        long.archive.push(long.archive[0].clone());
+        assert!(copy.restore(&long, model.n_states()).is_err());
+        let mut bad = snapshot;
+        bad.recent.samples[0].1[2] = f64::NAN;
+        assert!(copy.restore(&bad, model.n_states()).is_err());
+        assert_eq!(copy, gate, "a refused snapshot changes nothing");
     }
 }

@@ -35,6 +35,7 @@ pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
 pub use arrival::{solve_with_arrival_cost, ArrivalCost};
 pub use checkpoint::{AdapterCheckpoint, CheckpointMismatch};
 pub use config::{AdapterConfig, GateSettings, Preset, PriorWeighting};
+pub use gate::{GateState, GateStretch};
 pub use noise::{white_noise_variance, NoiseFollowing};
 pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};

@@ -19,7 +19,8 @@ fn gated(model: AnyModel, gate: Option<GateSettings>, noise: Option<NoiseFollowi
     Adapter::new(model, identity(), config).unwrap()
 }
 
-const GATE: GateSettings = GateSettings { windows: 5 };
+const GATE: GateSettings =
+    GateSettings { windows: 5, archive: 0, archive_windows: 3, archive_every: 10, archive_give_back: 0.0 };
 
 fn updates(adapter: &mut Adapter, samples: &[Sample]) -> Vec<Update> {
     samples.iter().filter_map(|s| adapter.push(s).unwrap()).collect()
@@ -127,26 +128,33 @@ fn noisy_samples_raise_the_prior_by_their_variance() {
 fn the_gate_and_the_noise_variance_survive_a_checkpoint_bit_for_bit() {
     let teacher = lstm(3, 1);
     let samples = noisy(&teacher_samples(&teacher, 500, 9), 0.01, 10);
-    let make = || gated(lstm(3, 2), Some(GATE), Some(NoiseFollowing::with_reference(0.01)));
-    let run = |adapter: &mut Adapter, samples: &[Sample]| -> Vec<(u64, bool, Vec<f64>)> {
-        updates(adapter, samples).into_iter().map(|u| (u.version, u.accepted, u.theta)).collect()
-    };
-    let expected = run(&mut make(), &samples);
-    let mut first = make();
-    let mut got = run(&mut first, &samples[..333]);
-    let checkpoint = first.checkpoint();
-    assert!(checkpoint.noise_variance.is_some_and(|v| v > 0.0));
-    assert!(checkpoint.gate_window.as_ref().is_some_and(|w| !w.is_empty()));
-    let text = serde_json::to_string(&checkpoint).unwrap();
-    let mut resumed = make();
-    resumed.restore(&serde_json::from_str(&text).unwrap()).unwrap();
-    got.extend(run(&mut resumed, &samples[333..]));
-    assert_eq!(got, expected);
-    // A checkpoint without the gate's samples does not fit a gated adapter, nor one with them
-    // an adapter without the gate.
-    let missing = AdapterCheckpoint { gate_window: None, gate_start: None, ..checkpoint.clone() };
-    assert!(make().restore(&missing).is_err());
-    assert!(gated(lstm(3, 2), None, None).restore(&checkpoint).is_err());
-    let bad = AdapterCheckpoint { noise_variance: Some(-1.0), ..checkpoint };
-    assert!(make().restore(&bad).is_err());
+    // The recent windows only, and with older stretches (two of two windows, one every five).
+    let archived =
+        GateSettings { archive: 2, archive_windows: 2, archive_every: 5, archive_give_back: 0.5, ..GATE };
+    for settings in [GATE, archived] {
+        let make = || gated(lstm(3, 2), Some(settings), Some(NoiseFollowing::with_reference(0.01)));
+        let run = |adapter: &mut Adapter, samples: &[Sample]| -> Vec<(u64, bool, Vec<f64>)> {
+            updates(adapter, samples).into_iter().map(|u| (u.version, u.accepted, u.theta)).collect()
+        };
+        let expected = run(&mut make(), &samples);
+        let mut first = make();
+        let mut got = run(&mut first, &samples[..333]);
+        let checkpoint = first.checkpoint();
+        assert!(checkpoint.noise_variance.is_some_and(|v| v > 0.0));
+        let gate = checkpoint.gate.as_ref().expect("the gate's state is checkpointed");
+        assert!(!gate.recent.samples.is_empty());
+        assert_eq!(gate.archive.len(), settings.archive, "{settings:?}");
+        let text = serde_json::to_string(&checkpoint).unwrap();
+        let mut resumed = make();
+        resumed.restore(&serde_json::from_str(&text).unwrap()).unwrap();
+        got.extend(run(&mut resumed, &samples[333..]));
+        assert_eq!(got, expected, "{settings:?}");
+        // A checkpoint without the gate's samples does not fit a gated adapter, nor one with
+        // them an adapter without the gate.
+        let missing = AdapterCheckpoint { gate: None, ..checkpoint.clone() };
+        assert!(make().restore(&missing).is_err());
+        assert!(gated(lstm(3, 2), None, None).restore(&checkpoint).is_err());
+        let bad = AdapterCheckpoint { noise_variance: Some(-1.0), ..checkpoint };
+        assert!(make().restore(&bad).is_err());
+    }
 }
