@@ -53,7 +53,11 @@ pub struct SweepArgs {
     /// adapted error after the drift, the reduction, the ratio to the before-drift error, the
     /// solve median and the harm ratio (the worst, over the run scored every 5 s, of the
     /// adapted model's error over the unadapted model's).
-    #[arg(long, value_name = "DIR")]
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with_all = ["rows", "curvature", "readout_mu", "information", "arrival", "huber", "stationary", "figures", "adapt_until"]
+    )]
     suite: Option<PathBuf>,
     /// With `--suite`: another adapter setting to score, a TOML file of the adapter's
     /// settings (the `[adapter]` table of a service's file, schemas/adapter-service.schema.json),
@@ -146,6 +150,9 @@ fn parse_pair(text: &str) -> Result<(f64, usize), String> {
     Ok((mu, n))
 }
 
+/// The label of the row of the adapter's default setting, which names its own loss.
+const DEFAULT_LABEL: &str = "default";
+
 /// One adapted configuration.
 #[derive(Debug, Serialize)]
 pub(crate) struct Row {
@@ -170,6 +177,9 @@ pub(crate) struct Row {
 impl Row {
     /// The prior's name, with the loss when it is not the paper's.
     pub(crate) fn label(&self) -> String {
+        if self.prior == DEFAULT_LABEL {
+            return DEFAULT_LABEL.into();
+        }
         let prior = if self.mu < 1e-6 { "naive" } else { self.prior };
         match self.loss {
             WindowLoss::Huber { .. } => format!("{prior} + Huber"),
@@ -369,7 +379,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         }
     }
     // The service's default beside the paper's settings.
-    let (row, run) = experiment.scored(&samples, "default", AdapterConfig::default())?;
+    let (row, run) = experiment.scored(&samples, DEFAULT_LABEL, AdapterConfig::default())?;
     keep_best(&row, &run, false);
     rows.push(row);
     let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar, WindowLoss::Squared)?.0;
