@@ -199,9 +199,8 @@ impl ValidationGate {
 
     /// The verdict on `candidate` against `in_force`: true when it predicts the recent
     /// windows at least as well, and loses on the older stretches at most κ times what it
-    /// gains on the recent ones;
-    /// false while there is no recent window to score (nothing then shows the update does no
-    /// harm). The model's weights are left at `in_force`.
+    /// gains on the recent ones; false while there is no recent window to score (nothing then
+    /// shows the update does no harm). The model's weights are left at `in_force`.
     ///
     /// # Errors
     /// [`ModelError`] if a weight vector does not fit the model.

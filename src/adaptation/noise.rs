@@ -4,8 +4,8 @@
 //! Σ ‖r‖² / σ² + ‖Θ − Θ*‖² / σ_Θ²: μ is the ratio of the measurement variance σ² to the
 //! variance σ_Θ² by which the weights may move per window. A μ tuned on noise-free data is
 //! then far too small for a noisy plant: the window's noise is fitted as if it were the plant
-//! (the paper's setting takes a right LSTM to 480 times its error in 300 s of a plant whose
-//! outputs carry 0.1 % noise). Here σ² = σ₀² + σ̂², where σ₀ is the level the settings were
+//! (the paper's setting takes a right LSTM to 145 times its error in 300 s of a plant whose
+//! outputs carry 0.1 % noise, the scenario suite's `reactor2-09-still-noise-0.1`). Here σ² = σ₀² + σ̂², where σ₀ is the level the settings were
 //! tuned at (the model's own error on a noise-free plant) and σ̂ a running estimate of the
 //! white noise on the outputs, and every prior weight is multiplied by σ² / σ₀².
 //!
@@ -15,6 +15,7 @@
 //! vanish in it. The median absolute second difference (divided by 0.6745 √6) ignores the
 //! few samples where an input step puts a kink in the outputs.
 
+use super::robust::median_abs;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -82,13 +83,11 @@ pub fn white_noise_variance(residuals: &[f64], n_outputs: usize) -> Option<f64> 
         return None;
     }
     let at = |k: usize, i: usize| residuals[k * n_outputs + i];
-    let mut sizes: Vec<f64> = (1..samples - 1)
+    let second_differences: Vec<f64> = (1..samples - 1)
         .flat_map(|k| (0..n_outputs).map(move |i| (k, i)))
-        .map(|(k, i)| (at(k + 1, i) - 2.0 * at(k, i) + at(k - 1, i)).abs())
+        .map(|(k, i)| at(k + 1, i) - 2.0 * at(k, i) + at(k - 1, i))
         .collect();
-    sizes.sort_by(f64::total_cmp);
-    let mid = sizes.len() / 2;
-    let median = if sizes.len() % 2 == 0 { 0.5 * (sizes[mid - 1] + sizes[mid]) } else { sizes[mid] };
+    let median = median_abs(&second_differences)?;
     Some((median / SECOND_DIFFERENCE_MAD).powi(2))
 }
 

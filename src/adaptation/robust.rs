@@ -87,7 +87,7 @@ fn huber_weight(r: f64, c: f64) -> f64 {
 }
 
 /// The median of |v|, `None` for an empty or non-finite slice.
-fn median_abs(values: &[f64]) -> Option<f64> {
+pub(super) fn median_abs(values: &[f64]) -> Option<f64> {
     let mut sizes: Vec<f64> = values.iter().map(|v| v.abs()).collect();
     if sizes.is_empty() || sizes.iter().any(|v| !v.is_finite()) {
         return None;
