@@ -2,6 +2,7 @@
 //! split, after drift = drift split, unadapted), with sizes, training times and δISS residuals.
 
 use crate::dataset::LoadedDataset;
+use crate::error_table::{cells, header, rule};
 use crate::eval::read_model;
 use anyhow::Result;
 use clap::Args;
@@ -59,22 +60,18 @@ pub fn run(args: CompareArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&rows)?);
         return Ok(());
     }
-    println!("| model | weights | training [s] | δISS residual | scenario | H2 | xA2 | xB2 | T2 | average |");
-    println!("| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: |");
+    let Some(first) = rows.first() else { return Ok(()) };
+    println!("| model | weights | training [s] | δISS residual | scenario | {} |", header(&first.before));
+    println!("| --- | ---: | ---: | ---: | --- | {} |", rule(&first.before));
     for r in &rows {
         let residual = r.stability_residual.map(|v| format!("{v:+.3}")).unwrap_or_else(|| "-".into());
         for (scenario, e) in [("before drift", &r.before), ("after drift", &r.after)] {
-            let v = e.per_output().map(|x| format!("{:.2}", x * 1e5));
             println!(
-                "| {} | {} | {:.1} | {residual} | {scenario} | {} | {} | {} | {} | {:.2} |",
+                "| {} | {} | {:.1} | {residual} | {scenario} | {} |",
                 r.model,
                 r.n_params,
                 r.training_s,
-                v[0],
-                v[1],
-                v[2],
-                v[3],
-                e.avg * 1e5
+                cells(e)
             );
         }
     }

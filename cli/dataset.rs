@@ -4,18 +4,21 @@ use crate::files::{create_dir_atomic, read_text, write_atomic};
 use crate::simulate::read_sequence;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use lifelong::data::{
-    generate_dataset, write_sequence, DatasetConfig, DatasetManifest, Sequence, Split, DATASET_FORMAT_VERSION,
-};
+use lifelong::data::{generate_dataset, write_sequence, DatasetConfig, DatasetManifest, Sequence, Split};
+use lifelong::plant::{NamedParameters, System};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Generate the paper's data sets: 100 training and 36 test sequences of the nominal plant and
-/// 35 drift-validation sequences of the drifted plant (kA = 0.326), 100 s = 1000 samples each,
-/// as sequence files under train/, test/ and drift/, with a dataset.json manifest
-/// (schemas/dataset.schema.json). The same seed gives the same bytes.
+/// Generate a plant's data sets: 100 training and 36 test sequences of the nominal plant and
+/// 35 drift-validation sequences of the drifted plant (reactor 2, the paper's: kA = 0.326, 100 s
+/// each; quadruple tank: k1 = 2.83, 2000 s each), 1000 samples each, as sequence files under
+/// train/, test/ and drift/, with a dataset.json manifest (schemas/dataset.schema.json). The
+/// same seed gives the same bytes.
 #[derive(Debug, Args)]
 pub struct DatasetArgs {
+    /// The plant: reactor2 (the default) or quadtank.
+    #[arg(long, default_value = "reactor2", value_name = "SYSTEM")]
+    system: System,
     /// Directory to create. It appears complete or not at all.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -25,20 +28,42 @@ pub struct DatasetArgs {
     /// Replace DIR if it exists and is not empty.
     #[arg(long)]
     force: bool,
-    /// kA of the training and test plant (default: Table I's 0.336). With 0.326 the training
-    /// set is the drifted plant's: the data of the "retrained from scratch" baseline.
+    /// kA of reactor 2's training and test plant (default: Table I's 0.336). With 0.326 the
+    /// training set is the drifted plant's: the data of the "retrained from scratch" baseline.
+    /// Short for `--set kA=KA`.
     #[arg(long, value_name = "KA")]
     ka: Option<f64>,
+    /// A parameter of the training and test plant, by the plant's name (e.g. `k1=2.83` for the
+    /// quadruple tank's retrained baseline). Repeatable.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    set: Vec<(String, f64)>,
+}
+
+fn parse_assignment(text: &str) -> Result<(String, f64), String> {
+    let (name, value) = text.split_once('=').ok_or_else(|| format!("'{text}' is not NAME=VALUE"))?;
+    let value: f64 = value.trim().parse().map_err(|_| format!("'{value}' is not a number"))?;
+    if !value.is_finite() {
+        return Err(format!("{name}: the value must be finite"));
+    }
+    Ok((name.trim().to_string(), value))
 }
 
 pub fn run(args: DatasetArgs) -> Result<()> {
     let start = Instant::now();
-    let mut config = DatasetConfig::paper(args.seed);
+    let mut config = DatasetConfig::benchmark(args.system, args.seed);
+    let mut set = args.set.clone();
     if let Some(ka) = args.ka {
+        if args.system != System::Reactor2 {
+            bail!("--ka is reactor 2's; for the {} use --set NAME=VALUE", args.system);
+        }
         if !(ka.is_finite() && ka > 0.0) {
             bail!("--ka must be a positive number, got {ka}");
         }
-        config.nominal.ka = ka;
+        set.push(("kA".into(), ka));
+    }
+    args.system.check_names(set.iter().map(|(n, _)| n.as_str())).context("--set")?;
+    for (name, value) in &set {
+        config.nominal.set_named(name, *value);
     }
     let dataset = generate_dataset(&config);
     let generated = start.elapsed();
@@ -47,7 +72,10 @@ pub fn run(args: DatasetArgs) -> Result<()> {
             std::fs::create_dir(dir.join(split.name()))?;
             let files = &dataset.manifest.split(split).context("manifest lacks a split")?.files;
             for (file, sequence) in files.iter().zip(&dataset.sequences[split as usize]) {
-                write_atomic(&dir.join(file), write_sequence(sequence).as_bytes())?;
+                write_atomic(
+                    &dir.join(file),
+                    write_sequence(sequence, &dataset.manifest.signals).as_bytes(),
+                )?;
             }
         }
         let mut manifest = serde_json::to_string_pretty(&dataset.manifest)?;
@@ -56,11 +84,12 @@ pub fn run(args: DatasetArgs) -> Result<()> {
     })?;
     let counts = dataset.sequences.each_ref().map(Vec::len);
     eprintln!(
-        "wrote {}: {} train, {} test, {} drift sequences (seed {}) in {:.2} s ({:.2} s simulating)",
+        "wrote {}: {} train, {} test, {} drift sequences of {} (seed {}) in {:.2} s ({:.2} s simulating)",
         args.out.display(),
         counts[0],
         counts[1],
         counts[2],
+        args.system,
         args.seed,
         start.elapsed().as_secs_f64(),
         generated.as_secs_f64()
@@ -81,15 +110,7 @@ impl LoadedDataset {
     pub fn open(dir: &Path) -> Result<Self> {
         let path = dir.join("dataset.json");
         let text = read_text(&path)?;
-        let manifest: DatasetManifest = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a dataset manifest", path.display()))?;
-        if manifest.format_version != DATASET_FORMAT_VERSION {
-            bail!(
-                "{}: format_version {} is not supported (expected {DATASET_FORMAT_VERSION})",
-                path.display(),
-                manifest.format_version
-            );
-        }
+        let manifest = DatasetManifest::from_json(&text).with_context(|| format!("{}", path.display()))?;
         Ok(Self { manifest, dir: dir.to_path_buf() })
     }
 
@@ -104,7 +125,7 @@ impl LoadedDataset {
             .iter()
             .map(|file| {
                 let path = self.dir.join(file);
-                let sequence = read_sequence(&path)?;
+                let sequence = read_sequence(&path, &self.manifest.signals)?;
                 if !sequence.has_outputs() || sequence.len() != self.manifest.samples_per_sequence {
                     bail!(
                         "{}: expected {} samples with outputs",

@@ -3,43 +3,57 @@
 //! scenario as fast as they take it, fetches the final weights from `weights/latest`, and
 //! prints the drift table of the adapted model; writes the recording and plots.
 
+use crate::error_table::{cells, header, rule};
 use crate::eval::read_model;
+use crate::plants::{check_system, shipped_model};
 use crate::plot::{adaptation_figures, line_chart, Curve, MODEL, TUNED};
+use crate::simulate::read_scenario;
 use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
-use lifelong::data::{generate_dataset, DatasetConfig, OutputErrors, Split};
+use lifelong::data::{generate_dataset, DatasetConfig, Split};
 use lifelong::evaluation::evaluate;
 use lifelong::messages::{decode, IoSample, Metrics, Truth, Weights};
 use lifelong::models::RecurrentModel;
-use lifelong::plant::ParameterName;
+use lifelong::plant::System;
 use lifelong::recording::Recording;
+use lifelong::scenario::Scenario;
 use lifelong::topics::{self, PlantId};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Run simulator, adapter and recorder as separate processes on loopback through the paper's
-/// drift scenario, then print the before / after drift table of the adapted model.
+/// Run simulator, adapter and recorder as separate processes on loopback through a plant's
+/// drift scenario (reactor 2's: the paper's), then print the before / after drift table of the
+/// adapted model.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Model the adapter starts from.
-    #[arg(long, default_value = "models/lstm.json", value_name = "FILE")]
-    model: PathBuf,
+    /// The plant: reactor2 (the default) or quadtank.
+    #[arg(long, value_name = "SYSTEM")]
+    system: Option<System>,
+    /// A scenario file instead of the plant's benchmark drift (schemas/scenario.schema.json).
+    #[arg(long, value_name = "FILE.toml")]
+    scenario: Option<PathBuf>,
+    /// Model the adapter starts from [default: models/lstm.json; for the quadruple tank
+    /// models/quadtank/lstm.json].
+    #[arg(long, value_name = "FILE")]
+    model: Option<PathBuf>,
     /// The recording.
     #[arg(long, default_value = "recordings/demo.mcap", value_name = "FILE.mcap")]
     out: PathBuf,
     /// Directory of the plots.
     #[arg(long, default_value = "recordings/demo-figures", value_name = "DIR")]
     figures: PathBuf,
-    /// Simulated duration [s].
-    #[arg(long, default_value_t = 300.0)]
-    duration: f64,
-    /// The adapter updates for t in [FROM, UNTIL) seconds: the paper adapts during the drift.
+    /// Simulated duration [s] [default: the scenario's, 300 s for reactor 2, 3000 s for the
+    /// quadruple tank].
+    #[arg(long)]
+    duration: Option<f64>,
+    /// The adapter updates for t in [FROM, UNTIL) seconds [default: over the scenario's
+    /// drift, as the paper adapts: 100:200 for reactor 2, 1000:2000 for the quadruple tank].
     /// `0:inf` adapts all along.
-    #[arg(long, default_value = "100:200", value_name = "FROM:UNTIL")]
-    adapt_between: String,
+    #[arg(long, value_name = "FROM:UNTIL")]
+    adapt_between: Option<String>,
     /// The adapter's settings: `default` (the setting the scenario suite chose) or `paper`
     /// (μ = 0.1, N = 10).
     #[arg(long, default_value = "default", value_name = "NAME")]
@@ -161,11 +175,6 @@ async fn final_weights(
     bail!("no answer from {}", topics::weights_latest_key(plant))
 }
 
-fn cells(e: &OutputErrors) -> String {
-    let v = e.per_output().map(|x| format!("{:.2}", x * 1e5));
-    format!("{} | {} | {} | {} | {:.2}", v[0], v[1], v[2], v[3], e.avg * 1e5)
-}
-
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted.get(((sorted.len().max(1) - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
 }
@@ -177,8 +186,25 @@ pub fn run(args: DemoArgs) -> Result<()> {
 
 async fn demo(args: DemoArgs) -> Result<()> {
     let started = Instant::now();
-    let file = read_model(&args.model)?;
-    let plant = PlantId::default();
+    let scenario = match &args.scenario {
+        Some(path) => read_scenario(path)?,
+        None => Scenario::benchmark(args.system.unwrap_or_default()),
+    };
+    let system = scenario.system;
+    if let Some(asked) = args.system.filter(|&a| a != system) {
+        bail!("--system {asked}, but the scenario runs {system}");
+    }
+    let model_path = args.model.clone().unwrap_or_else(|| shipped_model(system, "lstm"));
+    let file = read_model(&model_path)?;
+    check_system(&file, Some(system))?;
+    let duration = args.duration.unwrap_or(scenario.duration_s);
+    let [from, until] = scenario.adaptation_interval();
+    let adapt_between = args.adapt_between.clone().unwrap_or_else(|| format!("{from}:{until}"));
+    // Reactor 2 keeps the default id of every service; another plant is named after itself.
+    let plant = match system {
+        System::Reactor2 => PlantId::default(),
+        other => PlantId::new(other.name()).map_err(|e| anyhow!("{e}"))?,
+    };
     let exe = std::env::current_exe()?;
     let bin_dir = exe.parent().ok_or_else(|| anyhow!("no directory for {}", exe.display()))?.to_path_buf();
     let work = std::env::temp_dir().join(format!("lifelong-demo-{}", std::process::id()));
@@ -195,15 +221,24 @@ async fn demo(args: DemoArgs) -> Result<()> {
         &work,
         "sim",
         &[
-            s("--listen"),
-            endpoint(sim_port),
-            s("--speed"),
-            args.speed.to_string(),
-            s("--duration"),
-            args.duration.to_string(),
-            s("--wait-for"),
-            s("adapter,recorder"),
-        ],
+            vec![
+                s("--listen"),
+                endpoint(sim_port),
+                s("--speed"),
+                args.speed.to_string(),
+                s("--duration"),
+                duration.to_string(),
+                s("--wait-for"),
+                s("adapter,recorder"),
+                s("--plant"),
+                plant.to_string(),
+            ],
+            match &args.scenario {
+                Some(path) => vec![s("--scenario"), path.display().to_string()],
+                None => vec![s("--system"), system.to_string()],
+            },
+        ]
+        .concat(),
     )?;
     let mut adapter = Service::spawn(
         &bin_dir,
@@ -211,7 +246,9 @@ async fn demo(args: DemoArgs) -> Result<()> {
         "adapter",
         &[
             s("--model"),
-            args.model.display().to_string(),
+            model_path.display().to_string(),
+            s("--plant"),
+            plant.to_string(),
             s("--checkpoint-dir"),
             work.join("checkpoint").display().to_string(),
             s("--listen"),
@@ -221,7 +258,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
             s("--metrics-interval"),
             s("0.25"),
             s("--adapt-between"),
-            args.adapt_between.clone(),
+            adapt_between,
             s("--preset"),
             args.preset.name().to_string(),
         ],
@@ -248,7 +285,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         &[],
     )?;
     let session = common::open(config).await?;
-    let samples = (args.duration * 10.0).round() as u64;
+    let samples = (duration / file.signals.tau).round() as u64;
     eprintln!("demo: simulator, adapter and recorder running ({samples} samples, speed {})", args.speed);
     sim.wait(Duration::from_secs_f64(args.timeout)).await?;
     let simulated = started.elapsed();
@@ -264,7 +301,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         .model
         .set_params(&latest.theta)
         .map_err(|e| anyhow!("the latest weights do not fit the model: {e}"))?;
-    let dataset = generate_dataset(&DatasetConfig::paper(file.provenance.data_seed));
+    let dataset = generate_dataset(&DatasetConfig::benchmark(system, file.provenance.data_seed));
     let measure = &dataset.manifest.normalisation;
     let washout = dataset.manifest.washout_samples;
     let (test, drift) = (&dataset.sequences[Split::Test as usize], &dataset.sequences[Split::Drift as usize]);
@@ -273,8 +310,9 @@ async fn demo(args: DemoArgs) -> Result<()> {
         file.model.family(),
         args.preset.name()
     );
-    println!("| model | scenario | H2 | xA2 | xB2 | T2 | average |\n| --- | --- | ---: | ---: | ---: | ---: | ---: |");
-    println!("| unadapted | before drift | {} |", cells(&evaluate(&file, test, measure, washout)?));
+    let before = evaluate(&file, test, measure, washout)?;
+    println!("| model | scenario | {} |\n| --- | --- | {} |", header(&before), rule(&before));
+    println!("| unadapted | before drift | {} |", cells(&before));
     println!("| unadapted | after drift | {} |", cells(&evaluate(&file, drift, measure, washout)?));
     println!(
         "| adapted (version {}) | after drift | {} |",
@@ -323,13 +361,14 @@ async fn demo(args: DemoArgs) -> Result<()> {
         summary.messages,
         updates.len()
     );
-    write_figures(&args.figures, &file, &adapted, &drift[0], &recording, &updates)?;
+    write_figures(&args.figures, &plant, &file, &adapted, &drift[0], &recording, &updates)?;
     eprintln!("demo finished in {:.1} s", started.elapsed().as_secs_f64());
     Ok(())
 }
 
 fn write_figures(
     dir: &Path,
+    plant: &PlantId,
     unadapted: &lifelong::model_file::ModelFile,
     adapted: &lifelong::model_file::ModelFile,
     sequence: &lifelong::data::Sequence,
@@ -337,21 +376,15 @@ fn write_figures(
     updates: &[(u64, Weights)],
 ) -> Result<()> {
     adaptation_figures(dir, "demo_drift_000", unadapted, adapted, "adapted by the daemon", sequence)?;
-    let plant = PlantId::default();
-    let ka: Vec<(f64, f64)> = recording
-        .on_topic(&topics::truth_key(&plant))
-        .filter_map(|m| decode::<Truth>(&m.data).ok())
-        .filter_map(|t| t.params.get(&ParameterName::KA).map(|v| (t.t, *v)))
-        .collect();
-    if !ka.is_empty() {
-        let curve = [Curve { label: "kA (truth topic)".into(), color: MODEL, dashed: false, points: ka }];
-        line_chart(
-            &dir.join("demo_ka.png"),
-            "kA as published by the simulator",
-            "t [s]",
-            "kA [1/s]",
-            &curve,
-        )?;
+    let truth: Vec<Truth> =
+        recording.on_topic(&topics::truth_key(plant)).filter_map(|m| decode::<Truth>(&m.data).ok()).collect();
+    let names: std::collections::BTreeSet<&String> = truth.iter().flat_map(|t| t.params.keys()).collect();
+    for name in names {
+        let points: Vec<(f64, f64)> =
+            truth.iter().filter_map(|t| t.params.get(name).map(|v| (t.t, *v))).collect();
+        let curve = [Curve { label: format!("{name} (truth topic)"), color: MODEL, dashed: false, points }];
+        let path = dir.join(format!("demo_{}.png", name.to_lowercase()));
+        line_chart(&path, &format!("{name} as published by the simulator"), "t [s]", name, &curve)?;
     }
     let cost = |f: fn(&Weights) -> Option<f64>| -> Vec<(f64, f64)> {
         updates.iter().filter_map(|(_, w)| f(w).map(|c| (w.t, c.max(1e-12).log10()))).collect()

@@ -79,11 +79,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
         );
     }
     let mse = evaluate(&file, &sequences, measure, dataset.manifest.washout_samples)?;
+    let mse_report = mse.clone();
     let report = Report {
         model: file.model.family().to_string(),
         n_params: file.model.n_params(),
         split: split.name().to_string(),
-        mse,
+        mse: mse_report,
         stability_residual: file.model.stability_residual(),
     };
     if args.json {
@@ -96,16 +97,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
             report.split,
             sequences.len()
         );
-        println!("  MSE [1e-5]   H2      xA2     xB2     T2      avg");
-        let e = mse.per_output();
-        println!(
-            "              {:<7.3} {:<7.3} {:<7.3} {:<7.3} {:<7.3}",
-            e[0] * 1e5,
-            e[1] * 1e5,
-            e[2] * 1e5,
-            e[3] * 1e5,
-            mse.avg * 1e5
-        );
+        let names: String =
+            mse.names().iter().chain(["avg".to_string()].iter()).map(|n| format!("{n:<8}")).collect();
+        println!("  MSE [1e-5]   {}", names.trim_end());
+        let values: String =
+            mse.per_output().iter().chain([mse.avg].iter()).map(|e| format!("{:<7.3} ", e * 1e5)).collect();
+        println!("              {}", values.trim_end());
         if let Some(r) = report.stability_residual {
             println!(
                 "  δISS residual {r:+.4} ({})",

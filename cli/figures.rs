@@ -8,7 +8,6 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use lifelong::data::Split;
 use lifelong::evaluation::predict;
-use lifelong::plant::OUTPUT_NAMES;
 use std::path::PathBuf;
 
 /// Plot a model's open-loop prediction of every output against the ground truth on one
@@ -51,8 +50,8 @@ pub fn run(args: FiguresArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let washout = dataset.manifest.washout_samples;
     let family = lifelong::models::RecurrentModel::family(&file.model);
-    for (i, name) in OUTPUT_NAMES.iter().enumerate() {
-        let points = |ys: &[lifelong::plant::State]| output_points(ys, i, washout);
+    for (i, name) in file.signals.output_names().into_iter().enumerate() {
+        let points = |ys: &[Vec<f64>]| output_points(ys, &file.signals, i, washout);
         let path = args.out.join(format!("{family}_{}_{:03}_{name}.png", split.name(), args.index));
         let curves = [
             Curve {

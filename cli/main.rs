@@ -7,12 +7,14 @@ mod compare;
 mod convergence;
 mod dataset;
 mod demo;
+mod error_table;
 mod eval;
 mod figures;
 mod files;
 mod inspect;
 mod mhe;
 mod observers;
+mod plants;
 mod plot;
 mod recover;
 mod schemas;
@@ -39,9 +41,10 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Simulate reactor 2 on an input file (or a scenario's excitation) and write its outputs.
+    /// Simulate a plant (reactor 2, the quadruple tank) on an input file or a scenario's
+    /// excitation, and write its outputs.
     Simulate(simulate::SimulateArgs),
-    /// Generate the paper's train / test / drift data sets.
+    /// Generate a plant's train / test / drift data sets (reactor 2's are the paper's).
     Dataset(dataset::DatasetArgs),
     /// Train a model (LSTM, GRU, NNARX, ESN) on a dataset's training split.
     Train(train::TrainArgs),

@@ -29,13 +29,25 @@ pub const TUNED: RGBColor = RGBColor(210, 40, 40);
 pub const BEST: RGBColor = RGBColor(20, 150, 70);
 
 /// Output `i` of `outputs` against time, from sample `skip` on (the washout is not plotted).
-pub fn output_points(outputs: &[lifelong::plant::State], i: usize, skip: usize) -> Vec<(f64, f64)> {
-    outputs
-        .iter()
-        .enumerate()
-        .skip(skip)
-        .map(|(k, y)| (lifelong::plant::Plant::sample_time(k), y[i]))
-        .collect()
+pub fn output_points(
+    outputs: &[Vec<f64>],
+    signals: &lifelong::signals::Signals,
+    i: usize,
+    skip: usize,
+) -> Vec<(f64, f64)> {
+    outputs.iter().enumerate().skip(skip).map(|(k, y)| (signals.sample_time(k), y[i])).collect()
+}
+
+/// The outputs an adaptation figure shows: the paper's xA2 and xB2 for reactor 2 (its
+/// Figures 5 and 6), every output for another plant.
+fn figure_outputs(signals: &lifelong::signals::Signals) -> Vec<(usize, &str)> {
+    let all: Vec<(usize, &str)> = signals.output_names().into_iter().enumerate().collect();
+    let paper: Vec<(usize, &str)> = all.iter().copied().filter(|(_, n)| ["xA2", "xB2"].contains(n)).collect();
+    if signals.name == "reactor2" && paper.len() == 2 {
+        paper
+    } else {
+        all
+    }
 }
 
 static FONT: Once = Once::new();
@@ -139,8 +151,9 @@ where
     Ok(())
 }
 
-/// Figures 5 and 6 of the paper: xA2 and xB2 on one drift sequence, the ground truth against the
-/// unadapted and the adapted model, into `dir/<prefix>_<output>.png`. Returns the files written.
+/// Figures 5 and 6 of the paper: xA2 and xB2 on one drift sequence (every output, for another
+/// plant), the ground truth against the unadapted and the adapted model, into
+/// `dir/<prefix>_<output>.png`. Returns the files written.
 pub fn adaptation_figures(
     dir: &Path,
     prefix: &str,
@@ -153,8 +166,9 @@ pub fn adaptation_figures(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (before, after) = (predict(unadapted, sequence)?, predict(adapted, sequence)?);
     let mut written = Vec::new();
-    for (i, name) in [(1, "xA2"), (2, "xB2")] {
-        let points = |ys: &[lifelong::plant::State]| output_points(ys, i, lifelong::data::WASHOUT_SAMPLES);
+    let signals = &unadapted.signals;
+    for (i, name) in figure_outputs(signals) {
+        let points = |ys: &[Vec<f64>]| output_points(ys, signals, i, lifelong::data::WASHOUT_SAMPLES);
         let curves = [
             Curve {
                 label: "ground truth".into(),

@@ -114,7 +114,7 @@ mod tests {
             plant.parameters_at(99.9),
             Scenario { drift: Vec::new(), ..Scenario::paper() }.plant().parameters_at(0.0)
         );
-        assert_eq!(plant.parameters_at(100.0).ka, end);
+        assert_eq!(lifelong::plant::NamedParameters::get_named(&plant.parameters_at(100.0), "kA"), Some(end));
     }
 
     #[test]
@@ -138,7 +138,7 @@ mod tests {
             updates: 0,
             accepted: 0,
             guarded: 0,
-            mse: before,
+            mse: before.clone(),
             config: never,
         };
         let rows =

@@ -3,16 +3,20 @@
 //! a setting is right for real plants only if it helps on every drift of the suite, noise
 //! included, and never harms a plant that does not drift.
 
+use crate::eval::read_model;
+use crate::plants::{shipped_model, simulated_system};
 use crate::simulate::{read_scenario, read_toml};
 use crate::sweep::SweepArgs;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lifelong::adaptation::AdapterConfig;
-use lifelong::data::{generate_dataset, DatasetConfig};
+use lifelong::data::{generate_dataset, DatasetConfig, Normalisation};
 use lifelong::experiment::{scenario_samples, score_scenario, ScenarioScore, ScenarioValidation};
 use lifelong::model_file::ModelFile;
+use lifelong::plant::System;
 use lifelong::scenario::Scenario;
 use serde::Serialize;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// One scenario and setting.
@@ -20,6 +24,10 @@ use std::path::{Path, PathBuf};
 struct SuiteRow {
     /// The scenario's file name, without `.toml`.
     scenario: String,
+    /// The model adapted, when it is not the report's: the shipped model of the scenario's
+    /// plant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    model: Option<String>,
     /// The setting's label: `default`, `paper` or a `--setting` file's name.
     setting: String,
     #[serde(flatten)]
@@ -30,6 +38,26 @@ struct SuiteRow {
 struct SuiteReport {
     model: String,
     rows: Vec<SuiteRow>,
+}
+
+/// A plant's model and the measure of its dataset, regenerated from the model's data seed.
+struct PlantModel {
+    file: ModelFile,
+    /// Its path, when it is not the report's model.
+    label: Option<String>,
+    data: DatasetConfig,
+    measure: Normalisation,
+    washout: usize,
+}
+
+impl PlantModel {
+    fn new(file: ModelFile, label: Option<String>) -> Self {
+        let system = simulated_system(&file).unwrap_or_default();
+        let data = DatasetConfig::benchmark(system, file.provenance.data_seed);
+        let dataset = generate_dataset(&data);
+        let (measure, washout) = (dataset.manifest.normalisation, dataset.manifest.washout_samples);
+        Self { file, label, data, measure, washout }
+    }
 }
 
 /// The scenario files of `dir`, sorted by name.
@@ -77,9 +105,17 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
         .collect::<Result<_>>()?;
     let settings = settings(&args.settings)?;
     let configs: Vec<AdapterConfig> = settings.iter().map(|(_, c)| c.clone()).collect();
-    let data = DatasetConfig::paper(file.provenance.data_seed);
-    let dataset = generate_dataset(&data);
-    let (measure, washout) = (&dataset.manifest.normalisation, dataset.manifest.washout_samples);
+    // Each plant's model: the one asked for for its own plant, the shipped LSTM for the others.
+    let own = simulated_system(file)?;
+    let mut models: HashMap<System, PlantModel> = HashMap::new();
+    models.insert(own, PlantModel::new(file.clone(), None));
+    for system in scenarios.iter().map(|(_, s)| s.system) {
+        if let std::collections::hash_map::Entry::Vacant(slot) = models.entry(system) {
+            let path = shipped_model(system, "lstm");
+            let file = read_model(&path).with_context(|| format!("the {system} scenarios need a model"))?;
+            slot.insert(PlantModel::new(file, Some(path.display().to_string())));
+        }
+    }
     let bar = ProgressBar::new(scenarios.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix:>8} {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}")
@@ -89,11 +125,18 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
     let mut rows = Vec::new();
     for (name, scenario) in &scenarios {
         bar.set_message(name.clone());
-        let validation = ScenarioValidation::new(scenario, &data, measure, washout);
+        let plant = &models[&scenario.system];
+        let validation = ScenarioValidation::new(scenario, &plant.data, &plant.measure, plant.washout);
         let samples = scenario_samples(scenario);
-        let scores = score_scenario(file, &configs, &samples, &validation).with_context(|| name.clone())?;
+        let scores =
+            score_scenario(&plant.file, &configs, &samples, &validation).with_context(|| name.clone())?;
         for ((setting, _), (score, _)) in settings.iter().zip(scores) {
-            rows.push(SuiteRow { scenario: name.clone(), setting: setting.clone(), score });
+            rows.push(SuiteRow {
+                scenario: name.clone(),
+                model: plant.label.clone(),
+                setting: setting.clone(),
+                score,
+            });
         }
         bar.inc(1);
     }

@@ -2,15 +2,17 @@
 //! each μ and N), the baselines, the forgetting trade-off, Figures 5 and 6, and the tracking
 //! error over the run.
 
+use crate::error_table::{cells, header, rule};
 use crate::eval::read_model;
+use crate::plants::{check_system, shipped_model};
 use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
 use crate::simulate::read_scenario;
 use crate::stationary::{stationary_rows, StationaryRow};
 use crate::suite::run_suite;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample, WindowLoss};
-use lifelong::data::{generate_dataset, DatasetConfig, Excitation, OutputErrors, Sequence};
+use lifelong::data::{generate_dataset, DatasetConfig, OutputErrors, Sequence};
 use lifelong::evaluation::evaluate;
 use lifelong::experiment::{
     percentile, run_adaptation, scenario_samples, track, AdaptationRun, ScenarioValidation, TrackedRun,
@@ -18,7 +20,7 @@ use lifelong::experiment::{
 };
 use lifelong::model_file::ModelFile;
 use lifelong::observer::EstimatorConfig;
-use lifelong::plant::Plant;
+use lifelong::plant::{NamedParameters, System};
 use lifelong::scenario::Scenario;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -33,12 +35,18 @@ use std::path::{Path, PathBuf};
 /// with the default setting and the paper's and scored with the harm ratio.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// Model file to adapt.
-    #[arg(long, default_value = "models/lstm.json", value_name = "FILE")]
-    model: PathBuf,
-    /// A model trained from scratch on the drifted plant, for the baseline row.
-    #[arg(long, default_value = "models/lstm-retrained.json", value_name = "FILE")]
-    retrained: PathBuf,
+    /// The plant: reactor2 (the default) or quadtank. It chooses the default model files and
+    /// the benchmark drift; a model file given names its own plant.
+    #[arg(long, value_name = "SYSTEM")]
+    system: Option<System>,
+    /// Model file to adapt [default: models/lstm.json; for the quadruple tank
+    /// models/quadtank/lstm.json].
+    #[arg(long, value_name = "FILE")]
+    model: Option<PathBuf>,
+    /// A model trained from scratch on the drifted plant, for the baseline row [default:
+    /// models/lstm-retrained.json; models/quadtank/lstm-retrained.json].
+    #[arg(long, value_name = "FILE")]
+    retrained: Option<PathBuf>,
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub(crate) json: bool,
@@ -129,8 +137,13 @@ pub struct SweepArgs {
 
 impl SweepArgs {
     /// The model file adapted.
-    pub(crate) fn model_path(&self) -> &Path {
-        &self.model
+    pub(crate) fn model_path(&self) -> PathBuf {
+        self.model.clone().unwrap_or_else(|| shipped_model(self.system.unwrap_or_default(), "lstm"))
+    }
+
+    /// The retrained baseline's file.
+    fn retrained_path(&self, system: System) -> PathBuf {
+        self.retrained.clone().unwrap_or_else(|| shipped_model(system, "lstm-retrained"))
     }
 }
 
@@ -300,18 +313,25 @@ impl Experiment<'_> {
 }
 
 pub fn run(args: SweepArgs) -> Result<()> {
-    let file = read_model(&args.model)?;
+    let file = read_model(&args.model_path())?;
+    let system = check_system(&file, args.system)?;
     if let Some(dir) = &args.suite {
         return run_suite(&args, &file, dir);
     }
-    let data = DatasetConfig::paper(file.provenance.data_seed);
+    let data = DatasetConfig::benchmark(system, file.provenance.data_seed);
     let dataset = generate_dataset(&data);
     let measure = &dataset.manifest.normalisation;
     let washout = dataset.manifest.washout_samples;
     let scenario = match &args.scenario {
         Some(path) => read_scenario(path)?,
-        None => Scenario::paper(),
+        None => Scenario::benchmark(system),
     };
+    if scenario.system != system {
+        bail!("the scenario runs {}, the model is of {system}", scenario.system);
+    }
+    if args.stationary && system != System::Reactor2 {
+        bail!("--stationary holds reactor 2's kA; it has no {system} version yet");
+    }
     // For the paper's scenario these are the dataset's test and drift splits.
     let validation = ScenarioValidation::new(&scenario, &data, measure, washout);
     let (test, drift) = (&validation.before[..], &validation.after[..]);
@@ -383,14 +403,15 @@ pub fn run(args: SweepArgs) -> Result<()> {
     keep_best(&row, &run, false);
     rows.push(row);
     let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar, WindowLoss::Squared)?.0;
-    let retrained = if args.retrained.exists() {
-        Some(evaluate(&read_model(&args.retrained)?, drift, measure, washout)?)
+    let retrained_path = args.retrained_path(system);
+    let retrained = if retrained_path.exists() {
+        Some(evaluate(&read_model(&retrained_path)?, drift, measure, washout)?)
     } else {
-        eprintln!("note: {} not found, no retrained baseline", args.retrained.display());
+        eprintln!("note: {} not found, no retrained baseline", retrained_path.display());
         None
     };
 
-    let narrow = Scenario { excitation: Excitation::paper().narrowed(0.2), ..scenario.clone() };
+    let narrow = Scenario { excitation: Some(scenario.excitation().narrowed(0.2)), ..scenario.clone() };
     let narrow_samples = scenario_samples(&narrow);
     let mut forgetting = Vec::new();
     for mu in [0.01, 0.1, 1.0, 10.0] {
@@ -443,7 +464,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         Vec::new()
     };
     let report = Report {
-        model: args.model.display().to_string(),
+        model: args.model_path().display().to_string(),
         scenario: args.scenario.is_some().then(|| scenario.name.clone()),
         unadapted,
         rows,
@@ -460,23 +481,17 @@ pub fn run(args: SweepArgs) -> Result<()> {
     Ok(())
 }
 
-fn cells(e: &OutputErrors) -> String {
-    let v = e.per_output().map(|x| format!("{:.2}", x * 1e5));
-    format!("{} | {} | {} | {} | {:.2}", v[0], v[1], v[2], v[3], e.avg * 1e5)
-}
-
 fn print_tables(r: &Report) {
     println!("Table II: unadapted ({})", r.model);
-    println!("| scenario | H2 | xA2 | xB2 | T2 | average |\n| --- | ---: | ---: | ---: | ---: | ---: |");
+    let e = &r.unadapted.before;
+    println!("| scenario | {} |\n| --- | {} |", header(e), rule(e));
     println!("| before drift | {} |", cells(&r.unadapted.before));
     println!("| after drift | {} |", cells(&r.unadapted.after));
     println!(
         "\nTable III: adapted during the drift, evaluated on the drift-validation sequences (MSE [1e-5])"
     );
-    println!(
-        "| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | H2 | xA2 | xB2 | T2 | average |"
-    );
-    println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    println!("| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | {} |", header(e));
+    println!("| --- | ---: | ---: | ---: | ---: | ---: | {} |", rule(e));
     for row in r.rows.iter().chain([&r.naive]) {
         println!(
             "| {} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} |",
@@ -495,9 +510,7 @@ fn print_tables(r: &Report) {
         println!("| retrained from scratch on drifted data | | | | | | | {} |", cells(e));
     }
     println!("\nForgetting: adaptation fed only inputs within 20 % of their range, evaluated on the full range (N = 10)");
-    println!(
-        "| μ | data | H2 | xA2 | xB2 | T2 | average |\n| ---: | --- | ---: | ---: | ---: | ---: | ---: |"
-    );
+    println!("| μ | data | {} |\n| ---: | --- | {} |", header(e), rule(e));
     for f in &r.forgetting {
         println!("| {} | full range | {} |", f.mu, cells(&f.mse_full_range_data));
         println!("| {} | narrow band | {} |", f.mu, cells(&f.mse_narrow_data));
@@ -520,8 +533,10 @@ fn write_figures(
         eprintln!("wrote {}", path.display());
     }
     let plant = scenario.plant();
-    let ka: Vec<(f64, f64)> =
-        (0..=3000).map(Plant::sample_time).map(|t| (t, plant.parameters_at(t).ka)).collect();
+    let ka: Vec<(f64, f64)> = (0..=3000)
+        .map(|k| plant.sample_time(k))
+        .map(|t| (t, plant.parameters_at(t).get_named("kA").unwrap_or(f64::NAN)))
+        .collect();
     let path = dir.join("ka_drift.png");
     let curve = [Curve { label: "kA".into(), color: MODEL, dashed: false, points: ka }];
     line_chart(&path, "Drift of kA", "t [s]", "kA [1/s]", &curve)?;

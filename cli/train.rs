@@ -10,7 +10,6 @@ use lifelong::data::Split;
 use lifelong::evaluation::to_series;
 use lifelong::model_file::{ModelFile, Provenance, MODEL_FORMAT_VERSION};
 use lifelong::models::{AnyModel, Family, ModelConfig, RecurrentModel};
-use lifelong::plant::{N_INPUTS, N_OUTPUTS};
 use lifelong::training::{
     fit_esn_readout, split_validation, train, Control, Observer, Phase, Progress, TrainingConfig,
 };
@@ -173,7 +172,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
         anyhow::bail!("--lag applies to the NNARX only");
     }
     let model_config = apply_size(ModelConfig::default_for(family), args.hidden, args.lag);
-    let mut model = AnyModel::new(model_config, N_INPUTS, N_OUTPUTS, config.seed)?;
+    let signals = &dataset.manifest.signals;
+    let mut model = AnyModel::new(model_config, signals.n_inputs(), signals.n_outputs(), config.seed)?;
     eprintln!(
         "training {family} ({} weights) on {} sequences, validating on {}",
         model.n_params(),
@@ -210,6 +210,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     let file = ModelFile {
         format_version: MODEL_FORMAT_VERSION,
+        signals: dataset.manifest.signals.clone(),
         model,
         normalisation,
         provenance: Provenance {

@@ -10,7 +10,7 @@ use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use common::{Shutdown, ZenohArgs};
 use lifelong::messages::{decode, encode, Metrics};
-use lifelong::plant::TAU;
+use lifelong::plant::System;
 use lifelong::scenario::Scenario;
 use lifelong::service::{SimConfig, SimCore};
 use lifelong::topics::{self, PlantId, Service, Topic};
@@ -26,16 +26,20 @@ const LISTEN: &str = "tcp/127.0.0.1:7447";
 /// Groups of a paced fleet, each publishing at its own instant of the sampling period.
 const SLOTS: usize = 10;
 
-/// Simulate reactor 2 with a drift scenario and publish its samples over Zenoh.
+/// Simulate a plant (reactor 2 or the quadruple tank) through a drift scenario and publish its
+/// samples over Zenoh.
 #[derive(Debug, Parser)]
 #[command(name = "lifelong-sim", version)]
 struct Args {
     /// Settings file (TOML, schemas/sim-service.schema.json); flags override it.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
-    /// Scenario file (default: the paper's drift scenario).
+    /// Scenario file (default: the benchmark drift of --system: for reactor 2 the paper's).
     #[arg(long, value_name = "FILE.toml")]
     scenario: Option<PathBuf>,
+    /// The simulated plant when no scenario file names one: reactor2 or quadtank.
+    #[arg(long, value_name = "SYSTEM")]
+    system: Option<System>,
     /// Simulated seconds per second: 1 real time, 0 as fast as the subscribers take them.
     #[arg(long)]
     speed: Option<f64>,
@@ -91,8 +95,11 @@ fn settings(args: &Args) -> Result<(SimConfig, Scenario)> {
     let mut scenario = match &c.scenario {
         Some(path) => toml::from_str::<Scenario>(&common::read_text(path)?)
             .with_context(|| format!("{}", path.display()))?,
-        None => Scenario::paper(),
+        None => Scenario::benchmark(args.system.unwrap_or_default()),
     };
+    if let Some(system) = args.system.filter(|&s| s != scenario.system) {
+        anyhow::bail!("--system {system}, but the scenario runs {}", scenario.system);
+    }
     scenario.duration_s = c.duration_s.unwrap_or(scenario.duration_s);
     scenario.seed = args.seed.unwrap_or(scenario.seed);
     Ok((c, scenario.validate()?))
@@ -101,6 +108,8 @@ fn settings(args: &Args) -> Result<(SimConfig, Scenario)> {
 /// One simulated plant: its run and its publishers.
 struct SimulatedPlant<'a> {
     id: PlantId,
+    /// Its sampling time [s].
+    tau: f64,
     run: std::iter::Peekable<SimCore>,
     io: Publisher<'a>,
     truth: Publisher<'a>,
@@ -185,7 +194,8 @@ async fn run(args: Args) -> Result<()> {
         let skip_until = config.start_s;
         let mut run = SimCore::new(&member).with_run(run_id).peekable();
         while run.next_if(|(io, _)| io.t < skip_until - 1e-9).is_some() {}
-        plants.push(SimulatedPlant { id: id.clone(), run, io, truth, last_seq: None });
+        let tau = member.system.signals().tau;
+        plants.push(SimulatedPlant { id: id.clone(), tau, run, io, truth, last_seq: None });
         let token = session
             .liveliness()
             .declare_token(topics::liveliness_key(id, Service::Sim))
@@ -232,7 +242,7 @@ async fn run(args: Args) -> Result<()> {
             // Paced, the plants sample at instants spread over the period, as independent
             // plants do, in SLOTS groups: a fleet is not one burst per period.
             if config.speed > 0.0 && count > 1 && i % count.div_ceil(SLOTS) == 0 && i > 0 {
-                let offset = (i as f64 / count as f64) * TAU;
+                let offset = (i as f64 / count as f64) * plant.tau;
                 let due =
                     start + Duration::from_secs_f64((t - config.start_s + offset).max(0.0) / config.speed);
                 tokio::time::sleep_until(due).await;

@@ -57,12 +57,16 @@ pub fn convergence_run(
     seed: u64,
 ) -> Result<ConvergenceReport, String> {
     let identity = Normalisation {
-        input_min: [-1.0; 6],
-        input_max: [1.0; 6],
-        output_min: [-1.0; 4],
-        output_max: [1.0; 4],
+        input_min: vec![-1.0; plant.n_inputs()],
+        input_max: vec![1.0; plant.n_inputs()],
+        output_min: vec![-1.0; plant.n_outputs()],
+        output_max: vec![1.0; plant.n_outputs()],
     };
-    let excitation = Excitation { input_min: [-1.0; 6], input_max: [1.0; 6], ..Excitation::paper() };
+    let excitation = Excitation {
+        input_min: vec![-1.0; plant.n_inputs()],
+        input_max: vec![1.0; plant.n_inputs()],
+        ..Excitation::paper()
+    };
     let mut rng = Rng::for_stream(seed, &[7]);
     let inputs = excitation.generate(&mut rng, samples);
     let flat: Vec<f64> = inputs.iter().flatten().copied().collect();
@@ -77,8 +81,11 @@ pub fn convergence_run(
     let mut adapter = Adapter::new(student, identity, config.clone())?;
     let mut points = Vec::new();
     for (k, u) in inputs.iter().enumerate() {
-        let y = std::array::from_fn(|i| outputs[4 * k + i]);
-        if let Ok(Some(update)) = adapter.push(&Sample { seq: k as u64, u: *u, y }) {
+        let n_y = plant.n_outputs();
+        let y = outputs[n_y * k..n_y * (k + 1)].to_vec();
+        // The network is its own plant, with no clock of its own: one unit of time per sample.
+        let sample = Sample { seq: k as u64, t: k as f64, u: u.clone(), y };
+        if let Ok(Some(update)) = adapter.push(&sample) {
             let reconstruction = adapter
                 .last_problem()
                 .and_then(|p| {

@@ -3,7 +3,6 @@
 use crate::data::{mean_over_sequences, sequence_mse, Normalisation, OutputErrors, Sequence};
 use crate::model_file::ModelFile;
 use crate::models::{ModelError, RecurrentModel};
-use crate::plant::{State, N_OUTPUTS};
 use crate::training::Series;
 use rayon::prelude::*;
 
@@ -14,13 +13,13 @@ pub fn to_series(sequence: &Sequence, normalisation: &Normalisation) -> Series {
 
 /// The model's open-loop prediction of a sequence's outputs, in physical units, from the
 /// model's initial state.
-pub fn predict(file: &ModelFile, sequence: &Sequence) -> Result<Vec<State>, ModelError> {
+pub fn predict(file: &ModelFile, sequence: &Sequence) -> Result<Vec<Vec<f64>>, ModelError> {
     let inputs = file.normalisation.inputs_flat(sequence);
     let sim = file.model.simulate(&file.model.initial_state(), &inputs)?;
     Ok(sim
         .outputs
-        .chunks_exact(N_OUTPUTS)
-        .map(|z| file.normalisation.denormalise_output(&std::array::from_fn(|i| z[i])))
+        .chunks_exact(file.model.n_outputs())
+        .map(|z| file.normalisation.denormalise_output(z))
         .collect())
 }
 
@@ -32,10 +31,10 @@ pub fn evaluate(
     measure: &Normalisation,
     washout: usize,
 ) -> Result<OutputErrors, ModelError> {
-    let per_sequence: Vec<Result<[f64; N_OUTPUTS], ModelError>> = sequences
+    let per_sequence: Vec<Result<Vec<f64>, ModelError>> = sequences
         .par_iter()
         .map(|s| Ok(sequence_mse(&predict(file, s)?, &s.outputs, measure, washout)))
         .collect();
-    let per_sequence: Vec<[f64; N_OUTPUTS]> = per_sequence.into_iter().collect::<Result<_, _>>()?;
-    Ok(mean_over_sequences(&per_sequence))
+    let per_sequence: Vec<Vec<f64>> = per_sequence.into_iter().collect::<Result<_, _>>()?;
+    Ok(mean_over_sequences(&per_sequence, &file.signals.output_names()))
 }

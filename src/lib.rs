@@ -12,6 +12,7 @@
 //! * [`model_file`]: the trained-model file format.
 //! * [`evaluation`]: open-loop prediction and the table error measure.
 //! * [`scenario`]: plant runs described in TOML.
+//! * [`signals`]: a plant's inputs and outputs by name, unit and range, and its sampling time.
 //! * [`schemas`]: the JSON Schemas of the file formats and messages.
 //! * [`messages`]: the messages the services exchange, with their checks.
 //! * [`topics`]: the Zenoh key expressions of those messages.
@@ -36,5 +37,6 @@ pub mod rng;
 pub mod scenario;
 pub mod schemas;
 pub mod service;
+pub mod signals;
 pub mod topics;
 pub mod training;

@@ -1,18 +1,23 @@
 //! The model file: a trained model with everything needed to use it on the plant (its
 //! normalisation) and to know where it came from (data seed, training settings and results).
 //!
-//! JSON, one object: `format_version`, `model` (family, sizes, Θ and, for the ESN, the fixed
-//! reservoir), `normalisation`, `provenance`. Schema: `schemas/model.schema.json`.
+//! JSON, one object: `format_version`, `signals` (the plant's inputs and outputs by name, unit
+//! and range, and τ), `model` (family, sizes, Θ and, for the ESN, the fixed reservoir),
+//! `normalisation`, `provenance`. Schema: `schemas/model.schema.json`. A file of version 1 has
+//! no `signals`: it is a reactor 2 model, and loads as one.
 
 use crate::data::Normalisation;
 use crate::models::{AnyModel, ModelError, RecurrentModel};
-use crate::plant::{N_INPUTS, N_OUTPUTS};
+use crate::signals::Signals;
 use crate::training::{TrainingConfig, TrainingOutcome};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Version of the model file format; bumped on any incompatible change.
-pub const MODEL_FORMAT_VERSION: u32 = 1;
+pub const MODEL_FORMAT_VERSION: u32 = 2;
+
+/// The oldest version still read: 1, reactor 2's models from before signal descriptions.
+pub const OLDEST_MODEL_FORMAT_VERSION: u32 = 1;
 
 /// Where a model came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -38,6 +43,10 @@ pub struct Provenance {
 pub struct ModelFile {
     /// [`MODEL_FORMAT_VERSION`].
     pub format_version: u32,
+    /// The plant's signals, whose order the model's inputs and outputs follow. Absent in
+    /// version 1: reactor 2's.
+    #[serde(default = "Signals::reactor2")]
+    pub signals: Signals,
     /// The network.
     #[schemars(with = "serde_json::Value")]
     pub model: AnyModel,
@@ -55,12 +64,12 @@ pub enum ModelFileError {
     #[error("not a valid model file: {0}")]
     Format(String),
     /// Written by an incompatible version.
-    #[error("model file format_version {found} is not supported (expected {MODEL_FORMAT_VERSION})")]
+    #[error("model file format_version {found} is not supported (this version reads {OLDEST_MODEL_FORMAT_VERSION} to {MODEL_FORMAT_VERSION})")]
     Version {
         /// Version in the file.
         found: u32,
     },
-    /// The model does not fit the plant (6 inputs, 4 outputs) or its own sizes.
+    /// The model does not fit its signals or normalisation, or its own sizes.
     #[error("model does not match the plant: {0}")]
     Mismatch(String),
     /// The model itself is inconsistent.
@@ -82,12 +91,15 @@ impl ModelFile {
         }
         let version: Version =
             serde_json::from_str(text).map_err(|e| ModelFileError::Format(e.to_string()))?;
-        if version.format_version != MODEL_FORMAT_VERSION {
+        if !(OLDEST_MODEL_FORMAT_VERSION..=MODEL_FORMAT_VERSION).contains(&version.format_version) {
             return Err(ModelFileError::Version { found: version.format_version });
         }
-        let file: ModelFile =
+        let mut file: ModelFile =
             serde_json::from_str(text).map_err(|e| ModelFileError::Format(e.to_string()))?;
+        file.signals = file.signals.validate().map_err(|e| ModelFileError::Mismatch(e.to_string()))?;
         file.check()?;
+        // Read, a file is of the current version: written again, it carries its signals.
+        file.format_version = MODEL_FORMAT_VERSION;
         Ok(file)
     }
 
@@ -99,14 +111,22 @@ impl ModelFile {
     }
 
     fn check(&self) -> Result<(), ModelFileError> {
-        if self.model.n_inputs() != N_INPUTS || self.model.n_outputs() != N_OUTPUTS {
+        let (n_u, n_y) = (self.signals.n_inputs(), self.signals.n_outputs());
+        if self.model.n_inputs() != n_u || self.model.n_outputs() != n_y {
             return Err(ModelFileError::Mismatch(format!(
-                "{} inputs and {} outputs, the plant has {N_INPUTS} and {N_OUTPUTS}",
+                "{} inputs and {} outputs, the signals ({}) have {n_u} and {n_y}",
                 self.model.n_inputs(),
-                self.model.n_outputs()
+                self.model.n_outputs(),
+                self.signals.name
             )));
         }
         let n = &self.normalisation;
+        if n.input_min.len() != n_u || n.input_max.len() != n_u {
+            return Err(ModelFileError::Mismatch(format!("normalisation needs {n_u} input ranges")));
+        }
+        if n.output_min.len() != n_y || n.output_max.len() != n_y {
+            return Err(ModelFileError::Mismatch(format!("normalisation needs {n_y} output ranges")));
+        }
         let ranges = n.input_min.iter().zip(&n.input_max).chain(n.output_min.iter().zip(&n.output_max));
         if ranges.clone().any(|(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo < hi)) {
             return Err(ModelFileError::Mismatch(
@@ -128,12 +148,13 @@ mod tests {
             AnyModel::new(ModelConfig::default_for(crate::models::Family::Lstm), n_inputs, 4, 1).unwrap();
         ModelFile {
             format_version: MODEL_FORMAT_VERSION,
+            signals: Signals::reactor2(),
             model,
             normalisation: Normalisation {
-                input_min: [0.0; 6],
-                input_max: [1.0; 6],
-                output_min: [0.0; 4],
-                output_max: [2.0; 4],
+                input_min: vec![0.0; 6],
+                input_max: vec![1.0; 6],
+                output_min: vec![0.0; 4],
+                output_max: vec![2.0; 4],
             },
             provenance: Provenance {
                 program: "test".into(),
@@ -167,7 +188,7 @@ mod tests {
         let text = file(6).to_json();
         let truncated = &text[..text.len() / 2];
         assert!(matches!(ModelFile::from_json(truncated), Err(ModelFileError::Format(_))));
-        let newer = text.replacen("\"format_version\": 1", "\"format_version\": 9", 1);
+        let newer = text.replacen("\"format_version\": 2", "\"format_version\": 9", 1);
         assert!(matches!(ModelFile::from_json(&newer), Err(ModelFileError::Version { found: 9 })));
         assert!(matches!(ModelFile::from_json(&file(5).to_json()), Err(ModelFileError::Mismatch(_))));
         // One weight fewer than the LSTM's sizes call for.
@@ -179,5 +200,22 @@ mod tests {
         value["normalisation"]["output_max"][0] = serde_json::json!(-5.0);
         assert!(matches!(ModelFile::from_json(&value.to_string()), Err(ModelFileError::Mismatch(_))));
         assert!(matches!(ModelFile::from_json("[]"), Err(ModelFileError::Format(_))));
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["normalisation"]["input_min"].as_array_mut().unwrap().pop();
+        assert!(matches!(ModelFile::from_json(&value.to_string()), Err(ModelFileError::Mismatch(_))));
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["signals"]["tau"] = serde_json::json!(-1.0);
+        assert!(matches!(ModelFile::from_json(&value.to_string()), Err(ModelFileError::Mismatch(_))));
+    }
+
+    #[test]
+    fn a_version_1_file_is_a_reactor_2_model() {
+        let mut value: serde_json::Value = serde_json::from_str(&file(6).to_json()).unwrap();
+        value["format_version"] = serde_json::json!(1);
+        value.as_object_mut().unwrap().remove("signals");
+        let old = ModelFile::from_json(&value.to_string()).unwrap();
+        assert_eq!(old.signals, Signals::reactor2());
+        assert_eq!(old.format_version, MODEL_FORMAT_VERSION);
+        assert!(old.to_json().contains("\"signals\""));
     }
 }

@@ -4,9 +4,10 @@
 //!
 //! ```toml
 //! name = "paper"
+//! system = "reactor2"     # or "quadtank"; default reactor2
 //! duration_s = 300.0
 //! seed = 7
-//! [parameters]            # overrides of Table I, optional
+//! [parameters]            # overrides of the plant's nominal parameters, optional
 //! kB = 0.089
 //! [noise]                 # measurement noise standard deviation, physical units, optional
 //! T2 = 0.05
@@ -20,47 +21,11 @@
 
 use crate::data::Excitation;
 use crate::plant::{
-    Change, DriftError, DriftSchedule, ParameterName, Parameters, Plant, Shape, State, DEFAULT_INITIAL_STATE,
-    N_OUTPUTS,
+    Change, DriftError, DriftSchedule, NamedParameters, PlantParameters, Shape, SimulatedPlant, System,
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-
-/// Standard deviation of the measurement noise of each output, physical units; absent = 0.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct NoiseLevels {
-    /// Level of reactor 2.
-    #[serde(rename = "H2", default)]
-    pub h2: f64,
-    /// Mass fraction of A.
-    #[serde(rename = "xA2", default)]
-    pub xa2: f64,
-    /// Mass fraction of B.
-    #[serde(rename = "xB2", default)]
-    pub xb2: f64,
-    /// Temperature.
-    #[serde(rename = "T2", default)]
-    pub t2: f64,
-}
-
-impl NoiseLevels {
-    /// The levels in output order.
-    pub fn as_array(&self) -> [f64; N_OUTPUTS] {
-        [self.h2, self.xa2, self.xb2, self.t2]
-    }
-
-    /// From levels in output order.
-    pub fn from_array(a: [f64; N_OUTPUTS]) -> Self {
-        Self { h2: a[0], xa2: a[1], xb2: a[2], t2: a[3] }
-    }
-
-    /// True when every level is zero.
-    pub fn is_zero(&self) -> bool {
-        self.as_array().iter().all(|&s| s == 0.0)
-    }
-}
 
 /// A whole plant run, as written in a scenario file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -69,24 +34,29 @@ pub struct Scenario {
     /// A name for logs and reports.
     #[serde(default = "default_name")]
     pub name: String,
+    /// The simulated plant: "reactor2" (the default) or "quadtank".
+    #[serde(default)]
+    pub system: System,
     /// Simulated duration [s].
     #[serde(default = "default_duration")]
     pub duration_s: f64,
     /// Seed of the excitation and of the noise.
     #[serde(default)]
     pub seed: u64,
-    /// Table I parameters that differ from their nominal values.
+    /// Plant parameters that differ from their nominal values, by the plant's names.
     #[serde(default)]
-    pub parameters: BTreeMap<ParameterName, f64>,
-    /// State at t = 0, [H2, xA2, xB2, T2]; default [35, 0.55, 0.38, 400].
-    #[serde(default = "default_initial_state")]
-    pub initial_state: State,
-    /// Measurement noise.
+    pub parameters: BTreeMap<String, f64>,
+    /// State at t = 0; default the plant's (reactor 2: [35, 0.55, 0.38, 400]; quadruple tank:
+    /// [12.4, 12.7, 1.8, 1.4]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_state: Option<Vec<f64>>,
+    /// Standard deviation of the measurement noise by output name, physical units; an output
+    /// not named has none.
     #[serde(default)]
-    pub noise: NoiseLevels,
-    /// The excitation protocol of the inputs; default the paper's.
-    #[serde(default)]
-    pub excitation: Excitation,
+    pub noise: BTreeMap<String, f64>,
+    /// The excitation protocol of the inputs; default the plant's benchmark protocol.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excitation: Option<Excitation>,
     /// Parameter changes over time.
     #[serde(default)]
     pub drift: Vec<Change>,
@@ -102,10 +72,6 @@ fn default_name() -> String {
 
 fn default_duration() -> f64 {
     300.0
-}
-
-fn default_initial_state() -> State {
-    DEFAULT_INITIAL_STATE
 }
 
 /// Why a scenario was refused.
@@ -125,15 +91,52 @@ impl Scenario {
     pub fn paper() -> Self {
         Self {
             name: "paper".into(),
+            system: System::Reactor2,
             duration_s: 300.0,
             seed: 7,
             parameters: BTreeMap::new(),
-            initial_state: DEFAULT_INITIAL_STATE,
-            noise: NoiseLevels::default(),
-            excitation: Excitation::paper(),
+            initial_state: None,
+            noise: BTreeMap::new(),
+            excitation: None,
             drift: DriftSchedule::paper().drift,
             adapt_between_s: None,
         }
+    }
+
+    /// A plant's benchmark run: the paper's for reactor 2; for the quadruple tank 3000 s with
+    /// k1 3.33 → 2.83 over [1000, 2000] s (`scenarios/quadtank-drift.toml`), no noise.
+    pub fn benchmark(system: System) -> Self {
+        match system {
+            System::Reactor2 => Self::paper(),
+            System::Quadtank => Self {
+                name: "quadtank-drift".into(),
+                system,
+                duration_s: 3000.0,
+                drift: system.benchmark_drift().drift,
+                ..Self::paper()
+            },
+        }
+    }
+
+    /// The state at t = 0.
+    pub fn initial_state(&self) -> Vec<f64> {
+        self.initial_state.clone().unwrap_or_else(|| self.system.default_initial_state())
+    }
+
+    /// The excitation protocol.
+    pub fn excitation(&self) -> Excitation {
+        self.excitation.clone().unwrap_or_else(|| Excitation::benchmark(self.system))
+    }
+
+    /// The noise's standard deviation of every output, in the plant's output order.
+    pub fn noise_sigma(&self) -> Vec<f64> {
+        let signals = self.system.signals();
+        signals.output_names().iter().map(|n| self.noise.get(*n).copied().unwrap_or(0.0)).collect()
+    }
+
+    /// True when no output is noisy.
+    pub fn is_noise_free(&self) -> bool {
+        self.noise.values().all(|&s| s == 0.0)
     }
 
     /// Checks every field; call once after reading a file.
@@ -144,16 +147,38 @@ impl Scenario {
                 self.duration_s
             )));
         }
+        let system = self.system;
+        let invalid = |message: String| Err(ScenarioError::Invalid(message));
+        system
+            .check_names(self.parameters.keys().map(String::as_str))
+            .map_err(|e| ScenarioError::Invalid(e.to_string()))?;
+        system
+            .check_names(self.drift.iter().map(|c| c.parameter.as_str()))
+            .map_err(|e| ScenarioError::Invalid(format!("drift: {e}")))?;
         if let Some((name, v)) = self.parameters.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(ScenarioError::Invalid(format!("parameter {name} must be finite, got {v}")));
+            return invalid(format!("parameter {name} must be finite, got {v}"));
         }
-        if self.initial_state.iter().any(|v| !v.is_finite()) || self.initial_state[0] <= 0.0 {
-            return Err(ScenarioError::Invalid("initial_state must be finite with H2 > 0".into()));
+        let x0 = self.initial_state();
+        if x0.len() != system.n_states() || x0.iter().any(|v| !v.is_finite()) || x0[0] <= 0.0 {
+            return invalid(format!(
+                "initial_state must be {} finite values, the first above 0 ({system})",
+                system.n_states()
+            ));
         }
-        if self.noise.as_array().iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
-            return Err(ScenarioError::Invalid("noise levels must be finite and >= 0".into()));
+        let outputs = system.signals();
+        if let Some(name) = self.noise.keys().find(|n| !outputs.output_names().contains(&n.as_str())) {
+            return invalid(format!(
+                "noise: {system} has no output '{name}' (it has: {})",
+                outputs.output_names().join(", ")
+            ));
         }
-        let e = &self.excitation;
+        if self.noise.values().any(|s| !(s.is_finite() && *s >= 0.0)) {
+            return invalid("noise levels must be finite and >= 0".into());
+        }
+        let e = &self.excitation();
+        if e.input_min.len() != outputs.n_inputs() || e.input_max.len() != outputs.n_inputs() {
+            return invalid(format!("excitation needs {} input ranges ({system})", outputs.n_inputs()));
+        }
         if e.hold_min == 0
             || e.hold_max < e.hold_min
             || e.input_min
@@ -193,17 +218,28 @@ impl Scenario {
     }
 
     /// The plant's parameters at the end of the run, which the after-drift error is scored on.
-    pub fn final_parameters(&self) -> Parameters {
+    pub fn final_parameters(&self) -> PlantParameters {
         self.plant().parameters_at(self.duration_s)
     }
 
-    /// The plant this scenario runs.
-    pub fn plant(&self) -> Plant {
-        let mut base = Parameters::NOMINAL;
-        for (&name, &value) in &self.parameters {
-            base.set(name, value);
+    /// The plant's parameters before any drift.
+    pub fn base_parameters(&self) -> PlantParameters {
+        let mut base = self.system.nominal();
+        for (name, &value) in &self.parameters {
+            base.set_named(name, value);
         }
-        Plant { base, drift: DriftSchedule { drift: self.drift.clone() } }
+        base
+    }
+
+    /// The plant this scenario runs.
+    ///
+    /// # Panics
+    /// On a drift of a parameter the plant lacks, which [`Scenario::validate`] refuses.
+    pub fn plant(&self) -> SimulatedPlant {
+        let drift = DriftSchedule { drift: self.drift.clone() };
+        self.system
+            .plant(self.base_parameters(), drift)
+            .expect("a validated scenario drifts its plant's parameters")
     }
 
     /// Plant `index` of a simulated fleet: the same scenario with seed `seed + index` (so plant
@@ -216,11 +252,11 @@ impl Scenario {
         if drift_spread > 0.0 {
             let mut rng = crate::rng::Rng::for_stream(member.seed, &[2]);
             let factor = rng.uniform_in(1.0 - drift_spread, 1.0 + drift_spread);
-            let base = self.plant().base;
+            let base = self.base_parameters();
             for change in &mut member.drift {
-                let parameter = change.parameter;
+                let origin_of = base.get_named(&change.parameter).unwrap_or(f64::NAN);
                 let from_base = |to: f64, from: Option<f64>| {
-                    let origin = from.unwrap_or_else(|| base.get(parameter));
+                    let origin = from.unwrap_or(origin_of);
                     origin + (to - origin) * factor
                 };
                 change.shape = match change.shape {
@@ -236,7 +272,7 @@ impl Scenario {
 
     /// Number of samples in `duration_s`.
     pub fn samples(&self) -> usize {
-        (self.duration_s * f64::from(crate::plant::SAMPLES_PER_SECOND)).round() as usize
+        (self.duration_s * (1.0 / self.system.signals().tau)).round() as usize
     }
 }
 
@@ -256,10 +292,13 @@ mod tests {
         let s: Scenario =
             toml::from_str("duration_s = 10\n[parameters]\nkB = 0.1\n[noise]\nT2 = 0.5\n").unwrap();
         let s = s.validate().unwrap();
-        assert_eq!(s.plant().base.kb, 0.1);
+        assert_eq!(s.base_parameters().get_named("kB"), Some(0.1));
         assert_eq!(s.samples(), 100);
-        assert_eq!(s.noise.as_array(), [0.0, 0.0, 0.0, 0.5]);
-        assert!(toml::from_str::<Scenario>("[parameters]\nkZ = 1\n").is_err());
+        assert_eq!(s.noise_sigma(), [0.0, 0.0, 0.0, 0.5]);
+        let unknown: Scenario = toml::from_str("[parameters]\nkZ = 1\n").unwrap();
+        assert!(unknown.validate().unwrap_err().to_string().contains("kZ"));
+        let noisy: Scenario = toml::from_str("[noise]\nh1 = 1\n").unwrap();
+        assert!(noisy.validate().unwrap_err().to_string().contains("h1"));
         assert!(toml::from_str::<Scenario>("speed = 1\n").is_err());
         let neg: Scenario = toml::from_str("duration_s = -1\n").unwrap();
         assert!(neg.validate().is_err());
@@ -271,7 +310,7 @@ mod tests {
     fn updates_run_over_the_drift_unless_told_otherwise() {
         let paper = Scenario::paper();
         assert_eq!(paper.adaptation_interval(), [100.0, 200.0]);
-        assert_eq!(paper.final_parameters().ka, 0.326);
+        assert_eq!(paper.final_parameters().get_named("kA"), Some(0.326));
         let step = "[[drift]]\nparameter = \"kB\"\nshape = \"step\"\nt = 150.0\nto = 0.1\n";
         let step: Scenario = toml::from_str(step).unwrap();
         assert_eq!(step.adaptation_interval(), [150.0, 300.0]);
@@ -279,5 +318,17 @@ mod tests {
         assert_eq!(still.adaptation_interval(), [0.0, 400.0]);
         let told: Scenario = toml::from_str("adapt_between_s = [100.0, 400.0]\n").unwrap();
         assert_eq!(told.validate().unwrap().adaptation_interval(), [100.0, 400.0]);
+    }
+
+    #[test]
+    fn the_shipped_quadtank_drift_is_pump_1_wearing() {
+        let text = include_str!("../scenarios/quadtank-drift.toml");
+        let s: Scenario = toml::from_str::<Scenario>(text).unwrap().validate().unwrap();
+        assert_eq!((s.system, s.samples()), (System::Quadtank, 1500));
+        assert_eq!(s.final_parameters(), System::Quadtank.drifted());
+        assert_eq!(s, Scenario::benchmark(System::Quadtank));
+        assert_eq!(s.adaptation_interval(), [1000.0, 2000.0]);
+        let reactor_drift: Scenario = toml::from_str(&text.replace("k1", "kA")).unwrap();
+        assert!(reactor_drift.validate().is_err());
     }
 }

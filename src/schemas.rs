@@ -10,6 +10,7 @@ pub fn all() -> Vec<(&'static str, Schema)> {
         ("drift.schema.json", schema_for!(crate::plant::DriftSchedule)),
         ("model.schema.json", schema_for!(crate::model_file::ModelFile)),
         ("scenario.schema.json", schema_for!(crate::scenario::Scenario)),
+        ("signals.schema.json", schema_for!(crate::signals::Signals)),
         ("window-problem.schema.json", schema_for!(crate::adaptation::WindowProblemFile)),
         ("io.schema.json", schema_for!(crate::messages::IoSample)),
         ("truth.schema.json", schema_for!(crate::messages::Truth)),

@@ -9,6 +9,7 @@
 use lifelong::adaptation::AdapterConfig;
 use lifelong::messages::{decode, encode, IoSample, RejectReason, Weights, MAX_PAYLOAD_BYTES};
 use lifelong::model_file::ModelFile;
+use lifelong::plant::reactor2::TAU;
 use lifelong::rng::Rng;
 use lifelong::scenario::Scenario;
 use lifelong::service::{update_difference, AdapterCore, CoreCounters};
@@ -32,7 +33,7 @@ fn config() -> AdapterConfig {
 }
 
 fn run(samples: usize) -> Vec<IoSample> {
-    let scenario = Scenario { duration_s: samples as f64 * lifelong::plant::TAU, ..Scenario::paper() };
+    let scenario = Scenario { duration_s: samples as f64 * TAU, ..Scenario::paper() };
     lifelong::service::SimCore::new(&scenario).map(|(io, _)| io).collect()
 }
 
@@ -166,7 +167,7 @@ fn hostile(rng: &mut Rng, last: &IoSample, kinds: &mut BTreeMap<&'static str, u6
             if last.seq == 0 {
                 ("duplicate", valid.into_bytes(), Some(Duplicate))
             } else {
-                let mut old = *last;
+                let mut old = last.clone();
                 old.seq = rng.integer_in(0, last.seq - 1);
                 ("out of order", text(&old).into_bytes(), Some(OutOfOrder))
             }
@@ -278,6 +279,9 @@ fn seq_jumps_count_gaps_and_restart_the_window() {
     let mut rng = Rng::new(SEED ^ 1);
     let mut core = AdapterCore::new(&file, c.clone()).unwrap();
     let (mut seq, mut last): (u64, Option<u64>) = (0, None);
+    // The plant time of the last sample used: a sample refused in between leaves a hole in
+    // the clock, which the adapter counts as a gap as it does a hole in seq.
+    let mut last_t: Option<f64> = None;
     let (mut gaps, mut duplicate, mut out_of_order, mut used) = (0u64, 0u64, 0u64, 0u64);
     // Samples used since the last gap; a window closes at warm-up + k·N.
     let mut since_gap = 0usize;
@@ -291,7 +295,7 @@ fn seq_jumps_count_gaps_and_restart_the_window() {
             _ => 1,
         };
         seq = if i == 0 { 0 } else { (seq as i64 + step).max(0) as u64 };
-        let mut sample = *s;
+        let mut sample = s.clone();
         sample.seq = seq;
         let result = core.handle_payload(&encode(&sample).unwrap());
         match last {
@@ -307,7 +311,7 @@ fn seq_jumps_count_gaps_and_restart_the_window() {
                 seq = l;
                 continue;
             }
-            Some(l) if seq > l + 1 => {
+            Some(l) if seq > l + 1 || last_t.is_some_and(|t| (sample.t - t - TAU).abs() > 0.01 * TAU) => {
                 gaps += 1;
                 since_gap = 0;
                 let state = core.checkpoint().adapter;
@@ -316,6 +320,7 @@ fn seq_jumps_count_gaps_and_restart_the_window() {
             _ => {}
         }
         last = Some(seq);
+        last_t = Some(sample.t);
         used += 1;
         since_gap += 1;
         let closes = since_gap > c.warmup && (since_gap - c.warmup) % c.horizon == 0;

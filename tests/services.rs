@@ -89,8 +89,8 @@ async fn adapter_publishes_answers_counts_bad_samples_and_resumes_after_a_restar
     let old = |seq: u64| IoSample {
         seq,
         t: seq as f64 / 10.0,
-        u: [25.0, 0.6, 0.35, 420.0, 5.0, 0.0],
-        y: [35.0, 0.55, 0.38, 400.0],
+        u: vec![25.0, 0.6, 0.35, 420.0, 5.0, 0.0],
+        y: vec![35.0, 0.55, 0.38, 400.0],
         run: None,
     };
     io.put(encode(&old(299)).unwrap()).await.unwrap();

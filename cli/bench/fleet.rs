@@ -14,7 +14,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use lifelong::adaptation::AdapterConfig;
 use lifelong::messages::FleetStatus;
 use lifelong::model_file::ModelFile;
-use lifelong::plant::TAU;
+use lifelong::plant::reactor2::TAU;
 use lifelong::scenario::Scenario;
 use lifelong::service::{AdapterCore, SimCore};
 use lifelong::topics::{self, PlantId};

@@ -12,7 +12,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use lifelong::adaptation::AdapterConfig;
 use lifelong::messages::IoSample;
 use lifelong::models::RecurrentModel;
-use lifelong::plant::{Plant, State};
+use lifelong::plant::SimulatedPlant;
 use lifelong::rng::Rng;
 use lifelong::scenario::Scenario;
 use lifelong::service::AdapterCore;
@@ -74,11 +74,11 @@ fn mib(bytes: u64) -> f64 {
 /// The paper's drift scenario run without end: the excitation drawn `BLOCK` samples at a time
 /// from one random stream, the plant stepped sample by sample.
 struct EndlessRun {
-    plant: Plant,
+    plant: SimulatedPlant,
     scenario: Scenario,
     rng: Rng,
-    inputs: std::vec::IntoIter<lifelong::plant::Input>,
-    state: State,
+    inputs: std::vec::IntoIter<Vec<f64>>,
+    state: Vec<f64>,
     k: u64,
 }
 
@@ -88,7 +88,7 @@ impl EndlessRun {
         Self {
             plant: scenario.plant(),
             rng: Rng::for_stream(scenario.seed, &[0]),
-            state: scenario.initial_state,
+            state: scenario.initial_state(),
             scenario,
             inputs: Vec::new().into_iter(),
             k: 0,
@@ -103,12 +103,12 @@ impl Iterator for EndlessRun {
         let u = match self.inputs.next() {
             Some(u) => u,
             None => {
-                self.inputs = self.scenario.excitation.generate(&mut self.rng, BLOCK).into_iter();
+                self.inputs = self.scenario.excitation().generate(&mut self.rng, BLOCK).into_iter();
                 self.inputs.next()?
             }
         };
-        let t = Plant::sample_time(self.k as usize);
-        let sample = IoSample { seq: self.k, t, u, y: self.state, run: None };
+        let t = self.plant.sample_time(self.k as usize);
+        let sample = IoSample { seq: self.k, t, u: u.clone(), y: self.plant.output(&self.state), run: None };
         self.state = self.plant.step(&self.state, &u, t);
         self.k += 1;
         Some(sample)

@@ -17,19 +17,24 @@ use super::solver::{LevenbergMarquardt, TerminationReason};
 use crate::data::Normalisation;
 use crate::models::{AnyModel, Family, RecurrentModel};
 use crate::observer::{AnyEstimator, EstimatorConfig, StateEstimator};
-use crate::plant::{Input, State, N_INPUTS, N_OUTPUTS};
 use nalgebra::DMatrix;
 use std::collections::VecDeque;
 
+/// Largest difference, as a fraction of τ, between the time step of two consecutive samples
+/// and τ before the adapter treats them as separated by a gap.
+pub const TIME_STEP_TOLERANCE: f64 = 0.01;
+
 /// One plant sample in physical units: u_k and y_k (measured before u_k acts).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     /// Sequence number; consecutive samples differ by one.
     pub seq: u64,
-    /// Input.
-    pub u: Input,
-    /// Output.
-    pub y: State,
+    /// Time of the sample [s] on the plant's clock.
+    pub t: f64,
+    /// Input, as many values as the model has inputs.
+    pub u: Vec<f64>,
+    /// Output, as many values as the model has outputs.
+    pub y: Vec<f64>,
 }
 
 /// Why a sample was not used.
@@ -45,6 +50,9 @@ pub enum SampleRejection {
     /// A seq lower than the previous sample's.
     #[error("seq out of order")]
     OutOfOrder,
+    /// `u` or `y` does not have the model's length.
+    #[error("wrong dimensions")]
+    WrongDimensions,
 }
 
 /// The result of one window.
@@ -88,6 +96,8 @@ pub struct AdapterCounters {
     pub rejected_duplicate: u64,
     /// Samples refused as out of order.
     pub rejected_out_of_order: u64,
+    /// Samples refused because `u` or `y` did not have the model's length.
+    pub rejected_dimensions: u64,
     /// Gaps in seq, each of which reset the window.
     pub gaps: u64,
     /// Windows solved.
@@ -110,12 +120,17 @@ pub struct Adapter {
     pub(super) version: u64,
     /// The current window's samples, normalised, oldest first; for NNARX preceded by `lag`
     /// samples from which the window's initial state is read.
-    pub(super) recent: VecDeque<(Input, State)>,
+    pub(super) recent: VecDeque<(Vec<f64>, Vec<f64>)>,
     /// State estimate at the first window sample (LSTM, GRU, ESN).
     pub(super) start_state: Vec<f64>,
     pub(super) warmup_left: usize,
     pub(super) updating: bool,
     pub(super) last_seq: Option<u64>,
+    /// Time of the last sample used, to tell a gap in the plant's clock.
+    pub(super) last_t: Option<f64>,
+    /// The plant's sampling time, when known: consecutive samples whose times differ from it
+    /// by more than [`TIME_STEP_TOLERANCE`] of it count as a gap.
+    pub(super) tau: Option<f64>,
     pub(super) curvature: Vec<f64>,
     /// Prior matrix of the information prior (ESN only), features × features.
     pub(super) information: Option<DMatrix<f64>>,
@@ -214,11 +229,20 @@ impl Adapter {
             recent: VecDeque::new(),
             start_state,
             last_seq: None,
+            last_t: None,
+            tau: None,
             curvature: vec![0.0; n],
             last_problem: None,
             solver,
             counters: AdapterCounters::default(),
         })
+    }
+
+    /// Tells the adapter the plant's sampling time τ [s], so that a sample whose time does not
+    /// follow the previous one's by τ counts as a gap, as a missing seq does.
+    pub fn with_sampling_time(mut self, tau: f64) -> Self {
+        self.tau = Some(tau);
+        self
     }
 
     /// The weights in force, Θ*.
@@ -272,7 +296,11 @@ impl Adapter {
     /// # Errors
     /// [`SampleRejection`] for a sample that is not used; the adapter is unchanged by it.
     pub fn push(&mut self, sample: &Sample) -> Result<Option<Update>, SampleRejection> {
-        if sample.u.iter().chain(&sample.y).any(|v| !v.is_finite()) {
+        if sample.u.len() != self.model.n_inputs() || sample.y.len() != self.model.n_outputs() {
+            self.counters.rejected_dimensions += 1;
+            return Err(SampleRejection::WrongDimensions);
+        }
+        if sample.u.iter().chain(&sample.y).chain([&sample.t]).any(|v| !v.is_finite()) {
             self.counters.rejected_non_finite += 1;
             return Err(SampleRejection::NonFinite);
         }
@@ -285,16 +313,20 @@ impl Adapter {
                 self.counters.rejected_out_of_order += 1;
                 return Err(SampleRejection::OutOfOrder);
             }
-            if sample.seq > last + 1 {
+            let clock_jumped = match (self.tau, self.last_t) {
+                (Some(tau), Some(last_t)) => ((sample.t - last_t) - tau).abs() > TIME_STEP_TOLERANCE * tau,
+                _ => false,
+            };
+            if sample.seq > last + 1 || clock_jumped {
                 self.counters.gaps += 1;
                 self.reset_window();
             }
         }
         self.last_seq = Some(sample.seq);
+        self.last_t = Some(sample.t);
         self.counters.samples += 1;
         if let Some([from, until]) = self.config.adapt_between_s {
-            let t = sample.seq as f64 * crate::plant::TAU;
-            self.updating = t >= from && t < until;
+            self.updating = sample.t >= from && sample.t < until;
         }
         let u = self.normalisation.input(&sample.u);
         let y = self.normalisation.output(&sample.y);
@@ -328,7 +360,7 @@ impl Adapter {
     /// The observer path: the estimator sees every sample, and a window starts from its
     /// estimate at the window's first sample. After a solve the estimator continues with the new
     /// weights.
-    fn push_observed(&mut self, seq: u64, u: Input, y: State) -> Option<Update> {
+    fn push_observed(&mut self, seq: u64, u: Vec<f64>, y: Vec<f64>) -> Option<Update> {
         let estimator = self.estimator.as_ref()?;
         let x_k = estimator.state().to_vec();
         let mut update = None;
@@ -340,7 +372,7 @@ impl Adapter {
             if self.recent.is_empty() {
                 self.start_state = x_k.clone();
             }
-            self.recent.push_back((u, y));
+            self.recent.push_back((u.clone(), y.clone()));
             if self.recent.len() > self.config.horizon {
                 if self.updating {
                     update = Some(self.solve_window(seq));
@@ -353,11 +385,11 @@ impl Adapter {
                 self.start_state = x_k;
             }
         }
-        if self.recent.is_empty() {
-            self.recent.push_back((u, y));
-        }
         if let Some(estimator) = self.estimator.as_mut() {
             estimator.update(&self.model, &u, &y);
+        }
+        if self.recent.is_empty() {
+            self.recent.push_back((u, y));
         }
         update
     }
@@ -387,13 +419,13 @@ impl Adapter {
     fn window_problem(&self) -> Result<WindowProblem, ProblemError> {
         let lag = self.nnarx_lag();
         let window = self.recent.iter().skip(lag);
-        let inputs: Vec<f64> = window.clone().flat_map(|(u, _)| *u).collect();
-        let outputs: Vec<f64> = window.flat_map(|(_, y)| *y).collect();
+        let inputs: Vec<f64> = window.clone().flat_map(|(u, _)| u.iter().copied()).collect();
+        let outputs: Vec<f64> = window.flat_map(|(_, y)| y.iter().copied()).collect();
         let initial_state = match self.model.as_nnarx() {
             Some(nnarx) => {
                 let history = self.recent.iter().take(lag);
-                let ys: Vec<f64> = history.clone().flat_map(|(_, y)| *y).collect();
-                let us: Vec<f64> = history.flat_map(|(u, _)| *u).collect();
+                let ys: Vec<f64> = history.clone().flat_map(|(_, y)| y.iter().copied()).collect();
+                let us: Vec<f64> = history.flat_map(|(u, _)| u.iter().copied()).collect();
                 nnarx.state_from_history(&ys, &us)?
             }
             None => self.start_state.clone(),
@@ -439,7 +471,8 @@ impl Adapter {
         let mut residuals = Vec::new();
         problem.residuals(&self.model, &mut residuals)?;
         if let Some(noise) = &self.config.noise_following {
-            self.noise_variance = noise.next_variance(&residuals, N_OUTPUTS, self.noise_variance);
+            self.noise_variance =
+                noise.next_variance(&residuals, self.model.n_outputs(), self.noise_variance);
             let factor = noise.factor(self.noise_variance);
             problem.prior_weights.iter_mut().for_each(|w| *w *= factor);
         }
@@ -613,14 +646,13 @@ impl Adapter {
         let keep = lag + self.config.window_len() + 1 - self.config.horizon;
         let dropped = self.recent.len().saturating_sub(keep);
         if let Some(gate) = self.gate.as_mut() {
-            let left: Vec<(Input, State)> = self.recent.iter().take(dropped).copied().collect();
+            let left: Vec<(Vec<f64>, Vec<f64>)> = self.recent.iter().take(dropped).cloned().collect();
             gate.record(&left, &self.start_state, &self.model);
         }
         if lag == 0 {
-            let inputs: Vec<f64> = self.recent.iter().take(dropped).flat_map(|(u, _)| *u).collect();
             let mut x = self.start_state.clone();
             let mut next = vec![0.0; x.len()];
-            for u in inputs.chunks_exact(N_INPUTS) {
+            for (u, _) in self.recent.iter().take(dropped) {
                 self.model.step(&x, u, &mut next);
                 std::mem::swap(&mut x, &mut next);
             }
@@ -629,6 +661,6 @@ impl Adapter {
         while self.recent.len() > keep {
             self.recent.pop_front();
         }
-        debug_assert!(self.recent.back().is_some_and(|(_, y)| y.len() == N_OUTPUTS));
+        debug_assert!(self.recent.back().is_some_and(|(_, y)| y.len() == self.model.n_outputs()));
     }
 }

@@ -5,7 +5,6 @@ use super::adapter::Adapter;
 use super::gate::GateState;
 use crate::models::RecurrentModel;
 use crate::observer::StateEstimator;
-use crate::plant::{Input, State};
 use nalgebra::DMatrix;
 
 /// Everything needed to resume an adapter where it stopped: Θ*, the version, the window, the
@@ -21,7 +20,7 @@ pub struct AdapterCheckpoint {
     /// Seq of the last sample used.
     pub last_seq: Option<u64>,
     /// The window's samples (normalised inputs and outputs), oldest first.
-    pub window: Vec<(Input, State)>,
+    pub window: Vec<(Vec<f64>, Vec<f64>)>,
     /// State estimate at the window's first sample.
     pub start_state: Vec<f64>,
     /// Warm-up samples still to run.
@@ -60,7 +59,7 @@ impl Adapter {
             version: self.version,
             theta: self.theta_star.clone(),
             last_seq: self.last_seq,
-            window: self.recent.iter().copied().collect(),
+            window: self.recent.iter().cloned().collect(),
             start_state: self.start_state.clone(),
             warmup_left: self.warmup_left,
             curvature: self.curvature.clone(),
@@ -102,6 +101,12 @@ impl Adapter {
         if checkpoint.window.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
             return Err(CheckpointMismatch("window has a non-finite value".into()));
         }
+        let (n_u, n_y) = (self.model.n_inputs(), self.model.n_outputs());
+        if checkpoint.window.iter().any(|(u, y)| u.len() != n_u || y.len() != n_y) {
+            return Err(CheckpointMismatch(format!(
+                "window samples must have {n_u} inputs and {n_y} outputs, as the model"
+            )));
+        }
         if let Some(x) = &checkpoint.estimator_state {
             fits("estimator_state", x, self.model.n_states())?;
         }
@@ -123,7 +128,7 @@ impl Adapter {
         let gate = match (&self.gate, &checkpoint.gate) {
             (Some(gate), Some(state)) => {
                 let mut restored = gate.clone();
-                restored.restore(state, self.model.n_states()).map_err(CheckpointMismatch)?;
+                restored.restore(state, &self.model).map_err(CheckpointMismatch)?;
                 Some(restored)
             }
             (None, None) => None,
@@ -154,7 +159,7 @@ impl Adapter {
         self.theta_star = checkpoint.theta.clone();
         self.version = checkpoint.version;
         self.last_seq = checkpoint.last_seq;
-        self.recent = checkpoint.window.iter().copied().collect();
+        self.recent = checkpoint.window.iter().cloned().collect();
         self.start_state = checkpoint.start_state.clone();
         self.warmup_left = checkpoint.warmup_left;
         self.curvature = checkpoint.curvature.clone();

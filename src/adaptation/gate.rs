@@ -22,7 +22,6 @@
 
 use super::config::GateSettings;
 use crate::models::{AnyModel, ModelError, RecurrentModel};
-use crate::plant::{Input, State};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -34,7 +33,7 @@ pub struct GateStretch {
     /// (unused for the NNARX, whose state is read from its first `lag` samples).
     pub start: Vec<f64>,
     /// The samples, oldest first.
-    pub samples: Vec<(Input, State)>,
+    pub samples: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
 /// What the gate holds, as a checkpoint carries it.
@@ -71,7 +70,7 @@ pub(super) struct ValidationGate {
     /// κ: the share of its gain on the recent windows an update may lose on the older ones.
     give_back: f64,
     /// The recent samples, oldest first.
-    recent: VecDeque<(Input, State)>,
+    recent: VecDeque<(Vec<f64>, Vec<f64>)>,
     /// State estimate at `recent[0]`, under the weights in force when it was reached.
     recent_start: Vec<f64>,
     /// The older stretches, oldest first.
@@ -111,7 +110,7 @@ impl ValidationGate {
         GateState {
             recent: GateStretch {
                 start: self.recent_start.clone(),
-                samples: self.recent.iter().copied().collect(),
+                samples: self.recent.iter().cloned().collect(),
             },
             archive: self.archive.iter().cloned().collect(),
             filling: self.filling.clone(),
@@ -120,7 +119,7 @@ impl ValidationGate {
     }
 
     fn restore_unchecked(&mut self, state: &GateState) {
-        self.recent = state.recent.samples.iter().copied().collect();
+        self.recent = state.recent.samples.iter().cloned().collect();
         self.recent_start = state.recent.start.clone();
         self.archive = state.archive.iter().cloned().collect();
         self.filling = state.filling.clone();
@@ -128,11 +127,15 @@ impl ValidationGate {
     }
 
     /// Takes what a checkpoint holds; `Err` with what does not fit.
-    pub(super) fn restore(&mut self, state: &GateState, n_states: usize) -> Result<(), String> {
+    pub(super) fn restore(&mut self, state: &GateState, model: &AnyModel) -> Result<(), String> {
+        let (n_states, n_u, n_y) = (model.n_states(), model.n_inputs(), model.n_outputs());
         let stretches = std::iter::once(&state.recent).chain(&state.archive).chain(&state.filling);
         for stretch in stretches {
             if stretch.samples.iter().any(|(u, y)| u.iter().chain(y).any(|v| !v.is_finite())) {
                 return Err("a gate stretch has a non-finite value".into());
+            }
+            if stretch.samples.iter().any(|(u, y)| u.len() != n_u || y.len() != n_y) {
+                return Err(format!("gate samples must have {n_u} inputs and {n_y} outputs, as the model"));
             }
             let estimated = self.lag == 0 && !stretch.samples.is_empty();
             if estimated && (stretch.start.len() != n_states || stretch.start.iter().any(|v| !v.is_finite()))
@@ -159,17 +162,20 @@ impl ValidationGate {
     /// Takes the samples a window leaves behind, `state` being the estimate at the first of
     /// them; the oldest samples beyond the capacity leave, the start state run past them with
     /// `model`, the weights in force, and some of them start or fill an older stretch.
-    pub(super) fn record(&mut self, left: &[(Input, State)], state: &[f64], model: &AnyModel) {
+    pub(super) fn record(&mut self, left: &[(Vec<f64>, Vec<f64>)], state: &[f64], model: &AnyModel) {
         if self.recent.is_empty() {
             self.recent_start = state.to_vec();
         }
-        self.recent.extend(left.iter().copied());
+        self.recent.extend(left.iter().cloned());
         let mut next = vec![0.0; self.recent_start.len()];
         while self.recent.len() > self.capacity {
             let Some(sample) = self.recent.pop_front() else { break };
-            self.keep_older(sample);
             if self.lag == 0 {
                 model.step(&self.recent_start, &sample.0, &mut next);
+            }
+            // The stretch starts at the estimate before this sample, so it is kept first.
+            self.keep_older(sample);
+            if self.lag == 0 {
                 std::mem::swap(&mut self.recent_start, &mut next);
             }
         }
@@ -177,7 +183,7 @@ impl ValidationGate {
 
     /// A sample leaving the recent windows, whose state estimate is the recent start: it
     /// starts an older stretch every `stretch_every` samples, or goes into the one filling.
-    fn keep_older(&mut self, sample: (Input, State)) {
+    fn keep_older(&mut self, sample: (Vec<f64>, Vec<f64>)) {
         if self.stretch_len == 0 {
             return;
         }
@@ -232,7 +238,7 @@ impl ValidationGate {
         &self,
         model: &AnyModel,
         start: &[f64],
-        samples: impl ExactSizeIterator<Item = &'a (Input, State)> + Clone,
+        samples: impl ExactSizeIterator<Item = &'a (Vec<f64>, Vec<f64>)> + Clone,
     ) -> Result<Option<f64>, ModelError> {
         if samples.len() <= self.lag {
             return Ok(None);
@@ -240,8 +246,8 @@ impl ValidationGate {
         let mut x = match model.as_nnarx() {
             Some(nnarx) if self.lag > 0 => {
                 let history = samples.clone().take(self.lag);
-                let ys: Vec<f64> = history.clone().flat_map(|(_, y)| *y).collect();
-                let us: Vec<f64> = history.flat_map(|(u, _)| *u).collect();
+                let ys: Vec<f64> = history.clone().flat_map(|(_, y)| y.iter().copied()).collect();
+                let us: Vec<f64> = history.flat_map(|(u, _)| u.iter().copied()).collect();
                 nnarx.state_from_history(&ys, &us)?
             }
             _ => start.to_vec(),
@@ -276,7 +282,7 @@ mod tests {
         };
         let mut gate = ValidationGate::new(settings, 5, 0);
         // Sample k carries k in its first output, so the stretches show where they came from.
-        let sample = |k: usize| ([0.0; 6], [k as f64, 0.0, 0.0, 0.0]);
+        let sample = |k: usize| (vec![0.0; 6], vec![k as f64, 0.0, 0.0, 0.0]);
         for window in 0..12 {
             let left: Vec<_> = (window * 5..window * 5 + 5).map(sample).collect();
             gate.record(&left, &vec![0.0; model.n_states()], &model);
@@ -293,14 +299,17 @@ mod tests {
         assert_eq!(snapshot.filling, None);
         // A snapshot restores to the same gate; one that does not fit is refused.
         let mut copy = ValidationGate::new(settings, 5, 0);
-        copy.restore(&snapshot, model.n_states()).unwrap();
+        copy.restore(&snapshot, &model).unwrap();
         assert_eq!(copy, gate);
         let mut long = snapshot.clone();
         long.archive.push(long.archive[0].clone());
-        assert!(copy.restore(&long, model.n_states()).is_err());
+        assert!(copy.restore(&long, &model).is_err());
         let mut bad = snapshot;
         bad.recent.samples[0].1[2] = f64::NAN;
-        assert!(copy.restore(&bad, model.n_states()).is_err());
+        assert!(copy.restore(&bad, &model).is_err());
+        let mut short = gate.snapshot();
+        short.recent.samples[0].0.pop();
+        assert!(copy.restore(&short, &model).unwrap_err().contains("6 inputs"));
         assert_eq!(copy, gate, "a refused snapshot changes nothing");
     }
 }

@@ -9,7 +9,12 @@ use nalgebra::{DMatrix, DVector};
 
 /// A normalisation that maps [-1, 1] to itself, so "physical" samples are the model's own units.
 pub(super) fn identity() -> Normalisation {
-    Normalisation { input_min: [-1.0; 6], input_max: [1.0; 6], output_min: [-1.0; 4], output_max: [1.0; 4] }
+    Normalisation {
+        input_min: vec![-1.0; 6],
+        input_max: vec![1.0; 6],
+        output_min: vec![-1.0; 4],
+        output_max: vec![1.0; 4],
+    }
 }
 
 pub(super) fn lstm(hidden: usize, seed: u64) -> AnyModel {
@@ -31,8 +36,9 @@ pub(super) fn teacher_samples(teacher: &AnyModel, n: usize, seed: u64) -> Vec<Sa
     (0..n)
         .map(|k| Sample {
             seq: k as u64,
-            u: std::array::from_fn(|j| inputs[6 * k + j]),
-            y: std::array::from_fn(|i| y[4 * k + i]),
+            t: k as f64 * 0.1,
+            u: inputs[6 * k..6 * k + 6].to_vec(),
+            y: y[4 * k..4 * k + 4].to_vec(),
         })
         .collect()
 }
@@ -40,8 +46,8 @@ pub(super) fn teacher_samples(teacher: &AnyModel, n: usize, seed: u64) -> Vec<Sa
 pub(super) fn window_problem(model: &AnyModel, samples: &[Sample], mu: f64) -> WindowProblem {
     WindowProblem {
         initial_state: model.initial_state(),
-        inputs: samples.iter().flat_map(|s| s.u).collect(),
-        outputs: samples.iter().flat_map(|s| s.y).collect(),
+        inputs: samples.iter().flat_map(|s| s.u.iter().copied()).collect(),
+        outputs: samples.iter().flat_map(|s| s.y.iter().copied()).collect(),
         prior: model.params().to_vec(),
         prior_weights: vec![mu; model.n_params()],
         residual_weights: Vec::new(),
@@ -156,7 +162,7 @@ fn bad_samples_are_rejected_and_counted_and_a_gap_restarts_the_window() {
     for s in &samples[..50] {
         a.push(s).unwrap();
     }
-    let mut nan = samples[50];
+    let mut nan = samples[50].clone();
     nan.y[2] = f64::NAN;
     assert_eq!(a.push(&nan), Err(SampleRejection::NonFinite));
     assert_eq!(a.push(&samples[49]), Err(SampleRejection::Duplicate));
@@ -174,6 +180,36 @@ fn bad_samples_are_rejected_and_counted_and_a_gap_restarts_the_window() {
     assert_eq!(a.counters().gaps, 1);
     assert_eq!(next_end, Some(100 + 19 + 10));
     assert!(a.version() > version);
+}
+
+#[test]
+fn a_sample_of_the_wrong_size_is_refused_and_a_jump_of_the_clock_is_a_gap() {
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 200, 5);
+    let mut a = adapter(lstm(3, 2), 10, 0.1).with_sampling_time(0.1);
+    for s in &samples[..50] {
+        a.push(s).unwrap();
+    }
+    let mut short = samples[50].clone();
+    short.u.pop();
+    assert_eq!(a.push(&short), Err(SampleRejection::WrongDimensions));
+    let mut long = samples[50].clone();
+    long.y.push(0.0);
+    assert_eq!(a.push(&long), Err(SampleRejection::WrongDimensions));
+    assert_eq!((a.counters().rejected_dimensions, a.counters().gaps), (2, 0));
+    // Seq goes on by one, but the plant's clock skipped 5 s: the window restarts, and the next
+    // update comes after a new warm-up and window, as after a gap in seq. A clock that jitters
+    // within 1 % of τ is no gap.
+    let mut next_end = None;
+    for (i, s) in samples[50..].iter().enumerate() {
+        let jitter = if i % 2 == 0 { 0.0004 } else { -0.0004 };
+        let late = Sample { t: s.t + 5.0 + jitter, ..s.clone() };
+        if let Some(u) = a.push(&late).unwrap() {
+            next_end.get_or_insert(u.seq_end);
+        }
+    }
+    assert_eq!(a.counters().gaps, 1);
+    assert_eq!(next_end, Some(50 + 19 + 10));
 }
 
 #[test]
@@ -245,6 +281,7 @@ fn window_problem_files_round_trip_and_refuse_mismatches() {
         format_version: PROBLEM_FORMAT_VERSION,
         model: ModelFile {
             format_version: MODEL_FORMAT_VERSION,
+            signals: crate::signals::Signals::reactor2(),
             model,
             normalisation: identity(),
             provenance: Provenance {

@@ -61,12 +61,12 @@ fn a_change_of_the_plant_gets_through_the_gate() {
     let start = lstm(3, 2);
     // The error of weights `theta` on a run of the plant none of the windows saw.
     let fresh = teacher_samples(&teacher, 300, 55);
-    let inputs: Vec<f64> = fresh.iter().flat_map(|s| s.u).collect();
+    let inputs: Vec<f64> = fresh.iter().flat_map(|s| s.u.iter().copied()).collect();
     let error = |theta: &[f64]| -> f64 {
         let mut model = start.clone();
         model.set_params(theta).unwrap();
         let predicted = model.simulate(&model.initial_state(), &inputs).unwrap().outputs;
-        fresh.iter().flat_map(|s| s.y).zip(predicted).map(|(y, p)| (y - p).powi(2)).sum()
+        fresh.iter().flat_map(|s| s.y.iter().copied()).zip(predicted).map(|(y, p)| (y - p).powi(2)).sum()
     };
     let mut gate = gated(start.clone(), Some(GATE), None);
     let kept = updates(&mut gate, &samples);
@@ -101,7 +101,7 @@ fn noisy(samples: &[Sample], sigma: f64, seed: u64) -> Vec<Sample> {
     let mut rng = Rng::new(seed);
     samples
         .iter()
-        .map(|s| Sample { y: std::array::from_fn(|i| s.y[i] + sigma * rng.normal()), ..*s })
+        .map(|s| Sample { y: s.y.iter().map(|y| y + sigma * rng.normal()).collect(), ..s.clone() })
         .collect()
 }
 

@@ -1,15 +1,18 @@
-//! The paper's data sets: 100 training and 36 test sequences of the nominal plant, 35
-//! drift-validation sequences of the drifted plant (kA = 0.326), 1000 samples each, and the
-//! manifest that says how they were made and how to normalise them.
+//! The benchmark data sets: 100 training and 36 test sequences of the nominal plant, 35
+//! drift-validation sequences of the drifted plant (kA = 0.326 for reactor 2, as the paper;
+//! k1 = 2.83 for the quadruple tank), 1000 samples each, and the manifest that says how they
+//! were made and how to normalise them.
 
 use super::{Excitation, Normalisation, Sequence, WASHOUT_SAMPLES};
-use crate::plant::{self, Parameters, Plant, State, INPUT_NAMES, OUTPUT_NAMES, TAU};
+use crate::plant::{DriftSchedule, PlantParameters, System};
 use crate::rng::Rng;
+use crate::signals::Signals;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-/// Version of the manifest format; bumped on any incompatible change.
-pub const DATASET_FORMAT_VERSION: u32 = 1;
+/// Version of the manifest format; bumped on any incompatible change. Version 2 carries the
+/// signal description; a version 1 manifest is reactor 2's.
+pub const DATASET_FORMAT_VERSION: u32 = 2;
 
 /// The three parts of a dataset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
@@ -44,6 +47,8 @@ impl Split {
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DatasetConfig {
+    /// The simulated plant.
+    pub system: System,
     /// Seed of every random choice.
     pub seed: u64,
     /// Sequences per split.
@@ -53,24 +58,31 @@ pub struct DatasetConfig {
     /// The excitation protocol.
     pub excitation: Excitation,
     /// Plant state at t = 0 of every sequence.
-    pub initial_state: State,
+    pub initial_state: Vec<f64>,
     /// Plant of the training and test splits.
-    pub nominal: Parameters,
+    pub nominal: PlantParameters,
     /// Plant of the drift split.
-    pub drifted: Parameters,
+    pub drifted: PlantParameters,
 }
 
 impl DatasetConfig {
-    /// The paper's sets for a seed.
+    /// The paper's sets of reactor 2 for a seed.
     pub fn paper(seed: u64) -> Self {
+        Self::benchmark(System::Reactor2, seed)
+    }
+
+    /// A plant's benchmark sets for a seed: the paper's sizes, the plant's excitation, its
+    /// nominal parameters, and for the drift split the end of its benchmark drift.
+    pub fn benchmark(system: System, seed: u64) -> Self {
         Self {
+            system,
             seed,
             counts: [100, 36, 35],
             samples: 1000,
-            excitation: Excitation::paper(),
-            initial_state: plant::DEFAULT_INITIAL_STATE,
-            nominal: Parameters::NOMINAL,
-            drifted: Parameters { ka: 0.326, ..Parameters::NOMINAL },
+            excitation: Excitation::benchmark(system),
+            initial_state: system.default_initial_state(),
+            nominal: system.nominal(),
+            drifted: system.drifted(),
         }
     }
 }
@@ -81,8 +93,9 @@ impl DatasetConfig {
 pub struct SplitManifest {
     /// Which split.
     pub split: Split,
-    /// Its plant parameters.
-    pub parameters: Parameters,
+    /// Its plant's parameters, for a simulated plant.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<PlantParameters>,
     /// Sequence files, relative to the dataset directory, in order.
     pub files: Vec<String>,
 }
@@ -93,6 +106,12 @@ pub struct SplitManifest {
 pub struct DatasetManifest {
     /// [`DATASET_FORMAT_VERSION`].
     pub format_version: u32,
+    /// The plant's signals: names, units, ranges and τ. Absent in version 1: reactor 2's.
+    #[serde(default = "Signals::reactor2")]
+    pub signals: Signals,
+    /// The simulated plant the data come from; absent for data imported from logs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<System>,
     /// Seed the sequences were drawn with (`lifelong dataset --seed`).
     pub seed: u64,
     /// Sampling time [s].
@@ -105,17 +124,67 @@ pub struct DatasetManifest {
     pub inputs: Vec<String>,
     /// Output names, in column order.
     pub outputs: Vec<String>,
-    /// Plant state at t = 0 of every sequence.
-    pub initial_state: State,
-    /// The excitation protocol.
-    pub excitation: Excitation,
+    /// Plant state at t = 0 of every sequence, for a simulated plant.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_state: Option<Vec<f64>>,
+    /// The excitation protocol, for a simulated plant.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excitation: Option<Excitation>,
     /// The splits, with their plants and files.
     pub splits: Vec<SplitManifest>,
     /// Normalisation: inputs by the excitation ranges, outputs by the training set's extremes.
     pub normalisation: Normalisation,
 }
 
+/// Why a manifest was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ManifestError {
+    /// Not JSON, or fields missing, unknown or mistyped (line and column included).
+    #[error("not a dataset manifest: {0}")]
+    Format(String),
+    /// Written by an incompatible version.
+    #[error("format_version {0} is not supported (this version reads 1 to {DATASET_FORMAT_VERSION})")]
+    Version(u32),
+    /// Its parts do not agree with each other.
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
 impl DatasetManifest {
+    /// Parses and checks `dataset.json`. A version 1 manifest is reactor 2's.
+    ///
+    /// # Errors
+    /// [`ManifestError`] naming what is wrong.
+    pub fn from_json(text: &str) -> Result<Self, ManifestError> {
+        #[derive(Deserialize)]
+        struct Version {
+            format_version: u32,
+        }
+        let version: Version =
+            serde_json::from_str(text).map_err(|e| ManifestError::Format(e.to_string()))?;
+        if !(1..=DATASET_FORMAT_VERSION).contains(&version.format_version) {
+            return Err(ManifestError::Version(version.format_version));
+        }
+        let mut manifest: DatasetManifest =
+            serde_json::from_str(text).map_err(|e| ManifestError::Format(e.to_string()))?;
+        if manifest.format_version == 1 {
+            manifest.system = Some(System::Reactor2);
+        }
+        manifest.signals =
+            manifest.signals.validate().map_err(|e| ManifestError::Inconsistent(format!("signals: {e}")))?;
+        let (n_u, n_y) = (manifest.signals.n_inputs(), manifest.signals.n_outputs());
+        let n = &manifest.normalisation;
+        if [n.input_min.len(), n.input_max.len()] != [n_u; 2]
+            || [n.output_min.len(), n.output_max.len()] != [n_y; 2]
+        {
+            return Err(ManifestError::Inconsistent(format!(
+                "the normalisation needs {n_u} input and {n_y} output ranges, as the signals have"
+            )));
+        }
+        Ok(manifest)
+    }
+
     /// The entry of one split.
     pub fn split(&self, split: Split) -> Option<&SplitManifest> {
         self.splits.iter().find(|s| s.split == split)
@@ -134,38 +203,45 @@ pub struct Dataset {
 /// Draws and simulates every sequence. Each sequence has its own random stream (seed, split,
 /// index), so a split's sequences do not change when another split's count does.
 pub fn generate_dataset(config: &DatasetConfig) -> Dataset {
+    let system = config.system;
     let sequences = Split::ALL.map(|split| {
         let base = if split == Split::Drift { config.drifted } else { config.nominal };
-        let plant = Plant { base, drift: plant::DriftSchedule::none() };
+        let plant = system.plant(base, DriftSchedule::none()).expect("no drift names no parameter");
         (0..config.counts[split as usize])
             .map(|i| {
                 let mut rng = Rng::for_stream(config.seed, &[split.stream(), i as u64]);
                 let inputs = config.excitation.generate(&mut rng, config.samples);
-                let outputs = plant::simulate(&plant, &config.initial_state, &inputs);
+                let outputs = plant.simulate(&config.initial_state, &inputs);
                 Sequence { inputs, outputs }
             })
             .collect::<Vec<_>>()
     });
-    let normalisation =
-        Normalisation::fit(config.excitation.input_min, config.excitation.input_max, &sequences[0]);
+    let normalisation = Normalisation::fit(
+        config.excitation.input_min.clone(),
+        config.excitation.input_max.clone(),
+        &sequences[0],
+    );
+    let signals = system.signals();
     let splits = Split::ALL
         .iter()
         .map(|&split| SplitManifest {
             split,
-            parameters: if split == Split::Drift { config.drifted } else { config.nominal },
+            parameters: Some(if split == Split::Drift { config.drifted } else { config.nominal }),
             files: (0..config.counts[split as usize]).map(|i| sequence_file(split, i)).collect(),
         })
         .collect();
     let manifest = DatasetManifest {
         format_version: DATASET_FORMAT_VERSION,
         seed: config.seed,
-        tau: TAU,
+        tau: signals.tau,
         samples_per_sequence: config.samples,
         washout_samples: WASHOUT_SAMPLES,
-        inputs: INPUT_NAMES.iter().map(|s| s.to_string()).collect(),
-        outputs: OUTPUT_NAMES.iter().map(|s| s.to_string()).collect(),
-        initial_state: config.initial_state,
-        excitation: config.excitation.clone(),
+        inputs: signals.input_names().iter().map(|s| s.to_string()).collect(),
+        outputs: signals.output_names().iter().map(|s| s.to_string()).collect(),
+        signals,
+        system: Some(system),
+        initial_state: Some(config.initial_state.clone()),
+        excitation: Some(config.excitation.clone()),
         splits,
         normalisation,
     };
@@ -198,9 +274,10 @@ mod tests {
 
     #[test]
     fn drift_split_uses_the_drifted_plant_and_normalisation_the_training_set() {
+        use crate::plant::NamedParameters;
         let d = generate_dataset(&small(1));
-        assert_eq!(d.manifest.split(Split::Drift).unwrap().parameters.ka, 0.326);
-        assert_eq!(d.manifest.split(Split::Test).unwrap().parameters.ka, 0.336);
+        let ka = |split| d.manifest.split(split).unwrap().parameters.unwrap().get_named("kA");
+        assert_eq!((ka(Split::Drift), ka(Split::Test)), (Some(0.326), Some(0.336)));
         let n = &d.manifest.normalisation;
         for y in d.sequences[0].iter().flat_map(|s| &s.outputs) {
             assert!(n.output(y).iter().all(|z| (-1.0..=1.0).contains(z)));
@@ -212,9 +289,46 @@ mod tests {
     fn drifted_plant_differs_from_nominal_on_the_same_inputs() {
         let d = generate_dataset(&small(1));
         let seq = &d.sequences[0][0];
-        let drifted = Plant { base: Parameters { ka: 0.326, ..Parameters::NOMINAL }, ..Plant::default() };
-        let y = plant::simulate(&drifted, &d.manifest.initial_state, &seq.inputs);
+        let drifted = System::Reactor2.plant(System::Reactor2.drifted(), DriftSchedule::none()).unwrap();
+        let y = drifted.simulate(d.manifest.initial_state.as_ref().unwrap(), &seq.inputs);
         // Slower A -> B conversion leaves more A in reactor 2.
         assert!(y[149][1] > seq.outputs[149][1]);
+    }
+
+    #[test]
+    fn the_quadruple_tank_has_its_own_signals_and_a_weaker_pump_after_the_drift() {
+        let config = DatasetConfig {
+            counts: [2, 1, 1],
+            samples: 120,
+            ..DatasetConfig::benchmark(System::Quadtank, 3)
+        };
+        let d = generate_dataset(&config);
+        assert_eq!(d.manifest.signals.output_names(), ["h1", "h2"]);
+        assert_eq!(d.manifest.tau, 2.0);
+        let seq = &d.sequences[0][0];
+        assert_eq!((seq.inputs[0].len(), seq.outputs[0].len()), (2, 2));
+        assert!(seq.inputs.iter().flatten().all(|v| (2.0..4.0).contains(v)));
+        let text = serde_json::to_string(&d.manifest).unwrap();
+        assert_eq!(DatasetManifest::from_json(&text).unwrap(), d.manifest);
+    }
+
+    #[test]
+    fn a_version_1_manifest_is_reactor_2_and_a_bad_one_says_why() {
+        let d = generate_dataset(&small(1));
+        let mut value = serde_json::to_value(&d.manifest).unwrap();
+        value["format_version"] = serde_json::json!(1);
+        let object = value.as_object_mut().unwrap();
+        object.remove("signals");
+        object.remove("system");
+        let old = DatasetManifest::from_json(&value.to_string()).unwrap();
+        assert_eq!((old.signals, old.system), (Signals::reactor2(), Some(System::Reactor2)));
+        value["format_version"] = serde_json::json!(7);
+        assert_eq!(DatasetManifest::from_json(&value.to_string()), Err(ManifestError::Version(7)));
+        let mut value = serde_json::to_value(&d.manifest).unwrap();
+        value["normalisation"]["output_min"].as_array_mut().unwrap().pop();
+        assert!(matches!(
+            DatasetManifest::from_json(&value.to_string()),
+            Err(ManifestError::Inconsistent(_))
+        ));
     }
 }

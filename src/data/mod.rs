@@ -9,8 +9,8 @@ mod normalisation;
 mod sequence;
 
 pub use dataset::{
-    generate_dataset, sequence_file, Dataset, DatasetConfig, DatasetManifest, Split, SplitManifest,
-    DATASET_FORMAT_VERSION,
+    generate_dataset, sequence_file, Dataset, DatasetConfig, DatasetManifest, ManifestError, Split,
+    SplitManifest, DATASET_FORMAT_VERSION,
 };
 pub use error_measure::{mean_over_sequences, sequence_mse, OutputErrors, WASHOUT_SAMPLES};
 pub use excitation::Excitation;

@@ -1,14 +1,13 @@
 //! White Gaussian measurement noise on the outputs, seeded.
 
-use crate::plant::{State, N_OUTPUTS};
 use crate::rng::Rng;
 
 /// Adds N(0, σ_i²) to output i of every sample, σ in physical units. The plant's state is not
 /// touched: the noise is on the measurement only.
-pub fn add_measurement_noise(outputs: &mut [State], sigma: &[f64; N_OUTPUTS], rng: &mut Rng) {
+pub fn add_measurement_noise(outputs: &mut [Vec<f64>], sigma: &[f64], rng: &mut Rng) {
     for y in outputs {
-        for i in 0..N_OUTPUTS {
-            y[i] += sigma[i] * rng.normal();
+        for (v, s) in y.iter_mut().zip(sigma) {
+            *v += s * rng.normal();
         }
     }
 }
@@ -19,7 +18,7 @@ mod tests {
 
     #[test]
     fn noise_has_the_requested_spread_per_output() {
-        let mut y = vec![[0.0; 4]; 20_000];
+        let mut y = vec![vec![0.0; 4]; 20_000];
         add_measurement_noise(&mut y, &[1.0, 0.0, 0.01, 2.0], &mut Rng::new(1));
         let sd = |i: usize| (y.iter().map(|v| v[i] * v[i]).sum::<f64>() / y.len() as f64).sqrt();
         assert!((sd(0) - 1.0).abs() < 0.03);

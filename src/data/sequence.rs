@@ -1,22 +1,24 @@
 //! The sequence file format: one CSV per sequence, as the reference vectors are written.
 //!
-//! Columns `t,H1,xA1,xB1,T1,F20,Q2,H2,xA2,xB2,T2`; row k holds t_k = k τ, the input u_k held on
-//! [t_k, t_k + τ) and the output y_k = x(t_k), the state before u_k acts. An input-only file
-//! stops after `Q2`. Parsing reports the line and column of the first problem it meets.
+//! Columns `t`, then the inputs, then the outputs, named by the plant's signal description (for
+//! reactor 2 `t,H1,xA1,xB1,T1,F20,Q2,H2,xA2,xB2,T2`); row k holds t_k = k τ, the input u_k held
+//! on [t_k, t_k + τ) and the output y_k = x(t_k), the state before u_k acts. An input-only file
+//! stops after the last input. Parsing reports the line and column of the first problem it meets.
 
-use crate::plant::{Input, Plant, State, INPUT_NAMES, N_INPUTS, OUTPUT_NAMES};
+use crate::signals::Signals;
 use std::fmt::Write as _;
 
 /// Largest accepted difference between a row's `t` and k τ [s]: files round t to a few decimals.
 pub const TIME_TOLERANCE: f64 = 1e-6;
 
-/// One input/output sequence in physical units.
+/// One input/output sequence in physical units; every row as long as the plant's inputs or
+/// outputs.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sequence {
     /// u_0 … u_{T-1}.
-    pub inputs: Vec<Input>,
+    pub inputs: Vec<Vec<f64>>,
     /// y_0 … y_{T-1}; empty for an input-only file.
-    pub outputs: Vec<State>,
+    pub outputs: Vec<Vec<f64>>,
 }
 
 impl Sequence {
@@ -56,7 +58,7 @@ pub enum SequenceErrorKind {
     #[error("the file has no {0}")]
     Empty(&'static str),
     /// A header cell is not the expected column name.
-    #[error("expected column '{expected}', found '{found}' (header must be t,H1,xA1,xB1,T1,F20,Q2 optionally followed by H2,xA2,xB2,T2)")]
+    #[error("expected column '{expected}', found '{found}' (the header is t, the inputs, then optionally the outputs, as the signal description names them)")]
     WrongColumn {
         /// The expected name.
         expected: String,
@@ -85,30 +87,36 @@ pub enum SequenceErrorKind {
     /// A cell is NaN or infinite.
     #[error("not a finite number: '{0}'")]
     NonFinite(String),
-    /// The time column does not advance by τ = 0.1 s from 0.
-    #[error("wrong time step: t = {found}, expected {expected} (rows must be 0.1 s apart, starting at 0)")]
+    /// The time column does not advance by τ from 0.
+    #[error(
+        "wrong time step: t = {found}, expected {expected} (rows must be tau = {tau} s apart, starting at 0)"
+    )]
     WrongTime {
         /// The time in the file.
         found: f64,
         /// k τ.
         expected: f64,
+        /// The sampling time.
+        tau: f64,
     },
 }
 
-fn header_names(with_outputs: bool) -> Vec<&'static str> {
+fn header_names(signals: &Signals, with_outputs: bool) -> Vec<&str> {
     let mut names = vec!["t"];
-    names.extend(INPUT_NAMES);
+    names.extend(signals.input_names());
     if with_outputs {
-        names.extend(OUTPUT_NAMES);
+        names.extend(signals.output_names());
     }
     names
 }
 
-/// Parses a sequence file. Outputs are read if the header has them.
+/// Parses a sequence file of a plant with these signals. Outputs are read if the header has
+/// them.
 ///
 /// # Errors
 /// The first problem met, with its line and, where it is in one cell, its column.
-pub fn parse_sequence(text: &str) -> Result<Sequence, SequenceError> {
+pub fn parse_sequence(text: &str, signals: &Signals) -> Result<Sequence, SequenceError> {
+    let n_inputs = signals.n_inputs();
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
     let err = |line, column: Option<(usize, &str)>, kind| SequenceError {
         line,
@@ -117,8 +125,8 @@ pub fn parse_sequence(text: &str) -> Result<Sequence, SequenceError> {
     };
     let (_, header) = lines.next().ok_or_else(|| err(1, None, SequenceErrorKind::Empty("header")))?;
     let cells: Vec<&str> = header.split(',').map(str::trim).collect();
-    let with_outputs = cells.len() > 1 + N_INPUTS;
-    let names = header_names(with_outputs);
+    let with_outputs = cells.len() > 1 + n_inputs;
+    let names = header_names(signals, with_outputs);
     for (i, (&found, &expected)) in cells.iter().zip(&names).enumerate() {
         if found != expected {
             let kind = SequenceErrorKind::WrongColumn { expected: expected.into(), found: found.into() };
@@ -150,20 +158,21 @@ pub fn parse_sequence(text: &str) -> Result<Sequence, SequenceError> {
             }
             values[i] = v;
         }
-        let expected_t = Plant::sample_time(k);
+        let expected_t = signals.sample_time(k);
         if (values[0] - expected_t).abs() > TIME_TOLERANCE {
-            let kind = SequenceErrorKind::WrongTime { found: values[0], expected: expected_t };
+            let kind =
+                SequenceErrorKind::WrongTime { found: values[0], expected: expected_t, tau: signals.tau };
             return Err(err(line, Some((1, "t")), kind));
         }
-        sequence.inputs.push(std::array::from_fn(|j| values[1 + j]));
+        sequence.inputs.push(values[1..1 + n_inputs].to_vec());
         if with_outputs {
-            sequence.outputs.push(std::array::from_fn(|j| values[1 + N_INPUTS + j]));
+            sequence.outputs.push(values[1 + n_inputs..].to_vec());
         }
     }
     Ok(sequence)
 }
 
-/// A header of 7 cells is input-only, one of more is a full one of 11; every row has as many
+/// A header of 1 + inputs cells is input-only, one of more is a full one; every row has as many
 /// cells as its header should.
 fn check_cell_count(
     line: usize,
@@ -182,12 +191,12 @@ fn check_cell_count(
 
 /// Writes a sequence with its outputs in the file format; numbers in shortest round-trip form,
 /// so a written file parses back to the same bits.
-pub fn write_sequence(sequence: &Sequence) -> String {
+pub fn write_sequence(sequence: &Sequence, signals: &Signals) -> String {
     let mut out = String::with_capacity(sequence.len() * 200);
-    out.push_str(&header_names(sequence.has_outputs()).join(","));
+    out.push_str(&header_names(signals, sequence.has_outputs()).join(","));
     out.push('\n');
     for (k, u) in sequence.inputs.iter().enumerate() {
-        let _ = write!(out, "{}", Plant::sample_time(k));
+        let _ = write!(out, "{}", signals.sample_time(k));
         for v in u {
             let _ = write!(out, ",{v}");
         }
@@ -210,21 +219,22 @@ mod tests {
         0.1,25,0.6,0.35,420,5,0,35.1,0.5,0.4,401\n";
 
     fn kind(text: &str) -> (usize, Option<usize>, SequenceErrorKind) {
-        let e = parse_sequence(text).unwrap_err();
+        let e = parse_sequence(text, &Signals::reactor2()).unwrap_err();
         (e.line, e.column.map(|c| c.0), e.kind)
     }
 
     #[test]
     fn round_trips_bit_for_bit() {
-        let s = parse_sequence(GOOD).unwrap();
+        let r2 = Signals::reactor2();
+        let s = parse_sequence(GOOD, &r2).unwrap();
         assert_eq!(s.len(), 2);
         assert_eq!(s.outputs[1], [35.1, 0.5, 0.4, 401.0]);
-        let again = parse_sequence(&write_sequence(&s)).unwrap();
+        let again = parse_sequence(&write_sequence(&s, &r2), &r2).unwrap();
         assert_eq!(again, s);
         let inputs_only = Sequence { inputs: s.inputs.clone(), outputs: vec![] };
-        let text = write_sequence(&inputs_only);
+        let text = write_sequence(&inputs_only, &r2);
         assert!(text.starts_with("t,H1,xA1,xB1,T1,F20,Q2\n"));
-        assert_eq!(parse_sequence(&text).unwrap(), inputs_only);
+        assert_eq!(parse_sequence(&text, &r2).unwrap(), inputs_only);
     }
 
     #[test]
@@ -262,7 +272,7 @@ mod tests {
     #[test]
     fn error_message_names_line_and_column() {
         let bad = GOOD.replace("0.1,25,0.6", "0.1,25,abc");
-        let msg = parse_sequence(&bad).unwrap_err().to_string();
+        let msg = parse_sequence(&bad, &Signals::reactor2()).unwrap_err().to_string();
         assert_eq!(msg, "line 3, column 3 (xA1): not a number: 'abc'");
     }
 }

@@ -20,7 +20,7 @@ use crate::adaptation::{Adapter, AdapterConfig, Sample, Update, WindowProblemFil
 use crate::data::add_measurement_noise;
 use crate::model_file::ModelFile;
 use crate::models::RecurrentModel;
-use crate::plant::{simulate, Plant};
+
 use crate::rng::Rng;
 use crate::scenario::Scenario;
 
@@ -28,20 +28,21 @@ use crate::scenario::Scenario;
 /// seed (stream 0), outputs of its plant plus its measurement noise (stream 1).
 pub fn scenario_samples(scenario: &Scenario) -> Vec<Sample> {
     let mut rng = Rng::for_stream(scenario.seed, &[0]);
-    let inputs = scenario.excitation.generate(&mut rng, scenario.samples());
-    let mut outputs = simulate(&scenario.plant(), &scenario.initial_state, &inputs);
-    if !scenario.noise.is_zero() {
+    let inputs = scenario.excitation().generate(&mut rng, scenario.samples());
+    let plant = scenario.plant();
+    let mut outputs = plant.simulate(&scenario.initial_state(), &inputs);
+    if !scenario.is_noise_free() {
         add_measurement_noise(
             &mut outputs,
-            &scenario.noise.as_array(),
+            &scenario.noise_sigma(),
             &mut Rng::for_stream(scenario.seed, &[1]),
         );
     }
     inputs
-        .iter()
-        .zip(&outputs)
+        .into_iter()
+        .zip(outputs)
         .enumerate()
-        .map(|(k, (u, y))| Sample { seq: k as u64, u: *u, y: *y })
+        .map(|(k, (u, y))| Sample { seq: k as u64, t: plant.sample_time(k), u, y })
         .collect()
 }
 
@@ -67,7 +68,8 @@ pub fn run_adaptation(
     t_end: f64,
 ) -> Result<AdaptationRun, String> {
     let config = AdapterConfig { adapt_between_s: Some([t_start, t_end]), ..config.clone() };
-    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config)?;
+    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config)?
+        .with_sampling_time(file.signals.tau);
     let mut updates = Vec::new();
     for sample in samples {
         if let Ok(Some(update)) = adapter.push(sample) {
@@ -91,9 +93,10 @@ pub fn export_window(
     t_start: f64,
     t_at: f64,
 ) -> Result<WindowProblemFile, String> {
-    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())?;
+    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())?
+        .with_sampling_time(file.signals.tau);
     for sample in samples {
-        let t = Plant::sample_time(sample.seq as usize);
+        let t = sample.t;
         adapter.set_updating(t >= t_start);
         if let Ok(Some(update)) = adapter.push(sample) {
             if t >= t_at {

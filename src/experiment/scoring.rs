@@ -14,7 +14,7 @@ use crate::data::{generate_dataset, DatasetConfig, Normalisation, OutputErrors, 
 use crate::evaluation::evaluate;
 use crate::model_file::ModelFile;
 use crate::models::ModelError;
-use crate::plant::Plant;
+use crate::plant::SimulatedPlant;
 use crate::scenario::Scenario;
 use serde::Serialize;
 
@@ -47,7 +47,7 @@ pub struct ScenarioValidation {
     /// Updates run for t in this interval [s].
     pub adapt_between_s: [f64; 2],
     data: DatasetConfig,
-    plant: Plant,
+    plant: SimulatedPlant,
     duration_s: f64,
 }
 
@@ -165,11 +165,11 @@ pub fn score_scenario(
         let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
         times.sort_by(f64::total_cmp);
         let score = ScenarioScore {
-            unadapted_before: before,
-            unadapted_after: after,
-            adapted_after: adapted,
             reduction: 1.0 - adapted.avg / after.avg,
             ratio_to_before: adapted.avg / before.avg,
+            unadapted_before: before.clone(),
+            unadapted_after: after.clone(),
+            adapted_after: adapted,
             solve_ms_median: percentile(&times, 0.5),
             solve_ms_p99: percentile(&times, 0.99),
             updates: run.updates.len(),

@@ -7,7 +7,7 @@ use crate::data::{generate_dataset, DatasetConfig, Normalisation, Sequence, Spli
 use crate::evaluation::evaluate;
 use crate::model_file::ModelFile;
 use crate::models::{ModelError, RecurrentModel};
-use crate::plant::{Parameters, Plant};
+use crate::plant::{PlantParameters, SimulatedPlant};
 
 /// One adaptation run to follow: its label and its updates, in order.
 pub struct TrackedRun<'a> {
@@ -38,7 +38,7 @@ pub struct Tracking {
 pub fn track(
     file: &ModelFile,
     runs: &[TrackedRun],
-    plant: &Plant,
+    plant: &SimulatedPlant,
     config: &DatasetConfig,
     measure: &Normalisation,
     washout: usize,
@@ -49,7 +49,7 @@ pub fn track(
     let points = ((until - from) / every_s).floor() as usize;
     let mut model = file.clone();
     // The sequences of the plant last simulated: they stay valid while it does not move.
-    let mut simulated: Option<(Parameters, Vec<Sequence>)> = None;
+    let mut simulated: Option<(PlantParameters, Vec<Sequence>)> = None;
     for t in (0..=points).map(|i| from + i as f64 * every_s) {
         let parameters = plant.parameters_at(t);
         if simulated.as_ref().is_some_and(|(p, _)| *p != parameters) {
@@ -65,17 +65,18 @@ pub fn track(
         tracking.times.push(t);
         tracking.unadapted.push(evaluate(file, sequences, measure, washout)?.avg * 1e5);
         for (run, errors) in runs.iter().zip(&mut tracking.runs) {
-            model.model.set_params(weights_in_force(run.updates, t).unwrap_or(file.model.params()))?;
+            let theta = weights_in_force(run.updates, t, |k| plant.sample_time(k));
+            model.model.set_params(theta.unwrap_or(file.model.params()))?;
             errors.push(evaluate(&model, sequences, measure, washout)?.avg * 1e5);
         }
     }
     Ok(tracking)
 }
 
-/// The weights in force at time `t`: those of the last update whose window ended by then;
-/// `None` before the first.
-pub fn weights_in_force(updates: &[Update], t: f64) -> Option<&[f64]> {
-    let last = updates.iter().rev().find(|u| Plant::sample_time(u.seq_end as usize) <= t)?;
+/// The weights in force at time `t`: those of the last update whose window ended by then
+/// (sample k at `sample_time(k)`); `None` before the first.
+pub fn weights_in_force(updates: &[Update], t: f64, sample_time: impl Fn(usize) -> f64) -> Option<&[f64]> {
+    let last = updates.iter().rev().find(|u| sample_time(u.seq_end as usize) <= t)?;
     Some(&last.theta)
 }
 
@@ -103,10 +104,11 @@ mod tests {
     #[test]
     fn the_weights_in_force_are_the_last_update_ended_by_then() {
         let updates = [update(1000, 1.0), update(1010, 2.0), update(1020, 3.0)];
-        assert_eq!(weights_in_force(&updates, 99.9), None);
-        assert_eq!(weights_in_force(&updates, 100.0), Some(&[1.0][..]));
-        assert_eq!(weights_in_force(&updates, 101.5), Some(&[2.0][..]));
-        assert_eq!(weights_in_force(&updates, 250.0), Some(&[3.0][..]));
+        let at = |t| weights_in_force(&updates, t, |k| k as f64 / 10.0);
+        assert_eq!(at(99.9), None);
+        assert_eq!(at(100.0), Some(&[1.0][..]));
+        assert_eq!(at(101.5), Some(&[2.0][..]));
+        assert_eq!(at(250.0), Some(&[3.0][..]));
     }
 
     #[test]

@@ -2,23 +2,26 @@
 //! simulator) the true values of its drifting parameters.
 
 use super::{finite, finite_values, Message, MessageError};
-use crate::plant::{Input, ParameterName, State, N_INPUTS, N_OUTPUTS};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// One sample, `lifelong/<plant>/io`: u_k and y_k (measured before u_k acts) in physical
-/// units, `u = [H1, xA1, xB1, T1, F20, Q2]`, `y = [H2, xA2, xB2, T2]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
+/// units, in the order of the plant's signal description (for reactor 2
+/// `u = [H1, xA1, xB1, T1, F20, Q2]`, `y = [H2, xA2, xB2, T2]`). The message checks that every
+/// value is finite; the adapter checks the lengths against its model.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct IoSample {
     /// Sequence number; consecutive samples differ by one.
     pub seq: u64,
     /// Plant time of the sample [s], finite and >= 0.
     pub t: f64,
-    /// Input, six finite values.
-    pub u: Input,
-    /// Output, four finite values.
-    pub y: State,
+    /// Input, at least one finite value.
+    #[schemars(length(min = 1))]
+    pub u: Vec<f64>,
+    /// Output, at least one finite value.
+    #[schemars(length(min = 1))]
+    pub y: Vec<f64>,
     /// Identifies one run of the plant's publisher (the simulator draws a new one at every
     /// start): when it changes, the plant restarted, and seq may start again from anywhere.
     /// Optional; without it a seq lower than the last one is refused as out of order.
@@ -43,22 +46,21 @@ impl Message for IoSample {
 
     fn from_wire(wire: IoSampleWire) -> Result<Self, MessageError> {
         let t = non_negative_time(wire.t)?;
-        let u = finite_values("u", &wire.u, Some(N_INPUTS))?;
-        let y = finite_values("y", &wire.y, Some(N_OUTPUTS))?;
-        Ok(Self {
-            seq: wire.seq,
-            t,
-            u: std::array::from_fn(|i| u[i]),
-            y: std::array::from_fn(|i| y[i]),
-            run: wire.run,
-        })
+        let u = finite_values("u", &wire.u, None)?;
+        let y = finite_values("y", &wire.y, None)?;
+        for (field, values) in [("u", &u), ("y", &y)] {
+            if values.is_empty() {
+                return Err(MessageError::Dimension { field, expected: 1, found: 0 });
+            }
+        }
+        Ok(Self { seq: wire.seq, t, u, y, run: wire.run })
     }
 }
 
 impl IoSample {
     /// The adapter's view of the sample.
     pub fn to_sample(&self) -> crate::adaptation::Sample {
-        crate::adaptation::Sample { seq: self.seq, u: self.u, y: self.y }
+        crate::adaptation::Sample { seq: self.seq, t: self.t, u: self.u.clone(), y: self.y.clone() }
     }
 }
 
@@ -70,8 +72,8 @@ pub struct Truth {
     pub seq: u64,
     /// Plant time [s].
     pub t: f64,
-    /// Parameter values by Table I name, at least one, all finite.
-    pub params: BTreeMap<ParameterName, f64>,
+    /// Parameter values by the plant's names, at least one, all finite.
+    pub params: BTreeMap<String, f64>,
 }
 
 #[derive(Deserialize)]
@@ -80,7 +82,7 @@ pub struct Truth {
 pub struct TruthWire {
     seq: u64,
     t: Option<f64>,
-    params: BTreeMap<ParameterName, Option<f64>>,
+    params: BTreeMap<String, Option<f64>>,
 }
 
 impl Message for Truth {

@@ -1,13 +1,12 @@
 use super::*;
 use crate::adaptation::TerminationReason;
-use crate::plant::ParameterName;
 
 fn sample() -> IoSample {
     IoSample {
         seq: 42,
         t: 4.2,
-        u: [25.0, 0.6, 0.35, 420.0, 5.0, -12.5],
-        y: [35.0, 0.55, 0.38, 400.0 + 1e-13],
+        u: vec![25.0, 0.6, 0.35, 420.0, 5.0, -12.5],
+        y: vec![35.0, 0.55, 0.38, 400.0 + 1e-13],
         run: None,
     }
 }
@@ -55,6 +54,9 @@ fn io_malformed_cases_are_refused_with_their_reason() {
     use RejectReason::*;
     let ok = r#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,2,3,4]}"#;
     assert!(decode::<IoSample>(ok.as_bytes()).is_ok());
+    // Any plant's sizes decode; the adapter checks them against its model.
+    let tank = r#"{"seq":1,"t":2.0,"u":[3.1,2.9],"y":[12.4,12.7]}"#;
+    assert_eq!(decode::<IoSample>(tank.as_bytes()).unwrap().u, [3.1, 2.9]);
     let cases = [
         ("", Malformed),
         ("not json", Malformed),
@@ -67,8 +69,7 @@ fn io_malformed_cases_are_refused_with_their_reason() {
         (r#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,"6"],"y":[1,2,3,4]}"#, Malformed),
         (r#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,2,3,4],"z":0}"#, Malformed),
         (r#"[1,0.1,[1,2,3,4,5,6],[1,2,3,4]]"#, Malformed),
-        (r#"{"seq":1,"t":0.1,"u":[1,2,3,4,5],"y":[1,2,3,4]}"#, Dimension),
-        (r#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,2,3,4,5]}"#, Dimension),
+        (r#"{"seq":1,"t":0.1,"u":[],"y":[1,2,3,4]}"#, Dimension),
         (r#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[]}"#, Dimension),
         (r#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,null,3,4]}"#, NonFinite),
         (r#"{"seq":1,"t":0.1,"u":[1,2,NaN,4,5,6],"y":[1,2,3,4]}"#, NonFinite),
@@ -121,12 +122,11 @@ fn weights_round_trip_and_checks() {
 
 #[test]
 fn truth_round_trip_and_checks() {
-    let t = Truth { seq: 7, t: 0.7, params: [(ParameterName::KA, 0.336)].into_iter().collect() };
+    let t = Truth { seq: 7, t: 0.7, params: [("kA".to_string(), 0.336)].into_iter().collect() };
     let text = encode(&t).unwrap();
     assert_eq!(std::str::from_utf8(&text).unwrap(), r#"{"seq":7,"t":0.7,"params":{"kA":0.336}}"#);
     assert_eq!(decode::<Truth>(&text).unwrap(), t);
     assert_eq!(reject::<Truth>(r#"{"seq":7,"t":0.7,"params":{}}"#), RejectReason::Malformed);
-    assert_eq!(reject::<Truth>(r#"{"seq":7,"t":0.7,"params":{"kZ":1}}"#), RejectReason::Malformed);
     assert_eq!(reject::<Truth>(r#"{"seq":7,"t":0.7,"params":{"kA":NaN}}"#), RejectReason::NonFinite);
 }
 

@@ -1,10 +1,11 @@
-//! Parameter drift schedules: ramps and steps of any Table I parameter, several at once.
+//! Parameter drift schedules: ramps and steps of any plant parameter, several at once.
 //!
 //! A schedule is evaluated at the integrator's own time, so a ramp changes the plant
 //! continuously inside a sample, as a real drift would. The times where a change starts or ends
-//! are exposed as breakpoints so the integrator never steps across a kink.
+//! are exposed as breakpoints so the integrator never steps across a kink. Parameters are
+//! named as the plant names them ("kA" for reactor 2, "k1" for the quadruple tank); which names
+//! exist is the plant's to check ([`super::System::check_drift`]).
 
-use super::{ParameterName, Parameters};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -48,12 +49,12 @@ impl Shape {
 }
 
 /// One scheduled change of one parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(try_from = "ChangeEntry", into = "ChangeEntry")]
 #[schemars(with = "ChangeEntry")]
 pub struct Change {
-    /// Which Table I parameter changes.
-    pub parameter: ParameterName,
+    /// Which plant parameter changes.
+    pub parameter: String,
     /// How it changes.
     pub shape: Shape,
 }
@@ -69,11 +70,11 @@ pub enum ShapeKind {
 }
 
 /// One `[[drift]]` entry as written in a TOML file: flat, so it reads naturally.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ChangeEntry {
-    /// Which Table I parameter changes (e.g. "kA").
-    pub parameter: ParameterName,
+    /// Which plant parameter changes (e.g. "kA" of reactor 2, "k1" of the quadruple tank).
+    pub parameter: String,
     /// "ramp" or "step".
     pub shape: ShapeKind,
     /// Ramp only: start time [s].
@@ -168,7 +169,7 @@ pub enum DriftError {
         /// Position of the change in the schedule (0-based).
         index: usize,
         /// Its parameter.
-        parameter: ParameterName,
+        parameter: String,
     },
     /// A ramp ends before it starts, or a time is negative.
     #[error("change {index} ({parameter}): a ramp needs 0 <= t_start < t_end, a step needs t >= 0")]
@@ -176,7 +177,7 @@ pub enum DriftError {
         /// Position of the change in the schedule (0-based).
         index: usize,
         /// Its parameter.
-        parameter: ParameterName,
+        parameter: String,
     },
     /// Two changes of the same parameter overlap or are out of order.
     #[error("change {index} ({parameter}) starts before the previous change of {parameter} ends")]
@@ -184,8 +185,16 @@ pub enum DriftError {
         /// Position of the later change (0-based).
         index: usize,
         /// Their parameter.
-        parameter: ParameterName,
+        parameter: String,
     },
+}
+
+/// Parameters a drift can change: read and written by name.
+pub trait NamedParameters: Clone {
+    /// The value of the parameter called `name`; `None` for a name the plant does not have.
+    fn get_named(&self, name: &str) -> Option<f64>;
+    /// Sets the parameter called `name`; false (and nothing changed) for an unknown name.
+    fn set_named(&mut self, name: &str, value: f64) -> bool;
 }
 
 impl DriftSchedule {
@@ -198,7 +207,7 @@ impl DriftSchedule {
     pub fn paper() -> Self {
         Self {
             drift: vec![Change {
-                parameter: ParameterName::KA,
+                parameter: "kA".into(),
                 shape: Shape::Ramp { t_start: 100.0, t_end: 200.0, from: Some(0.336), to: 0.326 },
             }],
         }
@@ -207,7 +216,7 @@ impl DriftSchedule {
     /// Checks times, values and ordering; every constructor of a usable schedule goes here.
     pub fn validate(self) -> Result<Self, DriftError> {
         for (index, change) in self.drift.iter().enumerate() {
-            let parameter = change.parameter;
+            let parameter = change.parameter.clone();
             let values: Vec<f64> = match &change.shape {
                 Shape::Ramp { t_start, t_end, from, to } => {
                     if !(t_start.is_finite() && t_end.is_finite()) {
@@ -244,17 +253,18 @@ impl DriftSchedule {
     }
 
     /// The parameters in force at time `t`, starting from `base`.
-    pub fn parameters_at(&self, base: &Parameters, t: f64) -> Parameters {
+    pub fn parameters_at<P: NamedParameters>(&self, base: &P, t: f64) -> P {
         self.parameters_between(base, t, t)
     }
 
     /// The parameters at time `t` seen from inside an integration piece that contains
     /// `inside`: steps are judged at `inside`, so a stage evaluated exactly at a jump (the end
     /// of the piece before it) still sees the value of its own side.
-    pub(crate) fn parameters_between(&self, base: &Parameters, t: f64, inside: f64) -> Parameters {
-        let mut p = *base;
+    pub(crate) fn parameters_between<P: NamedParameters>(&self, base: &P, t: f64, inside: f64) -> P {
+        let mut p = base.clone();
         for change in &self.drift {
-            let current = p.get(change.parameter);
+            // A name the plant lacks was refused when the plant was built; it changes nothing.
+            let Some(current) = p.get_named(&change.parameter) else { continue };
             let value = match change.shape {
                 Shape::Ramp { t_start, t_end, from, to } => {
                     if t <= t_start {
@@ -274,7 +284,7 @@ impl DriftSchedule {
                     }
                 }
             };
-            p.set(change.parameter, value);
+            p.set_named(&change.parameter, value);
         }
         p
     }
@@ -296,6 +306,8 @@ impl DriftSchedule {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::plant::reactor2::Parameters;
 
     fn ka(s: &DriftSchedule, t: f64) -> f64 {
         s.parameters_at(&Parameters::NOMINAL, t).ka
@@ -344,21 +356,23 @@ mod tests {
     #[test]
     fn unknown_parameters_and_overlaps_are_refused() {
         let unknown = "[[drift]]\nparameter = \"kC\"\nshape = \"step\"\nt = 1.0\nto = 2.0\n";
-        let err = toml::from_str::<DriftSchedule>(unknown).unwrap_err();
+        let unknown = toml::from_str::<DriftSchedule>(unknown).unwrap();
+        let err = crate::plant::System::Reactor2.check_drift(&unknown).unwrap_err();
         assert!(err.to_string().contains("kC"), "{err}");
+        assert!(crate::plant::System::Quadtank.check_drift(&DriftSchedule::paper()).is_err());
         let overlap = DriftSchedule {
             drift: vec![
                 Change {
-                    parameter: ParameterName::KB,
+                    parameter: "kB".into(),
                     shape: Shape::Ramp { t_start: 0.0, t_end: 10.0, from: None, to: 1.0 },
                 },
-                Change { parameter: ParameterName::KB, shape: Shape::Step { t: 5.0, to: 2.0 } },
+                Change { parameter: "kB".into(), shape: Shape::Step { t: 5.0, to: 2.0 } },
             ],
         };
         assert!(matches!(overlap.validate(), Err(DriftError::Overlap { index: 1, .. })));
         let backwards = DriftSchedule {
             drift: vec![Change {
-                parameter: ParameterName::KB,
+                parameter: "kB".into(),
                 shape: Shape::Ramp { t_start: 10.0, t_end: 10.0, from: None, to: 1.0 },
             }],
         };

@@ -1,15 +1,15 @@
-//! The benchmark plant: reactor 2 of the paper (eq. 7, Table I), its drifts and its simulation.
+//! The simulated benchmark plants: reactor 2 of the paper (eq. 7, Table I) and the quadruple
+//! tank (Johansson 2000), their parameter drifts and their sampled simulation.
 //!
-//! Pure numerics: nothing here reads or writes files.
+//! [`System`] and [`SimulatedPlant`] show every plant as rows of numbers in its signals'
+//! order; each plant's own arrays stay in its module. Pure numerics: nothing here reads or
+//! writes files.
 
 mod drift;
-mod parameters;
-mod reactor;
-mod simulate;
+mod integrate;
+pub mod quadtank;
+pub mod reactor2;
+mod system;
 
-pub use drift::{Change, ChangeEntry, DriftError, DriftSchedule, Shape, ShapeKind};
-pub use parameters::{ParameterName, Parameters, UnknownParameter};
-pub use reactor::{
-    derivative, Input, State, DEFAULT_INITIAL_STATE, INPUT_NAMES, N_INPUTS, N_OUTPUTS, OUTPUT_NAMES,
-};
-pub use simulate::{simulate, Plant, SAMPLES_PER_SECOND, SUBSTEPS_PER_SAMPLE, TAU};
+pub use drift::{Change, ChangeEntry, DriftError, DriftSchedule, NamedParameters, Shape, ShapeKind};
+pub use system::{PlantParameters, SimulatedPlant, System, UnknownParameter, UnknownSystem};

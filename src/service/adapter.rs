@@ -84,7 +84,8 @@ impl AdapterCore {
     /// [`CoreError::Config`] if the settings are invalid.
     pub fn new(file: &ModelFile, config: AdapterConfig) -> Result<Self, CoreError> {
         let adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())
-            .map_err(CoreError::Config)?;
+            .map_err(CoreError::Config)?
+            .with_sampling_time(file.signals.tau);
         let family = file.model.family().name();
         let latest = Weights {
             version: 0,
@@ -134,6 +135,15 @@ impl AdapterCore {
     }
 
     fn feed(&mut self, sample: &IoSample) -> Result<Option<Weights>, Rejected> {
+        let (n_u, n_y) = (self.adapter.model().n_inputs(), self.adapter.model().n_outputs());
+        if sample.u.len() != n_u || sample.y.len() != n_y {
+            let detail = format!(
+                "u has {} values and y {}, the model takes {n_u} and {n_y}",
+                sample.u.len(),
+                sample.y.len()
+            );
+            return Err(self.reject(RejectReason::Dimension, detail));
+        }
         if let Some(run) = sample.run {
             // A new run may start seq again; one that continues seq is the same stream.
             let restarted = self.run.is_some_and(|last| last != run)

@@ -4,7 +4,7 @@
 
 use crate::data::add_measurement_noise;
 use crate::messages::{IoSample, Truth};
-use crate::plant::{Input, ParameterName, Plant, State, N_OUTPUTS};
+use crate::plant::{NamedParameters, SimulatedPlant};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
 use std::collections::BTreeMap;
@@ -12,13 +12,13 @@ use std::collections::BTreeMap;
 /// The run; an iterator of (io, truth) pairs, one per sampling period.
 #[derive(Debug, Clone)]
 pub struct SimCore {
-    plant: Plant,
-    inputs: Vec<Input>,
-    state: State,
+    plant: SimulatedPlant,
+    inputs: Vec<Vec<f64>>,
+    state: Vec<f64>,
     k: usize,
-    noise: [f64; N_OUTPUTS],
+    noise: Vec<f64>,
     noise_rng: Rng,
-    reported: Vec<ParameterName>,
+    reported: Vec<String>,
     run: Option<u64>,
 }
 
@@ -26,19 +26,19 @@ impl SimCore {
     /// The run of `scenario` over its `duration_s`.
     pub fn new(scenario: &Scenario) -> Self {
         let mut rng = Rng::for_stream(scenario.seed, &[0]);
-        let inputs = scenario.excitation.generate(&mut rng, scenario.samples());
-        let mut reported: Vec<ParameterName> = scenario.drift.iter().map(|c| c.parameter).collect();
+        let inputs = scenario.excitation().generate(&mut rng, scenario.samples());
+        let mut reported: Vec<String> = scenario.drift.iter().map(|c| c.parameter.clone()).collect();
         reported.sort();
         reported.dedup();
         if reported.is_empty() {
-            reported.push(ParameterName::KA);
+            reported.push(scenario.system.benchmark_drift().drift[0].parameter.clone());
         }
         Self {
             plant: scenario.plant(),
             inputs,
-            state: scenario.initial_state,
+            state: scenario.initial_state(),
             k: 0,
-            noise: scenario.noise.as_array(),
+            noise: scenario.noise_sigma(),
             noise_rng: Rng::for_stream(scenario.seed, &[1]),
             reported,
             run: None,
@@ -61,8 +61,9 @@ impl SimCore {
         self.inputs.is_empty()
     }
 
-    /// The parameters reported on the truth topic: those the drift changes (kA if none).
-    pub fn reported_parameters(&self) -> &[ParameterName] {
+    /// The parameters reported on the truth topic: those the drift changes (if none, the one
+    /// the plant's benchmark drift changes: kA, k1).
+    pub fn reported_parameters(&self) -> &[String] {
         &self.reported
     }
 }
@@ -71,18 +72,19 @@ impl Iterator for SimCore {
     type Item = (IoSample, Truth);
 
     fn next(&mut self) -> Option<Self::Item> {
-        let u = *self.inputs.get(self.k)?;
-        let t = Plant::sample_time(self.k);
-        let mut y = [self.state];
+        let u = self.inputs.get(self.k)?.clone();
+        let t = self.plant.sample_time(self.k);
+        let mut y = [self.plant.output(&self.state)];
         if self.noise.iter().any(|&s| s > 0.0) {
             add_measurement_noise(&mut y, &self.noise, &mut self.noise_rng);
         }
+        let [y] = y;
         let parameters = self.plant.parameters_at(t);
-        let params: BTreeMap<ParameterName, f64> =
-            self.reported.iter().map(|&p| (p, parameters.get(p))).collect();
+        let params: BTreeMap<String, f64> =
+            self.reported.iter().map(|p| (p.clone(), parameters.get_named(p).unwrap_or(f64::NAN))).collect();
         let seq = self.k as u64;
         self.state = self.plant.step(&self.state, &u, t);
         self.k += 1;
-        Some((IoSample { seq, t, u, y: y[0], run: self.run }, Truth { seq, t, params }))
+        Some((IoSample { seq, t, u, y, run: self.run }, Truth { seq, t, params }))
     }
 }

@@ -36,14 +36,14 @@ fn sim_core_reproduces_the_scenario_samples() {
 #[test]
 fn sim_core_adds_the_scenario_noise_and_reports_the_drift() {
     let mut scenario = Scenario { duration_s: 250.0, ..Scenario::paper() };
-    scenario.noise.t2 = 0.5;
+    scenario.noise.insert("T2".into(), 0.5);
     let clean = scenario_samples(&Scenario { noise: Default::default(), ..scenario.clone() });
     let noisy: Vec<_> = SimCore::new(&scenario).collect();
     assert!(noisy.iter().zip(&clean).all(|((io, _), c)| io.u == c.u && io.y[0] == c.y[0]));
     assert!(noisy.iter().zip(&clean).any(|((io, _), c)| io.y[3] != c.y[3]));
     // The experiments feed the adapter what the simulator publishes, noise and all.
     assert!(noisy.iter().zip(scenario_samples(&scenario)).all(|((io, _), s)| io.to_sample() == s));
-    let ka = |k: usize| noisy[k].1.params[&crate::plant::ParameterName::KA];
+    let ka = |k: usize| noisy[k].1.params["kA"];
     assert_eq!(ka(0), 0.336);
     assert!((ka(2499) - 0.326).abs() < 1e-12);
 }
@@ -84,9 +84,10 @@ fn bad_payloads_are_counted_by_reason_and_change_nothing() {
     core.handle_sample(&samples[0]).unwrap();
     core.handle_sample(&samples[1]).unwrap();
     let before = core.checkpoint();
-    let bad: [(&[u8], RejectReason); 6] = [
+    let bad: [(&[u8], RejectReason); 7] = [
         (b"{", RejectReason::Malformed),
         (br#"{"seq":2,"t":0.2,"u":[1,2,3],"y":[1,2,3,4]}"#, RejectReason::Dimension),
+        (br#"{"seq":2,"t":0.2,"u":[1,2,3,4,5,6],"y":[1,2]}"#, RejectReason::Dimension),
         (br#"{"seq":2,"t":0.2,"u":[1,2,3,4,5,NaN],"y":[1,2,3,4]}"#, RejectReason::NonFinite),
         (br#"{"seq":1,"t":0.1,"u":[1,2,3,4,5,6],"y":[1,2,3,4]}"#, RejectReason::Duplicate),
         (br#"{"seq":0,"t":0.0,"u":[1,2,3,4,5,6],"y":[1,2,3,4]}"#, RejectReason::OutOfOrder),
@@ -98,9 +99,9 @@ fn bad_payloads_are_counted_by_reason_and_change_nothing() {
     let mut after = core.checkpoint();
     assert_eq!(after.adapter, before.adapter);
     let r = after.counters.rejected;
-    assert_eq!((r.malformed, r.dimension, r.non_finite, r.duplicate, r.out_of_order), (2, 1, 1, 1, 1));
-    assert_eq!(after.counters.received, 8);
-    let mut nan = samples[2];
+    assert_eq!((r.malformed, r.dimension, r.non_finite, r.duplicate, r.out_of_order), (2, 2, 1, 1, 1));
+    assert_eq!(after.counters.received, 9);
+    let mut nan = samples[2].clone();
     nan.y[0] = f64::NAN;
     assert_eq!(core.handle_sample(&nan).unwrap_err().reason, RejectReason::NonFinite);
     after.counters = before.counters;
@@ -143,7 +144,7 @@ fn a_plant_restarting_with_a_new_run_id_is_followed_not_refused() {
     assert_eq!(updates.len(), want);
     // A new run that continues seq (a simulator started with --start) is the same stream.
     let before = core.counters();
-    let next = IoSample { seq: 50, run: Some(3), ..run(2, 5.1)[50] };
+    let next = IoSample { seq: 50, run: Some(3), ..run(2, 5.1)[50].clone() };
     core.handle_sample(&next).unwrap();
     assert_eq!((core.counters().restarts, core.counters().gaps), (before.restarts, before.gaps));
 }

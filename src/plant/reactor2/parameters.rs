@@ -122,6 +122,16 @@ impl Default for Parameters {
     }
 }
 
+impl crate::plant::NamedParameters for Parameters {
+    fn get_named(&self, name: &str) -> Option<f64> {
+        name.parse().ok().map(|p| self.get(p))
+    }
+
+    fn set_named(&mut self, name: &str, value: f64) -> bool {
+        name.parse().map(|p| self.set(p, value)).is_ok()
+    }
+}
+
 /// The name of a Table I parameter, spelled as in drift files and messages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
 pub enum ParameterName {

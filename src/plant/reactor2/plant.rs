@@ -5,7 +5,9 @@
 //! rtol 1e-11 near 1e-10 (see `tests/reference.rs`), four orders of magnitude inside the 1e-6
 //! requirement, while a 1000-sample sequence still takes well under a millisecond.
 
-use super::{derivative, DriftSchedule, Input, Parameters, State};
+use super::{derivative, Input, Parameters, State};
+use crate::plant::integrate::integrate_sample;
+use crate::plant::DriftSchedule;
 
 /// Sampling time τ [s].
 pub const TAU: f64 = 0.1;
@@ -46,38 +48,11 @@ impl Plant {
 
     /// State at t_k + τ from state `x` at t_k, input `u` held over the sample.
     pub fn step(&self, x: &State, u: &Input, t_k: f64) -> State {
-        let t_end = t_k + TAU;
-        let mut x = *x;
-        let mut t = t_k;
-        let inner = self.drift.breakpoints();
-        let cuts = inner.iter().copied().filter(|&b| b > t_k && b < t_end).chain([t_end]);
-        for piece_end in cuts {
-            // The small slack keeps 0.05 / 0.01 = 5.000000000000001 at five substeps.
-            let substeps = (piece_end - t) / (TAU / SUBSTEPS_PER_SAMPLE as f64);
-            let n = (substeps - 1e-9).ceil().max(1.0) as usize;
-            let h = (piece_end - t) / n as f64;
-            let (t0, inside) = (t, 0.5 * (t + piece_end));
-            for i in 0..n {
-                x = self.rk4(&x, u, t0 + i as f64 * h, h, inside);
-            }
-            t = piece_end;
-        }
-        x
+        let breakpoints = self.drift.breakpoints();
+        integrate_sample(x, t_k, TAU, SUBSTEPS_PER_SAMPLE, &breakpoints, |t, inside, x| {
+            derivative(x, u, &self.drift.parameters_between(&self.base, t, inside))
+        })
     }
-
-    /// One RK4 step of length `h` from `t`, inside the integration piece containing `inside`.
-    fn rk4(&self, x: &State, u: &Input, t: f64, h: f64, inside: f64) -> State {
-        let f = |t: f64, x: &State| derivative(x, u, &self.drift.parameters_between(&self.base, t, inside));
-        let k1 = f(t, x);
-        let k2 = f(t + h / 2.0, &axpy(x, h / 2.0, &k1));
-        let k3 = f(t + h / 2.0, &axpy(x, h / 2.0, &k2));
-        let k4 = f(t + h, &axpy(x, h, &k3));
-        std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
-    }
-}
-
-fn axpy(x: &State, a: f64, d: &State) -> State {
-    std::array::from_fn(|i| x[i] + a * d[i])
 }
 
 /// Outputs y_0 … y_{T-1} of `plant` started at `x0` at t = 0 and driven by `inputs`:
@@ -97,7 +72,7 @@ pub fn simulate(plant: &Plant, x0: &State, inputs: &[Input]) -> Vec<State> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::{Change, ParameterName, Shape};
+    use crate::plant::{Change, Shape};
 
     #[test]
     fn equilibrium_stays_put() {
@@ -118,19 +93,22 @@ mod tests {
     fn a_step_inside_a_sample_is_integrated_on_both_sides() {
         // A step in kA at t = 0.05 must give the same state as two half-sample integrations.
         let step = Plant::with_drift(DriftSchedule {
-            drift: vec![Change { parameter: ParameterName::KA, shape: Shape::Step { t: 0.05, to: 0.2 } }],
+            drift: vec![Change { parameter: "kA".into(), shape: Shape::Step { t: 0.05, to: 0.2 } }],
         });
         let u = [25.0, 0.6, 0.35, 420.0, 5.0, 100.0];
         let x0 = [35.0, 0.55, 0.38, 400.0];
         let x1 = step.step(&x0, &u, 0.0);
         let before = Plant::nominal();
         let after = Plant { base: Parameters { ka: 0.2, ..Parameters::NOMINAL }, ..Plant::default() };
+        let rk4 = |plant: &Plant, x: &State, t: f64| {
+            crate::plant::integrate::rk4_step(x, t, 0.01, |_, x| derivative(x, &u, &plant.base))
+        };
         let mut half = x0;
         for i in 0..5 {
-            half = before.rk4(&half, &u, i as f64 * 0.01, 0.01, 0.0);
+            half = rk4(&before, &half, i as f64 * 0.01);
         }
         for i in 0..5 {
-            half = after.rk4(&half, &u, 0.05 + i as f64 * 0.01, 0.01, 0.0);
+            half = rk4(&after, &half, 0.05 + i as f64 * 0.01);
         }
         for i in 0..4 {
             assert!((x1[i] - half[i]).abs() < 1e-12 * half[i].abs());
