@@ -194,6 +194,8 @@ async fn run(args: Args) -> Result<()> {
         .declare_queryable(pattern.key_expr(Topic::WeightsLatest))
         .await
         .map_err(zerr("latest queryable"))?;
+    let model_queries =
+        session.declare_queryable(pattern.key_expr(Topic::Model)).await.map_err(zerr("model queryable"))?;
     // Tokens come after: whoever sees one also sees the subscriber.
     common::wait_connected(&session, common::connect_count(&args.zenoh, &[CONNECT]), Duration::from_secs(3))
         .await;
@@ -211,6 +213,10 @@ async fn run(args: Args) -> Result<()> {
             _ = tick.tick() => daemon.publish_metrics().await,
             Some(event) = joins.recv() => daemon.handle(event).await?,
             query = queries.recv_async() => {
+                let Ok(query) = query else { break };
+                daemon.answer(query).await;
+            }
+            query = model_queries.recv_async() => {
                 let Ok(query) = query else { break };
                 daemon.answer(query).await;
             }

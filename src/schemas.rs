@@ -17,6 +17,7 @@ pub fn all() -> Vec<(&'static str, Schema)> {
         ("weights.schema.json", schema_for!(crate::messages::Weights)),
         ("metrics.schema.json", schema_for!(crate::messages::Metrics)),
         ("fleet.schema.json", schema_for!(crate::messages::FleetStatus)),
+        ("model-in-force.schema.json", schema_for!(crate::messages::ModelInForce)),
         ("adapter-checkpoint.schema.json", schema_for!(crate::service::ServiceCheckpoint)),
         ("adapter-service.schema.json", schema_for!(crate::service::AdapterServiceConfig)),
         ("sim-service.schema.json", schema_for!(crate::service::SimConfig)),
@@ -33,6 +34,7 @@ pub fn for_topic(topic: crate::topics::Topic) -> Schema {
         Topic::Weights | Topic::WeightsLatest => schema_for!(crate::messages::Weights),
         Topic::Metrics => schema_for!(crate::messages::Metrics),
         Topic::Fleet => schema_for!(crate::messages::FleetStatus),
+        Topic::Model => schema_for!(crate::messages::ModelInForce),
     }
 }
 

@@ -82,12 +82,21 @@ pub enum Topic {
     Metrics,
     /// An adapter process's status over its whole fleet; the id is the adapter's name.
     Fleet,
+    /// The whole model in force, on query.
+    Model,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 6] =
-        [Topic::Io, Topic::Truth, Topic::Weights, Topic::WeightsLatest, Topic::Metrics, Topic::Fleet];
+    pub const ALL: [Topic; 7] = [
+        Topic::Io,
+        Topic::Truth,
+        Topic::Weights,
+        Topic::WeightsLatest,
+        Topic::Metrics,
+        Topic::Fleet,
+        Topic::Model,
+    ];
 
     fn suffix(self) -> &'static str {
         match self {
@@ -97,6 +106,7 @@ impl Topic {
             Topic::WeightsLatest => "weights/latest",
             Topic::Metrics => "metrics",
             Topic::Fleet => "fleet",
+            Topic::Model => "model",
         }
     }
 
@@ -113,6 +123,7 @@ impl Topic {
             Topic::Weights | Topic::WeightsLatest => "weights.schema.json",
             Topic::Metrics => "metrics.schema.json",
             Topic::Fleet => "fleet.schema.json",
+            Topic::Model => "model-in-force.schema.json",
         }
     }
 
@@ -124,6 +135,7 @@ impl Topic {
             Topic::Weights | Topic::WeightsLatest => "lifelong.Weights",
             Topic::Metrics => "lifelong.Metrics",
             Topic::Fleet => "lifelong.FleetStatus",
+            Topic::Model => "lifelong.ModelInForce",
         }
     }
 
@@ -155,6 +167,11 @@ pub fn weights_key(plant: &PlantId) -> String {
 /// `lifelong/<plant>/weights/latest`.
 pub fn weights_latest_key(plant: &PlantId) -> String {
     Topic::WeightsLatest.key(plant)
+}
+
+/// `lifelong/<plant>/model`.
+pub fn model_key(plant: &PlantId) -> String {
+    Topic::Model.key(plant)
 }
 
 /// `lifelong/<plant>/metrics`.

@@ -384,3 +384,49 @@ async fn recorder_and_replay_read_their_settings_files_and_refuse_bad_ones() {
         assert!(String::from_utf8_lossy(&refused.stderr).contains(&broken.display().to_string()), "{exe}");
     }
 }
+
+/// The quadruple tank through the services: the simulator runs it under its own plant id, the
+/// adapter serves it with a quadruple-tank model, and the `model` queryable answers the whole
+/// model file in force, its weights those of the last update.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_quadruple_tank_is_served_and_its_model_in_force_answers_queries() {
+    use lifelong::messages::{decode, ModelInForce};
+    use lifelong::models::RecurrentModel;
+    let dir = tempfile::tempdir().unwrap();
+    let plant = PlantId::new("tank1").unwrap();
+    let (sim_ep, adapter_ep) = (ep(free_port()), ep(free_port()));
+    let model = shipped("models/quadtank/lstm.json").display().to_string();
+    let args = adapter_args(&adapter_ep, &sim_ep, &model, &["--plant", "tank1"]);
+    let mut adapter = Proc::spawn(ADAPTER, &args, dir.path());
+    let zs = session("peer", &adapter_ep).await;
+    let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
+    wait_token(&zs, &topics::liveliness_key(&plant, Service::Adapter), LONG).await;
+    // 200 samples of 2 s: the 100-sample warm-up, then a window every 10.
+    let sim_args = [
+        "--listen",
+        &sim_ep,
+        "--system",
+        "quadtank",
+        "--plant",
+        "tank1",
+        "--speed",
+        "0",
+        "--duration",
+        "400",
+        "--wait-for",
+        "adapter",
+    ];
+    let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
+    assert!(sim.exit(LONG).await.success(), "{}", sim.log());
+    let updates: Vec<Weights> = take(&weights, 10, LONG).await;
+    let last = updates.last().unwrap();
+    assert_eq!((last.version, last.seq_end, last.t), (10, 199, 398.0));
+    let replies = zs.get(topics::model_key(&plant)).timeout(Duration::from_secs(5)).await.unwrap();
+    let reply = replies.recv_async().await.expect("an answer on model");
+    let in_force: ModelInForce = decode(&reply.result().unwrap().payload().to_bytes()).unwrap();
+    assert_eq!((in_force.version, in_force.seq_end, in_force.t), (10, 199, 398.0));
+    assert_eq!(in_force.file.signals.output_names(), ["h1", "h2"]);
+    assert_eq!(in_force.file.signals.tau, 2.0);
+    assert_eq!(in_force.file.model.params(), &last.theta[..]);
+    adapter.stop().await;
+}

@@ -3,7 +3,10 @@
 
 use crate::common;
 use anyhow::{anyhow, Result};
-use lifelong::messages::{encode, FleetStatus, RejectReason, PROTOCOL_VERSION};
+use lifelong::messages::{
+    encode, FleetStatus, MessageError, ModelInForce, RejectReason, Weights, PROTOCOL_VERSION,
+};
+use lifelong::models::RecurrentModel;
 use lifelong::service::{Fleet, FleetEvent, LogLimiter};
 use lifelong::topics::{self, PlantId, PlantPattern, Service};
 use std::collections::HashMap;
@@ -29,6 +32,7 @@ pub struct PlantOutlet {
     weights: Publisher<'static>,
     metrics: Publisher<'static>,
     latest_key: KeyExpr<'static>,
+    model_key: KeyExpr<'static>,
     _token: LivelinessToken,
     published: u64,
 }
@@ -138,6 +142,7 @@ impl Daemon {
             self.session.declare_keyexpr(topics::metrics_key(&plant)).await.map_err(zerr("metrics key"))?;
         let metrics = self.session.declare_publisher(metrics_key).await.map_err(zerr("metrics publisher"))?;
         let latest_key = KeyExpr::try_from(topics::weights_latest_key(&plant)).map_err(zerr("latest key"))?;
+        let model_key = KeyExpr::try_from(topics::model_key(&plant)).map_err(zerr("model key"))?;
         let token = self
             .session
             .liveliness()
@@ -154,27 +159,49 @@ impl Daemon {
         }
         self.outlets.insert(
             plant,
-            PlantOutlet { _io_key: io_key, weights, metrics, latest_key, _token: token, published: 0 },
+            PlantOutlet {
+                _io_key: io_key,
+                weights,
+                metrics,
+                latest_key,
+                model_key,
+                _token: token,
+                published: 0,
+            },
         );
         Ok(())
     }
 
-    /// Answers a `weights/latest` query for every plant it names.
+    /// Answers a `weights/latest` or a `model` query for every plant it names.
     pub async fn answer(&self, query: zenoh::query::Query) {
         for (plant, outlet) in &self.outlets {
-            if !query.key_expr().intersects(&outlet.latest_key) {
+            let (key, bytes) = if query.key_expr().intersects(&outlet.latest_key) {
+                (&outlet.latest_key, self.fleet.with_core(plant, |core| encode(core.latest())))
+            } else if query.key_expr().intersects(&outlet.model_key) {
+                let in_force = self.fleet.with_core(plant, |core| self.model_in_force(core.latest()));
+                (&outlet.model_key, in_force.map(|m| m.and_then(|m| encode(&m))))
+            } else {
                 continue;
-            }
-            match self.fleet.with_core(plant, |core| encode(core.latest())) {
+            };
+            match bytes {
                 Some(Ok(bytes)) => {
-                    if let Err(e) = query.reply(&outlet.latest_key, bytes).await {
-                        tracing::warn!("{plant}: latest not sent: {e}");
+                    if let Err(e) = query.reply(key, bytes).await {
+                        tracing::warn!("{plant}: {key} not sent: {e}");
                     }
                 }
-                Some(Err(e)) => tracing::error!("{plant}: latest not encoded: {e}"),
+                Some(Err(e)) => tracing::error!("{plant}: {key} not encoded: {e}"),
                 None => {}
             }
         }
+    }
+
+    /// The model file with the weights of `latest`.
+    fn model_in_force(&self, latest: &Weights) -> Result<ModelInForce, MessageError> {
+        let mut file = self.states.file().clone();
+        file.model
+            .set_params(&latest.theta)
+            .map_err(|e| MessageError::Invalid { field: "theta", reason: e.to_string() })?;
+        Ok(ModelInForce { version: latest.version, seq_end: latest.seq_end, t: latest.t, file })
     }
 
     /// Every plant's metrics, and the fleet status.

@@ -26,6 +26,11 @@ impl PlantStates {
         Ok(Self { file: Arc::new(file), config })
     }
 
+    /// The model file every plant starts from.
+    pub fn file(&self) -> &ModelFile {
+        &self.file
+    }
+
     fn path(&self, plant: &PlantId) -> Option<PathBuf> {
         let dir = self.config.checkpoint_dir.as_ref()?;
         Some(dir.join(format!("{plant}.checkpoint.json")))

@@ -18,10 +18,12 @@
 mod adapter_to_subscribers;
 mod fleet_status;
 mod json;
+mod model_in_force;
 mod plant_to_adapter;
 
 pub use adapter_to_subscribers::{Metrics, Rejections, Weights};
 pub use fleet_status::FleetStatus;
+pub use model_in_force::ModelInForce;
 pub use plant_to_adapter::{IoSample, Truth};
 
 use serde::de::DeserializeOwned;
