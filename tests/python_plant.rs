@@ -1,0 +1,375 @@
+//! The Python example (`examples/python/`) with the services: a plant that is not written in
+//! Rust, recorded, imported, trained on and adapted to, and a Python subscriber that follows the
+//! adapter's weights with its own numpy forward pass, which must agree with lifelong's.
+//!
+//! The Python is `LIFELONG_PYTHON` (a venv with `examples/python/requirements.txt`), else
+//! `.ci/venv/bin/python`; with neither, the tests say so and pass, unless
+//! `LIFELONG_REQUIRE_PYTHON` is set, as `.ci/run` sets it, so that CI cannot skip them.
+
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::time::{Duration, Instant};
+use support::{ep, free_port, shipped, Proc};
+
+const ADAPTER: &str = env!("CARGO_BIN_EXE_lifelong-adapter");
+const RECORDER: &str = env!("CARGO_BIN_EXE_lifelong-recorder");
+const CLI: &str = env!("CARGO_BIN_EXE_lifelong");
+const LONG: Duration = Duration::from_secs(60);
+/// Relative agreement asked of the numpy and Rust error measures.
+const AGREEMENT: f64 = 1e-9;
+
+/// The Python to run the example with, or None (after saying why) when there is none and none
+/// is required.
+fn python() -> Option<PathBuf> {
+    let required = std::env::var_os("LIFELONG_REQUIRE_PYTHON").is_some_and(|v| !v.is_empty());
+    let found = match std::env::var_os("LIFELONG_PYTHON").filter(|v| !v.is_empty()) {
+        Some(p) => {
+            let p = PathBuf::from(p);
+            assert!(p.exists(), "LIFELONG_PYTHON={} does not exist", p.display());
+            Some(p)
+        }
+        None => Some(shipped(".ci/venv/bin/python")).filter(|p| p.exists()),
+    };
+    if found.is_none() {
+        assert!(
+            !required,
+            "LIFELONG_REQUIRE_PYTHON is set but there is no Python: set LIFELONG_PYTHON to a venv's \
+             python with examples/python/requirements.txt installed, or run .ci/run, which makes .ci/venv"
+        );
+        eprintln!(
+            "skipped: no Python for examples/python (set LIFELONG_PYTHON, or make .ci/venv: \
+             python3 -m venv .ci/venv && .ci/venv/bin/pip install -r examples/python/requirements.txt)"
+        );
+    }
+    found
+}
+
+fn script(name: &str) -> String {
+    shipped("examples/python").join(name).display().to_string()
+}
+
+fn path(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// A Python script run as a process, its stdout and stderr in files; killed on drop.
+struct Script {
+    name: String,
+    child: Child,
+    out: PathBuf,
+    err: PathBuf,
+}
+
+impl Script {
+    fn spawn(python: &Path, name: &str, args: &[&str], dir: &Path) -> Script {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static N: AtomicU64 = AtomicU64::new(0);
+        let n = N.fetch_add(1, Ordering::Relaxed);
+        let (out, err) = (dir.join(format!("{name}-{n}.out")), dir.join(format!("{name}-{n}.err")));
+        let child = Command::new(python)
+            .arg(script(name))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env("PYTHONUNBUFFERED", "1")
+            .stdin(Stdio::null())
+            .stdout(std::fs::File::create(&out).unwrap())
+            .stderr(std::fs::File::create(&err).unwrap())
+            .spawn()
+            .unwrap();
+        Script { name: name.to_string(), child, out, err }
+    }
+
+    fn stdout(&self) -> String {
+        std::fs::read_to_string(&self.out).unwrap_or_default()
+    }
+
+    fn logs(&self) -> String {
+        let err = std::fs::read_to_string(&self.err).unwrap_or_default();
+        format!("--- {} stdout ---\n{}--- {} stderr ---\n{err}", self.name, self.stdout(), self.name)
+    }
+
+    /// Waits for the process to exit by itself.
+    async fn exit(&mut self, timeout: Duration) -> ExitStatus {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(Instant::now() < deadline, "{} did not exit in {timeout:?}\n{}", self.name, self.logs());
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    /// Waits until its stdout holds `text`.
+    async fn printed(&mut self, text: &str, timeout: Duration) {
+        let deadline = Instant::now() + timeout;
+        while !self.stdout().contains(text) {
+            let exited = self.child.try_wait().unwrap();
+            assert!(
+                exited.is_none() && Instant::now() < deadline,
+                "{} did not print '{text}' ({exited:?})\n{}",
+                self.name,
+                self.logs()
+            );
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    /// Runs to a successful exit and returns its stdout.
+    async fn success(&mut self, timeout: Duration) -> String {
+        let status = self.exit(timeout).await;
+        assert!(status.success(), "{} exited with {status}\n{}", self.name, self.logs());
+        self.stdout()
+    }
+}
+
+impl Drop for Script {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("{}", self.logs());
+        }
+        if matches!(self.child.try_wait(), Ok(None)) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn lifelong(args: &[&str]) -> Output {
+    let out = Command::new(CLI).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
+    assert!(
+        out.status.success(),
+        "lifelong {}: {}\n{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// `lifelong eval --json` and `evaluate.py` of one model on one split agree on every output's
+/// error to [`AGREEMENT`]: the numpy forward pass is lifelong's.
+async fn assert_numpy_matches_rust(python: &Path, model: &str, data: &str, split: &str, dir: &Path) {
+    let rust = lifelong(&["eval", "--model", model, "--data", data, "--split", split, "--json"]);
+    let rust: serde_json::Value = serde_json::from_slice(&rust.stdout).unwrap();
+    let args = ["--model", model, "--data", data, "--split", split];
+    let numpy = Script::spawn(python, "evaluate.py", &args, dir).success(LONG).await;
+    let numpy: serde_json::Value = serde_json::from_str(&numpy).unwrap();
+    assert_eq!(numpy["n_params"], rust["n_params"], "{model}");
+    let (r, p) = (rust["mse"].as_object().unwrap(), numpy["mse"].as_object().unwrap());
+    assert_eq!(r.keys().collect::<Vec<_>>(), p.keys().collect::<Vec<_>>(), "{model}: the outputs");
+    for (name, want) in r {
+        let (want, got) = (want.as_f64().unwrap(), p[name].as_f64().unwrap());
+        let rel = (got - want).abs() / want.abs().max(f64::MIN_POSITIVE);
+        assert!(
+            rel < AGREEMENT,
+            "{model} on {split}, {name}: numpy {got:e}, lifelong {want:e} ({rel:e} relative)"
+        );
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_numpy_forward_pass_gives_lifelong_eval_s_errors() {
+    let Some(python) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let data = path(&dir.path().join("data"));
+    lifelong(&["dataset", "--out", &data, "--seed", "3"]);
+    for model in ["models/lstm.json", "models/gru.json"] {
+        assert_numpy_matches_rust(&python, &path(&shipped(model)), &data, "test", dir.path()).await;
+    }
+}
+
+/// The whole path of a plant that is not written in Rust: recorded, imported, trained on,
+/// adapted to, and followed by a Python subscriber that fetches the model in force from the
+/// adapter and takes its updates.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_python_plant_is_recorded_imported_trained_on_adapted_to_and_followed() {
+    let Some(python) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| path(&dir.path().join(name));
+    let signals = path(&shipped("examples/python/plant.toml"));
+
+    // Record a run of the plant at full speed: every sample kept.
+    let plant_ep = ep(free_port());
+    let rec = d("heater.mcap");
+    let mut recorder =
+        Proc::spawn(RECORDER, &["--out", &rec, "--connect", &plant_ep, "--plant", "heater"], dir.path());
+    let plant_args = [
+        "--listen",
+        &plant_ep,
+        "--plant",
+        "heater",
+        "--samples",
+        "1200",
+        "--rate",
+        "0",
+        "--seed",
+        "11",
+        "--wait-for",
+        "recorder",
+    ];
+    Script::spawn(&python, "plant.py", &plant_args, dir.path()).success(LONG).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    recorder.stop().await;
+    let inspect = lifelong(&["inspect", &rec]);
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(text.contains("| lifelong/heater/io | lifelong.IoSample (jsonschema) | json | 1200 |"), "{text}");
+
+    // Import it as a dataset, train a small LSTM, and check numpy against Rust on its data.
+    let data = d("data");
+    let import = [
+        "import",
+        "--signals",
+        &signals,
+        "--mcap",
+        &rec,
+        "--plant",
+        "heater",
+        "--out",
+        &data,
+        "--sequence-samples",
+        "200",
+        "--washout",
+        "20",
+    ];
+    lifelong(&import);
+    let model = d("heater-lstm.json");
+    let train = [
+        "train", "--model", "lstm", "--data", &data, "--out", &model, "--epochs", "5", "--polish", "0",
+        "--hidden", "4", "--quiet",
+    ];
+    lifelong(&train);
+    assert_numpy_matches_rust(&python, &model, &data, "test", dir.path()).await;
+
+    // A check sequence of the fouled plant, then the adapter on a drifting run.
+    let check = d("check.csv");
+    let check_args =
+        ["--offline", "--samples", "300", "--seed", "99", "--drift", "--drift-start", "0", "--csv"];
+    let mut check_args = check_args.to_vec();
+    check_args.push(&check);
+    Script::spawn(&python, "plant.py", &check_args, dir.path()).success(LONG).await;
+    let (plant_ep, adapter_ep) = (ep(free_port()), ep(free_port()));
+    let checkpoints = d("checkpoints");
+    let adapter_args = [
+        "--model",
+        &model,
+        "--plant",
+        "heater",
+        "--listen",
+        &adapter_ep,
+        "--connect",
+        &plant_ep,
+        "--checkpoint-dir",
+        &checkpoints,
+        "--metrics-interval",
+        "0.2",
+    ];
+    let mut adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
+    let follow_args = [
+        "--connect",
+        &adapter_ep,
+        "--plant",
+        "heater",
+        "--updates",
+        "2",
+        "--timeout",
+        "60",
+        "--query-timeout",
+        "30",
+    ];
+    let mut follow_args = follow_args.to_vec();
+    follow_args.extend(["--check", &check]);
+    let mut subscriber = Script::spawn(&python, "subscriber.py", &follow_args, dir.path());
+    // The model in force comes from the adapter's answer, not from a file.
+    subscriber.printed("from lifelong/heater/model", LONG).await;
+    let plant_args = [
+        "--listen",
+        &plant_ep,
+        "--plant",
+        "heater",
+        "--samples",
+        "400",
+        "--rate",
+        "0",
+        "--seed",
+        "12",
+        "--drift",
+        "--drift-start",
+        "50",
+        "--wait-for",
+        "adapter",
+    ];
+    let mut plant = Script::spawn(&python, "plant.py", &plant_args, dir.path());
+    let followed = subscriber.success(LONG).await;
+    plant.success(LONG).await;
+    let updates: Vec<&str> = followed.lines().filter(|l| l.starts_with("update: version")).collect();
+    assert_eq!(updates.len(), 2, "{followed}");
+    assert!(updates.iter().all(|l| l.contains("check mse")), "{followed}");
+    adapter.stop().await;
+}
+
+/// The parts that need neither the import nor the adapter's model query: the Python plant feeds
+/// the adapter (started from a model of the plant shipped beside the example), and the
+/// subscriber follows the updates from that file's weights when nobody answers its query.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_python_subscriber_follows_the_adapter_fed_by_a_python_plant() {
+    let Some(python) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let model = path(&shipped("examples/python/heater-lstm.json"));
+    let (plant_ep, adapter_ep) = (ep(free_port()), ep(free_port()));
+    let adapter_args = [
+        "--model",
+        &model,
+        "--plant",
+        "heater",
+        "--listen",
+        &adapter_ep,
+        "--connect",
+        &plant_ep,
+        "--metrics-interval",
+        "0.2",
+    ];
+    let mut adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
+    let follow_args = [
+        "--connect",
+        &adapter_ep,
+        "--plant",
+        "heater",
+        "--updates",
+        "3",
+        "--timeout",
+        "60",
+        "--query-timeout",
+        "2",
+        "--model",
+        &model,
+    ];
+    let mut subscriber = Script::spawn(&python, "subscriber.py", &follow_args, dir.path());
+    subscriber.printed("model: version", LONG).await;
+    let plant_args = [
+        "--listen",
+        &plant_ep,
+        "--plant",
+        "heater",
+        "--samples",
+        "300",
+        "--rate",
+        "0",
+        "--seed",
+        "21",
+        "--drift",
+        "--drift-start",
+        "0",
+        "--wait-for",
+        "adapter",
+    ];
+    let mut plant = Script::spawn(&python, "plant.py", &plant_args, dir.path());
+    let followed = subscriber.success(LONG).await;
+    let published = plant.success(LONG).await;
+    assert!(published.contains("published 300 samples on lifelong/heater/io"), "{published}");
+    let versions: Vec<&str> = followed.lines().filter(|l| l.starts_with("update: version")).collect();
+    assert_eq!(versions.len(), 3, "{followed}");
+    adapter.stop().await;
+}
