@@ -268,6 +268,8 @@ async fn demo(args: DemoArgs) -> Result<()> {
         &work,
         "recorder",
         &[
+            s("--plant"),
+            plant.to_string(),
             s("--out"),
             args.out.display().to_string(),
             s("--connect"),
