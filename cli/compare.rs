@@ -75,6 +75,9 @@ pub fn run(args: CompareArgs) -> Result<()> {
             );
         }
     }
-    println!("MSE of normalised outputs [1e-5], after a 10 s washout, mean over sequences.");
+    println!(
+        "MSE of normalised outputs [1e-5], after a washout of {washout} samples ({} s), mean over sequences.",
+        washout as f64 * dataset.manifest.signals.tau
+    );
     Ok(())
 }

@@ -12,7 +12,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// Evaluate a model's open-loop prediction on a split of a dataset: MSE of the normalised
-/// outputs, per output and averaged, after the 10 s washout, averaged over the sequences.
+/// outputs, per output and averaged, after the dataset's washout (reactor 2: 10 s), averaged over the sequences.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
     /// Model file (from `lifelong train`).

@@ -11,7 +11,7 @@ use lifelong::evaluation::predict;
 use std::path::PathBuf;
 
 /// Plot a model's open-loop prediction of every output against the ground truth on one
-/// sequence (after the 10 s washout): `<out>/<family>_<split>_<index>_<output>.png`. With the
+/// sequence (after the dataset's washout): `<out>/<family>_<split>_<index>_<output>.png`. With the
 /// test split and xA2 / xB2 these are the paper's Figures 3 and 4.
 #[derive(Debug, Args)]
 pub struct FiguresArgs {
