@@ -18,7 +18,12 @@ fn main() {
         let start = Instant::now();
         let dataset = generate_dataset(&config);
         simulate.push(start.elapsed().as_secs_f64());
-        let bytes: usize = dataset.sequences.iter().flatten().map(|s| write_sequence(s, &dataset.manifest.signals).len()).sum();
+        let bytes: usize = dataset
+            .sequences
+            .iter()
+            .flatten()
+            .map(|s| write_sequence(s, &dataset.manifest.signals).len())
+            .sum();
         with_text.push(start.elapsed().as_secs_f64());
         std::hint::black_box(bytes);
     }

@@ -68,7 +68,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
     let dataset = generate_dataset(&config);
     let generated = start.elapsed();
     create_dir_atomic(&args.out, args.force, |dir| {
-        for split in Split::ALL {
+        for split in Split::SIMULATED {
             std::fs::create_dir(dir.join(split.name()))?;
             let files = &dataset.manifest.split(split).context("manifest lacks a split")?.files;
             for (file, sequence) in files.iter().zip(&dataset.sequences[split as usize]) {
@@ -114,7 +114,14 @@ impl LoadedDataset {
         Ok(Self { manifest, dir: dir.to_path_buf() })
     }
 
-    /// Reads every sequence of a split, checking that each has outputs and the manifest's length.
+    /// True when the dataset has this split.
+    pub fn has(&self, split: Split) -> bool {
+        self.manifest.split(split).is_some()
+    }
+
+    /// Reads every sequence of a split, checking that each has outputs and the manifest's
+    /// length: exactly, for a simulated plant; for imported data, which keeps the remainder of
+    /// a log segment, at most, and longer than the washout.
     pub fn sequences(&self, split: Split) -> Result<Vec<Sequence>> {
         let entry = self
             .manifest
@@ -126,12 +133,14 @@ impl LoadedDataset {
             .map(|file| {
                 let path = self.dir.join(file);
                 let sequence = read_sequence(&path, &self.manifest.signals)?;
-                if !sequence.has_outputs() || sequence.len() != self.manifest.samples_per_sequence {
-                    bail!(
-                        "{}: expected {} samples with outputs",
-                        path.display(),
-                        self.manifest.samples_per_sequence
-                    );
+                let (n, m) = (sequence.len(), &self.manifest);
+                let length_ok = if m.system.is_some() {
+                    n == m.samples_per_sequence
+                } else {
+                    n > m.washout_samples && n <= m.samples_per_sequence
+                };
+                if !sequence.has_outputs() || !length_ok {
+                    bail!("{}: expected {} samples with outputs", path.display(), m.samples_per_sequence);
                 }
                 Ok(sequence)
             })

@@ -38,6 +38,8 @@ pub enum SplitArg {
     Test,
     /// Drifted plant ("after drift").
     Drift,
+    /// Early-stopping sequences of an imported dataset.
+    Validation,
 }
 
 impl From<SplitArg> for Split {
@@ -46,6 +48,7 @@ impl From<SplitArg> for Split {
             SplitArg::Train => Split::Train,
             SplitArg::Test => Split::Test,
             SplitArg::Drift => Split::Drift,
+            SplitArg::Validation => Split::Validation,
         }
     }
 }

@@ -11,6 +11,7 @@ mod error_table;
 mod eval;
 mod figures;
 mod files;
+mod import;
 mod inspect;
 mod mhe;
 mod observers;
@@ -46,6 +47,9 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Generate a plant's train / test / drift data sets (reactor 2's are the paper's).
     Dataset(dataset::DatasetArgs),
+    /// Build a dataset from a real plant's logs (CSV files or a recording's io samples), for
+    /// every command that reads datasets.
+    Import(import::ImportArgs),
     /// Train a model (LSTM, GRU, NNARX, ESN) on a dataset's training split.
     Train(train::TrainArgs),
     /// Evaluate a model on a split of a dataset (the table error measure).
@@ -82,6 +86,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Dataset(args) => dataset::run(args),
+        Command::Import(args) => import::run(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Compare(args) => compare::run(args),

@@ -18,7 +18,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 /// Train a model on DIR's training split: open-loop simulation MSE after the washout, Adam on
-/// truncated subsequences with early stopping on held-out training sequences, then an optional
+/// truncated subsequences with early stopping on the dataset's validation split if it has one,
+/// else on held-out training sequences, then an optional
 /// L-BFGS polish. The ESN's readout is fitted in closed form (ridge regression) instead.
 /// Ctrl-C stops training and writes the best model so far.
 #[derive(Debug, Args)]
@@ -161,12 +162,25 @@ pub fn run(args: TrainArgs) -> Result<()> {
     config.polish_iterations = args.polish.unwrap_or(config.polish_iterations);
     config.stability_penalty = args.stability_penalty.unwrap_or(config.stability_penalty);
     config.max_seconds = args.max_seconds.unwrap_or(config.max_seconds);
+    if dataset.manifest.system.is_none() {
+        // Imported sequences may be as short as their washout plus one sample: the losses skip
+        // the dataset's washout, not the simulated benchmark's 10 s.
+        config.washout = dataset.manifest.washout_samples;
+        config.subsequence_washout = config.subsequence_washout.min(config.washout);
+    }
     config.validate().map_err(anyhow::Error::msg).context("invalid training settings")?;
 
     let normalisation = dataset.manifest.normalisation.clone();
     let sequences = dataset.sequences(Split::Train)?;
     let series = sequences.iter().map(|s| to_series(s, &normalisation)).collect();
-    let (training, validation) = split_validation(series, config.validation_fraction);
+    // A dataset with its own validation split (an imported one) is validated on it; otherwise
+    // the last training sequences are held out, as the training settings say.
+    let (training, validation) = if dataset.has(Split::Validation) {
+        let held_out = dataset.sequences(Split::Validation)?;
+        (series, held_out.iter().map(|s| to_series(s, &normalisation)).collect())
+    } else {
+        split_validation(series, config.validation_fraction)
+    };
     let family = Family::from(args.model);
     if args.lag.is_some() && family != Family::Nnarx {
         anyhow::bail!("--lag applies to the NNARX only");

@@ -5,8 +5,8 @@
 //! * [`convergence`]: Proposition 1 measured on a plant that is the network itself.
 //! * [`plant`]: reactor 2 of the benchmark, its parameter drifts and its sampled simulation.
 //! * [`rng`]: the seeded random generator behind every random choice, stable across versions.
-//! * [`data`]: the excitation protocol, sequence files, datasets, normalisation and the error
-//!   measure every table uses.
+//! * [`data`]: the excitation protocol, sequence files, datasets (simulated or imported from
+//!   logs), normalisation and the error measure every table uses.
 //! * [`models`]: the recurrent model families behind one trait, with exact derivatives.
 //! * [`training`]: offline training (Adam on subsequences, early stopping, L-BFGS polish).
 //! * [`model_file`]: the trained-model file format.

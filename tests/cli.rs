@@ -213,7 +213,7 @@ fn dataset_is_byte_identical_for_a_seed_and_refuses_to_overwrite() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["simulate", "dataset", "schemas"] {
+    for sub in ["simulate", "dataset", "import", "schemas"] {
         let run = lifelong(&[sub, "--help"]);
         assert!(run.status.success());
         assert!(String::from_utf8_lossy(&run.stdout).contains("Usage: lifelong"));

@@ -14,7 +14,8 @@ use serde::{Deserialize, Serialize};
 /// signal description; a version 1 manifest is reactor 2's.
 pub const DATASET_FORMAT_VERSION: u32 = 2;
 
-/// The three parts of a dataset.
+/// The parts of a dataset: the three a simulated one has, and the validation split an imported
+/// one may have.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Split {
@@ -24,11 +25,18 @@ pub enum Split {
     Test,
     /// Drifted plant: the "after drift" column of Table II and the validation of Table III.
     Drift,
+    /// Held out of training for early stopping (imported data, `--validation-fraction`). Last,
+    /// so that the simulated splits keep their random streams.
+    Validation,
 }
 
 impl Split {
-    /// All splits, in manifest order.
-    pub const ALL: [Split; 3] = [Split::Train, Split::Test, Split::Drift];
+    /// Every split, in manifest order.
+    pub const ALL: [Split; 4] = [Split::Train, Split::Validation, Split::Test, Split::Drift];
+
+    /// The splits `generate_dataset` simulates, in manifest order; also the index of each in
+    /// [`Dataset::sequences`].
+    pub const SIMULATED: [Split; 3] = [Split::Train, Split::Test, Split::Drift];
 
     /// Directory and manifest name.
     pub fn name(self) -> &'static str {
@@ -36,6 +44,7 @@ impl Split {
             Split::Train => "train",
             Split::Test => "test",
             Split::Drift => "drift",
+            Split::Validation => "validation",
         }
     }
 
@@ -196,7 +205,7 @@ impl DatasetManifest {
 pub struct Dataset {
     /// Its manifest.
     pub manifest: DatasetManifest,
-    /// Sequences of each split, in [`Split::ALL`] order.
+    /// Sequences of each split, in [`Split::SIMULATED`] order.
     pub sequences: [Vec<Sequence>; 3],
 }
 
@@ -204,7 +213,7 @@ pub struct Dataset {
 /// index), so a split's sequences do not change when another split's count does.
 pub fn generate_dataset(config: &DatasetConfig) -> Dataset {
     let system = config.system;
-    let sequences = Split::ALL.map(|split| {
+    let sequences = Split::SIMULATED.map(|split| {
         let base = if split == Split::Drift { config.drifted } else { config.nominal };
         let plant = system.plant(base, DriftSchedule::none()).expect("no drift names no parameter");
         (0..config.counts[split as usize])
@@ -222,7 +231,7 @@ pub fn generate_dataset(config: &DatasetConfig) -> Dataset {
         &sequences[0],
     );
     let signals = system.signals();
-    let splits = Split::ALL
+    let splits = Split::SIMULATED
         .iter()
         .map(|&split| SplitManifest {
             split,

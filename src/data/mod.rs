@@ -1,9 +1,10 @@
-//! Data: the excitation protocol, sequence files, datasets, normalisation, measurement noise and
+//! Data: the excitation protocol, sequence files, datasets (simulated or imported from logs), normalisation, measurement noise and
 //! the error measure every table uses.
 
 mod dataset;
 mod error_measure;
 mod excitation;
+mod import;
 mod noise;
 mod normalisation;
 mod sequence;
@@ -14,6 +15,10 @@ pub use dataset::{
 };
 pub use error_measure::{mean_over_sequences, sequence_mse, OutputErrors, WASHOUT_SAMPLES};
 pub use excitation::Excitation;
+pub use import::{
+    build_dataset, cut_segments, parse_csv_log, parse_recording, step_tolerance, ImportConfig, ImportError,
+    ImportErrorKind, ImportedDataset, Location, Segments,
+};
 pub use noise::add_measurement_noise;
 pub use normalisation::Normalisation;
 pub use sequence::{

@@ -23,7 +23,8 @@ pub struct TrainingConfig {
     pub subsequence_washout: usize,
     /// Washout of the full-length sequences used for validation and polishing (10 s).
     pub washout: usize,
-    /// Fraction of the training sequences held out for early stopping (the last ones).
+    /// Fraction of the training sequences held out for early stopping (the last ones), when the
+    /// dataset has no validation split of its own.
     pub validation_fraction: f64,
     /// Epochs without a better validation loss before Adam stops.
     pub patience: usize,
