@@ -1,5 +1,6 @@
 //! `lifelong compare`: the paper's Table II for several models at once (before drift = test
 //! split, after drift = drift split, unadapted), with sizes, training times and δISS residuals.
+//! A dataset imported from logs has no drift split: its table has the test split alone.
 
 use crate::dataset::LoadedDataset;
 use crate::error_table::{cells, header, rule};
@@ -13,7 +14,8 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 /// Table II for every given model: MSE [1e-5] of the normalised outputs before the drift (test
-/// split) and after it (drift split), unadapted, plus weights, training time and δISS residual.
+/// split) and after it (drift split, when the dataset has one), unadapted, plus weights, training
+/// time and δISS residual.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
     /// Model files.
@@ -35,12 +37,15 @@ struct Row {
     training_s: f64,
     stability_residual: Option<f64>,
     before: OutputErrors,
-    after: OutputErrors,
+    /// Absent for a dataset without a drift split (one imported from logs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    after: Option<OutputErrors>,
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
     let dataset = LoadedDataset::open(&args.data)?;
-    let (test, drift) = (dataset.sequences(Split::Test)?, dataset.sequences(Split::Drift)?);
+    let test = dataset.sequences(Split::Test)?;
+    let drift = if dataset.has(Split::Drift) { Some(dataset.sequences(Split::Drift)?) } else { None };
     let measure = &dataset.manifest.normalisation;
     let washout = dataset.manifest.washout_samples;
     let mut rows = Vec::new();
@@ -53,7 +58,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
             training_s: file.provenance.outcome.seconds,
             stability_residual: file.model.stability_residual(),
             before: evaluate(&file, &test, measure, washout)?,
-            after: evaluate(&file, &drift, measure, washout)?,
+            after: drift.as_ref().map(|drift| evaluate(&file, drift, measure, washout)).transpose()?,
         });
     }
     if args.json {
@@ -65,7 +70,8 @@ pub fn run(args: CompareArgs) -> Result<()> {
     println!("| --- | ---: | ---: | ---: | --- | {} |", rule(&first.before));
     for r in &rows {
         let residual = r.stability_residual.map(|v| format!("{v:+.3}")).unwrap_or_else(|| "-".into());
-        for (scenario, e) in [("before drift", &r.before), ("after drift", &r.after)] {
+        let after = r.after.as_ref().map(|e| ("after drift", e));
+        for (scenario, e) in std::iter::once(("before drift", &r.before)).chain(after) {
             println!(
                 "| {} | {} | {:.1} | {residual} | {scenario} | {} |",
                 r.model,

@@ -127,6 +127,12 @@ fn a_csv_log_is_imported_trained_on_and_evaluated() {
         let report: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
         assert!(report["mse"]["avg"].as_f64().unwrap().is_finite());
     }
+    // No drift split: Table II has the test split alone.
+    let compared = lifelong(&["compare", "--model", s(&model), "--data", s(&data), "--json"]);
+    ok(compared.clone());
+    let rows: serde_json::Value = serde_json::from_slice(&compared.stdout).unwrap();
+    assert!(rows[0]["before"]["h2"].as_f64().unwrap().is_finite());
+    assert!(rows[0].get("after").is_none(), "{rows}");
 }
 
 #[test]
