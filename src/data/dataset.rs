@@ -6,6 +6,7 @@
 use super::{Excitation, Normalisation, Sequence, WASHOUT_SAMPLES};
 use crate::plant::{DriftSchedule, PlantParameters, System};
 use crate::rng::Rng;
+use rayon::prelude::*;
 use crate::signals::Signals;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -216,7 +217,10 @@ pub fn generate_dataset(config: &DatasetConfig) -> Dataset {
     let sequences = Split::SIMULATED.map(|split| {
         let base = if split == Split::Drift { config.drifted } else { config.nominal };
         let plant = system.plant(base, DriftSchedule::none()).expect("no drift names no parameter");
+        // Each sequence has its own random stream, so they are simulated in parallel and come
+        // out the same, in order, on any number of threads.
         (0..config.counts[split as usize])
+            .into_par_iter()
             .map(|i| {
                 let mut rng = Rng::for_stream(config.seed, &[split.stream(), i as u64]);
                 let inputs = config.excitation.generate(&mut rng, config.samples);

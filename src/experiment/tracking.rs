@@ -48,12 +48,17 @@ pub fn track(
         Tracking { times: Vec::new(), unadapted: Vec::new(), runs: vec![Vec::new(); runs.len()] };
     let points = ((until - from) / every_s).floor() as usize;
     let mut model = file.clone();
-    // The sequences of the plant last simulated: they stay valid while it does not move.
+    // The sequences of the plant last simulated, and the errors already measured on them: both
+    // stay valid while the plant does not move, and a run's error while its weights do not.
     let mut simulated: Option<(PlantParameters, Vec<Sequence>)> = None;
+    let mut unadapted: Option<f64> = None;
+    let mut measured: Vec<Option<(&[f64], f64)>> = vec![None; runs.len()];
     for t in (0..=points).map(|i| from + i as f64 * every_s) {
         let parameters = plant.parameters_at(t);
         if simulated.as_ref().is_some_and(|(p, _)| *p != parameters) {
             simulated = None;
+            unadapted = None;
+            measured.iter_mut().for_each(|m| *m = None);
         }
         let (_, sequences) = simulated.get_or_insert_with(|| {
             let counts = [0, 0, config.counts[Split::Drift as usize]];
@@ -62,12 +67,24 @@ pub fn track(
             (parameters, std::mem::take(&mut dataset.sequences[Split::Drift as usize]))
         });
         let sequences = &*sequences;
+        let unadapted = match unadapted {
+            Some(error) => error,
+            None => *unadapted.insert(evaluate(file, sequences, measure, washout)?.avg * 1e5),
+        };
         tracking.times.push(t);
-        tracking.unadapted.push(evaluate(file, sequences, measure, washout)?.avg * 1e5);
-        for (run, errors) in runs.iter().zip(&mut tracking.runs) {
-            let theta = weights_in_force(run.updates, t, |k| plant.sample_time(k));
-            model.model.set_params(theta.unwrap_or(file.model.params()))?;
-            errors.push(evaluate(&model, sequences, measure, washout)?.avg * 1e5);
+        tracking.unadapted.push(unadapted);
+        for ((run, errors), last) in runs.iter().zip(&mut tracking.runs).zip(&mut measured) {
+            let theta = weights_in_force(run.updates, t, |k| plant.sample_time(k)).unwrap_or(file.model.params());
+            let error = match *last {
+                Some((seen, error)) if seen == theta => error,
+                _ if theta == file.model.params() => unadapted,
+                _ => {
+                    model.model.set_params(theta)?;
+                    evaluate(&model, sequences, measure, washout)?.avg * 1e5
+                }
+            };
+            *last = Some((theta, error));
+            errors.push(error);
         }
     }
     Ok(tracking)
