@@ -9,12 +9,13 @@
 
 use super::arrival::{solve_with_arrival_cost, ArrivalCost};
 use super::config::{AdapterConfig, PriorWeighting};
-use super::gate::ValidationGate;
+use super::gate::{DeadZone, ValidationGate};
 use super::problem::{ProblemError, WindowProblem};
 use super::readout::{reservoir_features, solve_readout, solve_readout_with_information};
 use super::robust::WindowLoss;
 use super::solver::{LevenbergMarquardt, TerminationReason};
 use crate::data::Normalisation;
+use crate::model_file::ModelFile;
 use crate::models::{AnyModel, Family, RecurrentModel};
 use crate::observer::{AnyEstimator, EstimatorConfig, StateEstimator};
 use nalgebra::DMatrix;
@@ -131,6 +132,9 @@ pub struct Adapter {
     /// The plant's sampling time, when known: consecutive samples whose times differ from it
     /// by more than [`TIME_STEP_TOLERANCE`] of it count as a gap.
     pub(super) tau: Option<f64>,
+    /// The model's own mean squared error per normalised output, when known: the unit of the
+    /// gate's dead zone.
+    pub(super) model_error: Option<f64>,
     pub(super) curvature: Vec<f64>,
     /// Prior matrix of the information prior (ESN only), features × features.
     pub(super) information: Option<DMatrix<f64>>,
@@ -231,6 +235,7 @@ impl Adapter {
             last_seq: None,
             last_t: None,
             tau: None,
+            model_error: None,
             curvature: vec![0.0; n],
             last_problem: None,
             solver,
@@ -243,6 +248,23 @@ impl Adapter {
     pub fn with_sampling_time(mut self, tau: f64) -> Self {
         self.tau = Some(tau);
         self
+    }
+
+    /// Tells the adapter the model's own error, the mean squared error per normalised output it
+    /// reached offline (its validation loss), which the gate's dead zone is measured in.
+    pub fn with_model_error(mut self, mse: f64) -> Self {
+        self.model_error = Some(mse).filter(|e| e.is_finite() && *e >= 0.0);
+        self
+    }
+
+    /// An adapter for a model file: its model, normalisation, sampling time and own error.
+    ///
+    /// # Errors
+    /// A message if the settings are invalid.
+    pub fn for_model_file(file: &ModelFile, config: AdapterConfig) -> Result<Self, String> {
+        Ok(Self::new(file.model.clone(), file.normalisation.clone(), config)?
+            .with_sampling_time(file.signals.tau)
+            .with_model_error(file.provenance.outcome.validation_loss))
     }
 
     /// The weights in force, Θ*.
@@ -487,8 +509,17 @@ impl Adapter {
     /// gate is off, or `theta` predicts its windows at least as well; false while it holds no
     /// window to score (after a gap), since nothing then shows the update does no harm.
     fn passes_gate(&mut self, theta: &[f64]) -> bool {
+        let dead_zone = self.dead_zone();
         let Some(gate) = &self.gate else { return true };
-        gate.passes(&mut self.model, theta, &self.theta_star).unwrap_or(false)
+        gate.passes(&mut self.model, theta, &self.theta_star, dead_zone).unwrap_or(false)
+    }
+
+    /// The gate's dead zone: D times the model's own error, and the running noise variance;
+    /// `None` when it is off or the model's error is unknown.
+    fn dead_zone(&self) -> Option<DeadZone> {
+        let zone = self.config.gate.map_or(0.0, |g| g.dead_zone);
+        let model_error = self.model_error.filter(|_| zone > 0.0)?;
+        Some(DeadZone { model: zone * model_error, noise: self.noise_variance.unwrap_or(0.0) })
     }
 
     fn solve_window(&mut self, seq_end: u64) -> Update {

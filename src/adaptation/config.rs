@@ -82,12 +82,36 @@ pub struct GateSettings {
     /// times what it gains on the recent windows.
     #[serde(default)]
     pub archive_give_back: f64,
+    /// D >= 0, the dead zone: no update is put in force while the weights in force explain the
+    /// recent windows within D times the model's own error (its validation loss, from its
+    /// file) plus the measurement noise; 0 for none. A model is never exact, and where it is
+    /// as right as it can be, an update can only fit what it gets wrong in the operating
+    /// region of the moment, and be worse everywhere else.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub dead_zone: f64,
+    /// λ >= 0: an update may change the model's predictions on the older stretches' inputs,
+    /// per value, by at most λ times its gain per value on the recent windows; 0 for no such
+    /// check.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub change_ratio: f64,
+}
+
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 impl GateSettings {
     /// A gate over the `windows` recent windows only.
     pub fn recent(windows: usize) -> Self {
-        Self { windows, archive: 0, archive_windows: three(), archive_every: ten(), archive_give_back: 0.0 }
+        Self {
+            windows,
+            archive: 0,
+            archive_windows: three(),
+            archive_every: ten(),
+            archive_give_back: 0.0,
+            dead_zone: 0.0,
+            change_ratio: 0.0,
+        }
     }
 
     fn validate(&self) -> Result<(), String> {
@@ -100,6 +124,9 @@ impl GateSettings {
             && self.archive_give_back >= 0.0;
         if self.archive > 0 && !older_fit {
             return Err("the gate's older stretches need 1 <= archive_windows <= archive_every and a finite archive_give_back >= 0".into());
+        }
+        if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
+            return Err(format!("the gate's dead_zone must be finite and >= 0, got {}", self.dead_zone));
         }
         Ok(())
     }

@@ -53,6 +53,26 @@ pub struct GateState {
     pub since_stretch: usize,
 }
 
+/// The dead zone of the gate: the mean squared error per output within which the weights in
+/// force need no update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct DeadZone {
+    /// D times the model's own error.
+    pub(super) model: f64,
+    /// The running variance of the measurement noise.
+    pub(super) noise: f64,
+}
+
+impl DeadZone {
+    /// The limit on the mean of `values` squared residuals: the model's share, and the noise's
+    /// with three standard deviations of the mean of that many squared Gaussians (σ² √(2/n)),
+    /// so that a right model on a noisy plant is not taken out of the zone by chance.
+    fn limit(&self, values: usize) -> f64 {
+        let spread = (2.0 / values.max(1) as f64).sqrt();
+        self.model + self.noise * (1.0 + 3.0 * spread)
+    }
+}
+
 /// The gate: its settings in samples, and what it holds.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct ValidationGate {
@@ -69,6 +89,9 @@ pub(super) struct ValidationGate {
     stretches: usize,
     /// κ: the share of its gain on the recent windows an update may lose on the older ones.
     give_back: f64,
+    /// λ: the change of the predictions on the older stretches' inputs an update may make, per
+    /// value, in units of its gain per value on the recent windows; 0 for no such check.
+    change_ratio: f64,
     /// The recent samples, oldest first.
     recent: VecDeque<(Vec<f64>, Vec<f64>)>,
     /// State estimate at `recent[0]`, under the weights in force when it was reached.
@@ -92,6 +115,7 @@ impl ValidationGate {
             stretch_every: settings.archive_every * horizon,
             stretches: settings.archive,
             give_back: settings.archive_give_back,
+            change_ratio: settings.change_ratio,
             recent: VecDeque::new(),
             recent_start: Vec::new(),
             archive: VecDeque::new(),
@@ -206,7 +230,8 @@ impl ValidationGate {
     /// The verdict on `candidate` against `in_force`: true when it predicts the recent
     /// windows at least as well, and loses on the older stretches at most κ times what it
     /// gains on the recent ones; false while there is no recent window to score (nothing then
-    /// shows the update does no harm). The model's weights are left at `in_force`.
+    /// shows the update does no harm), and false while `in_force` explains the recent windows
+    /// within the dead zone (it needs no update). The model's weights are left at `in_force`.
     ///
     /// # Errors
     /// [`ModelError`] if a weight vector does not fit the model.
@@ -215,6 +240,7 @@ impl ValidationGate {
         model: &mut AnyModel,
         candidate: &[f64],
         in_force: &[f64],
+        dead_zone: Option<DeadZone>,
     ) -> Result<bool, ModelError> {
         let costs = |model: &mut AnyModel, theta: &[f64]| -> Result<(Option<f64>, f64), ModelError> {
             model.set_params(theta)?;
@@ -224,10 +250,28 @@ impl ValidationGate {
             }
             Ok((self.cost(model, &self.recent_start, self.recent.iter())?, older))
         };
-        let (recent_candidate, older_candidate) = costs(model, candidate)?;
         let (recent_in_force, older_in_force) = costs(model, in_force)?;
+        let scored = self.recent.len().saturating_sub(self.lag) * model.n_outputs();
+        if let (Some(zone), Some(f)) = (dead_zone, recent_in_force) {
+            if f <= zone.limit(scored) * scored as f64 {
+                return Ok(false);
+            }
+        }
+        let (recent_candidate, older_candidate) = costs(model, candidate)?;
+        let change = if self.change_ratio > 0.0 {
+            Some(self.change_elsewhere(model, candidate, in_force)?)
+        } else {
+            None
+        };
+        model.set_params(in_force)?;
         Ok(match (recent_candidate, recent_in_force) {
-            (Some(c), Some(f)) => c <= f && older_candidate - older_in_force <= self.give_back * (f - c),
+            (Some(c), Some(f)) => {
+                let justified = change.is_none_or(|(change, values)| {
+                    values == 0
+                        || change / values as f64 <= self.change_ratio * (f - c) / scored.max(1) as f64
+                });
+                c <= f && older_candidate - older_in_force <= self.give_back * (f - c) && justified
+            }
             _ => false,
         })
     }
@@ -243,6 +287,43 @@ impl ValidationGate {
         if samples.len() <= self.lag {
             return Ok(None);
         }
+        let predicted = self.predictions(model, start, samples.clone())?;
+        let measured = samples.skip(self.lag).map(|(_, y)| y);
+        let squares = predicted.chunks(model.n_outputs().max(1)).zip(measured);
+        Ok(Some(squares.map(|(p, m)| p.iter().zip(m).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).sum()))
+    }
+
+    /// How much `candidate` changes the model's predictions on the older stretches' inputs:
+    /// the squared differences from `in_force`'s, summed, and how many values they are.
+    fn change_elsewhere(
+        &self,
+        model: &mut AnyModel,
+        candidate: &[f64],
+        in_force: &[f64],
+    ) -> Result<(f64, usize), ModelError> {
+        let (mut change, mut values) = (0.0, 0);
+        for stretch in &self.archive {
+            model.set_params(in_force)?;
+            let before = self.predictions(model, &stretch.start, stretch.samples.iter())?;
+            model.set_params(candidate)?;
+            let after = self.predictions(model, &stretch.start, stretch.samples.iter())?;
+            change += before.iter().zip(&after).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+            values += before.len();
+        }
+        Ok((change, values))
+    }
+
+    /// The outputs `model` predicts on `samples`, open loop from `start` (for the NNARX, from
+    /// the state its first `lag` samples give), flat, one row a sample after the lag.
+    fn predictions<'a>(
+        &self,
+        model: &AnyModel,
+        start: &[f64],
+        samples: impl ExactSizeIterator<Item = &'a (Vec<f64>, Vec<f64>)> + Clone,
+    ) -> Result<Vec<f64>, ModelError> {
+        if samples.len() <= self.lag {
+            return Ok(Vec::new());
+        }
         let mut x = match model.as_nnarx() {
             Some(nnarx) if self.lag > 0 => {
                 let history = samples.clone().take(self.lag);
@@ -254,14 +335,14 @@ impl ValidationGate {
         };
         let mut next = vec![0.0; x.len()];
         let mut y = vec![0.0; model.n_outputs()];
-        let mut cost = 0.0;
-        for (u, measured) in samples.skip(self.lag) {
+        let mut predicted = Vec::with_capacity((samples.len() - self.lag) * y.len());
+        for (u, _) in samples.skip(self.lag) {
             model.output(&x, u, &mut y);
-            cost += y.iter().zip(measured).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+            predicted.extend_from_slice(&y);
             model.step(&x, u, &mut next);
             std::mem::swap(&mut x, &mut next);
         }
-        Ok(Some(cost))
+        Ok(predicted)
     }
 }
 
@@ -269,6 +350,48 @@ impl ValidationGate {
 mod tests {
     use super::*;
     use crate::models::{LstmConfig, ModelConfig};
+    use crate::rng::Rng;
+
+    #[test]
+    fn an_update_may_change_the_predictions_elsewhere_by_at_most_lambda_times_its_gain() {
+        let mut model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 6, 4, 1).unwrap();
+        let in_force = model.params().to_vec();
+        let settings = |ratio| GateSettings {
+            archive: 2,
+            archive_windows: 1,
+            archive_every: 1,
+            change_ratio: ratio,
+            ..GateSettings::recent(2)
+        };
+        let mut rng = Rng::new(4);
+        let mut sample = || ((0..6).map(|_| rng.normal()).collect(), vec![0.0; 4]);
+        let left: Vec<(Vec<f64>, Vec<f64>)> = (0..40).map(|_| sample()).collect();
+        let mut gate = ValidationGate::new(settings(0.0), 5, 0);
+        for window in left.chunks(5) {
+            gate.record(window, &model.initial_state(), &model);
+        }
+        assert_eq!(gate.archive.len(), 2);
+        // The recent windows measure the weights in force's predictions plus an offset, which
+        // the candidate's readout bias b_y (the last weights) takes up exactly: its gain per
+        // value is offset², and every prediction elsewhere moves by the offset too, ratio 1.
+        let offset = 0.3;
+        let predicted = gate.predictions(&model, &gate.recent_start, gate.recent.iter()).unwrap();
+        for (sample, p) in gate.recent.iter_mut().zip(predicted.chunks(4)) {
+            sample.1 = p.iter().map(|p| p + offset).collect();
+        }
+        let mut candidate = in_force.clone();
+        let n = candidate.len();
+        candidate[n - 4..].iter_mut().for_each(|b| *b += offset);
+        let verdict = |gate: &mut ValidationGate, ratio: f64, model: &mut AnyModel| {
+            gate.change_ratio = ratio;
+            gate.give_back = 1e9;
+            gate.passes(model, &candidate, &in_force, None).unwrap()
+        };
+        assert!(verdict(&mut gate, 0.0, &mut model), "no check: the gain is enough");
+        assert!(verdict(&mut gate, 1.1, &mut model));
+        assert!(!verdict(&mut gate, 0.9, &mut model), "the change elsewhere exceeds 0.9 times the gain");
+        assert_eq!(model.params(), &in_force[..], "the model is left at the weights in force");
+    }
 
     #[test]
     fn older_stretches_are_kept_one_every_so_many_windows_and_bounded() {
@@ -279,6 +402,8 @@ mod tests {
             archive_windows: 1,
             archive_every: 3,
             archive_give_back: 0.1,
+            dead_zone: 0.0,
+            change_ratio: 0.0,
         };
         let mut gate = ValidationGate::new(settings, 5, 0);
         // Sample k carries k in its first output, so the stretches show where they came from.

@@ -19,8 +19,15 @@ fn gated(model: AnyModel, gate: Option<GateSettings>, noise: Option<NoiseFollowi
     Adapter::new(model, identity(), config).unwrap()
 }
 
-const GATE: GateSettings =
-    GateSettings { windows: 5, archive: 0, archive_windows: 3, archive_every: 10, archive_give_back: 0.0 };
+const GATE: GateSettings = GateSettings {
+    windows: 5,
+    archive: 0,
+    archive_windows: 3,
+    archive_every: 10,
+    archive_give_back: 0.0,
+    dead_zone: 0.0,
+    change_ratio: 0.0,
+};
 
 fn updates(adapter: &mut Adapter, samples: &[Sample]) -> Vec<Update> {
     samples.iter().filter_map(|s| adapter.push(s).unwrap()).collect()
@@ -157,4 +164,35 @@ fn the_gate_and_the_noise_variance_survive_a_checkpoint_bit_for_bit() {
         let bad = AdapterCheckpoint { noise_variance: Some(-1.0), ..checkpoint };
         assert!(make().restore(&bad).is_err());
     }
+}
+
+#[test]
+fn the_dead_zone_keeps_a_right_model_in_force_and_lets_a_wrong_one_move() {
+    let teacher = lstm(3, 1);
+    let zoned = GateSettings { dead_zone: 4.0, ..GATE };
+    let noise = Some(NoiseFollowing::with_reference(1e-3));
+    // A right model on noisy samples: what it gets wrong is the noise, within the zone.
+    let mut rng = Rng::new(9);
+    let mut noisy = teacher_samples(&teacher, 600, 6);
+    for s in &mut noisy {
+        s.y.iter_mut().for_each(|y| *y += 0.01 * rng.normal());
+    }
+    let mut open = gated(teacher.clone(), Some(GATE), noise);
+    let mut still = gated(teacher.clone(), Some(zoned), noise).with_model_error(1e-6);
+    let (free, kept) = (updates(&mut open, &noisy), updates(&mut still, &noisy));
+    assert!(free.iter().any(|u| u.accepted), "without the zone some noise is fitted");
+    assert!(kept.iter().all(|u| !u.accepted), "within the zone no update is put in force");
+    assert_eq!(kept.last().unwrap().theta, teacher.params());
+    // Without the model's own error the zone has no unit, and the gate is the plain one.
+    let mut unknown = gated(teacher.clone(), Some(zoned), noise);
+    let verdicts =
+        |updates: &[Update]| updates.iter().map(|u| (u.accepted, u.theta.clone())).collect::<Vec<_>>();
+    assert_eq!(verdicts(&updates(&mut unknown, &noisy)), verdicts(&free));
+    // A wrong model is far outside the zone: it moves as it would without it.
+    let samples = teacher_samples(&teacher, 600, 5);
+    let mut wrong = gated(lstm(3, 2), Some(zoned), None).with_model_error(1e-6);
+    let moved = updates(&mut wrong, &samples);
+    assert!(moved.iter().filter(|u| u.accepted).count() >= 10);
+    let first_cost = moved.iter().find(|u| u.cost_before.is_finite()).unwrap().cost_before;
+    assert!(moved.last().unwrap().cost_before < 0.5 * first_cost);
 }

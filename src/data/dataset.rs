@@ -6,8 +6,8 @@
 use super::{Excitation, Normalisation, Sequence, WASHOUT_SAMPLES};
 use crate::plant::{DriftSchedule, PlantParameters, System};
 use crate::rng::Rng;
-use rayon::prelude::*;
 use crate::signals::Signals;
+use rayon::prelude::*;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 

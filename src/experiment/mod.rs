@@ -68,8 +68,7 @@ pub fn run_adaptation(
     t_end: f64,
 ) -> Result<AdaptationRun, String> {
     let config = AdapterConfig { adapt_between_s: Some([t_start, t_end]), ..config.clone() };
-    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config)?
-        .with_sampling_time(file.signals.tau);
+    let mut adapter = Adapter::for_model_file(file, config)?;
     let mut updates = Vec::new();
     for sample in samples {
         if let Ok(Some(update)) = adapter.push(sample) {
@@ -93,8 +92,7 @@ pub fn export_window(
     t_start: f64,
     t_at: f64,
 ) -> Result<WindowProblemFile, String> {
-    let mut adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())?
-        .with_sampling_time(file.signals.tau);
+    let mut adapter = Adapter::for_model_file(file, config.clone())?;
     for sample in samples {
         let t = sample.t;
         adapter.set_updating(t >= t_start);

@@ -74,7 +74,8 @@ pub fn track(
         tracking.times.push(t);
         tracking.unadapted.push(unadapted);
         for ((run, errors), last) in runs.iter().zip(&mut tracking.runs).zip(&mut measured) {
-            let theta = weights_in_force(run.updates, t, |k| plant.sample_time(k)).unwrap_or(file.model.params());
+            let theta =
+                weights_in_force(run.updates, t, |k| plant.sample_time(k)).unwrap_or(file.model.params());
             let error = match *last {
                 Some((seen, error)) if seen == theta => error,
                 _ if theta == file.model.params() => unadapted,

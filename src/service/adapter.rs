@@ -83,9 +83,7 @@ impl AdapterCore {
     /// # Errors
     /// [`CoreError::Config`] if the settings are invalid.
     pub fn new(file: &ModelFile, config: AdapterConfig) -> Result<Self, CoreError> {
-        let adapter = Adapter::new(file.model.clone(), file.normalisation.clone(), config.clone())
-            .map_err(CoreError::Config)?
-            .with_sampling_time(file.signals.tau);
+        let adapter = Adapter::for_model_file(file, config.clone()).map_err(CoreError::Config)?;
         let family = file.model.family().name();
         let latest = Weights {
             version: 0,
