@@ -2,12 +2,8 @@
 //! figure quoted in the README. Run with `cargo bench --bench dataset`.
 
 use lifelong::data::{generate_dataset, write_sequence, DatasetConfig};
+use lifelong::stats::median;
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 fn main() {
     let config = DatasetConfig::paper(1);
@@ -28,6 +24,6 @@ fn main() {
         std::hint::black_box(bytes);
     }
     println!("dataset: 171 sequences x 1000 samples, median of {runs} runs");
-    println!("  simulate:            {:.3} s", median(simulate));
-    println!("  simulate + CSV text: {:.3} s", median(with_text));
+    println!("  simulate:            {:.3} s", median(&simulate));
+    println!("  simulate + CSV text: {:.3} s", median(&with_text));
 }

@@ -18,6 +18,7 @@ use lifelong::models::RecurrentModel;
 use lifelong::plant::System;
 use lifelong::recording::Recording;
 use lifelong::scenario::Scenario;
+use lifelong::stats::percentile;
 use lifelong::topics::{self, PlantId};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -173,10 +174,6 @@ async fn final_weights(
         }
     }
     bail!("no answer from {}", topics::weights_latest_key(plant))
-}
-
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    sorted.get(((sorted.len().max(1) - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {

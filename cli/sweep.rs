@@ -15,13 +15,13 @@ use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample, WindowLoss};
 use lifelong::data::{generate_dataset, DatasetConfig, OutputErrors, Sequence};
 use lifelong::evaluation::evaluate;
 use lifelong::experiment::{
-    percentile, run_adaptation, scenario_samples, track, AdaptationRun, ScenarioValidation, TrackedRun,
-    Tracking,
+    run_adaptation, scenario_samples, track, AdaptationRun, ScenarioValidation, TrackedRun, Tracking,
 };
 use lifelong::model_file::ModelFile;
 use lifelong::observer::EstimatorConfig;
 use lifelong::plant::{NamedParameters, System};
 use lifelong::scenario::Scenario;
+use lifelong::stats::percentile;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 

@@ -99,21 +99,17 @@ pub fn convergence_run(
             });
         }
     }
-    let mut ratios: Vec<f64> = std::iter::once(epsilon_0)
+    let ratios: Vec<f64> = std::iter::once(epsilon_0)
         .chain(points.iter().map(|p| p.epsilon))
         .collect::<Vec<_>>()
         .windows(2)
         .filter(|w| w[0] > 0.0)
         .map(|w| w[1] / w[0])
         .collect();
-    let mut deltas: Vec<f64> =
+    let deltas: Vec<f64> =
         points.iter().filter(|p| p.epsilon > 0.0).map(|p| p.reconstruction / p.epsilon).collect();
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-    };
-    let measured_contraction = median(&mut ratios);
-    let effective_delta = median(&mut deltas);
+    let measured_contraction = crate::stats::median(&ratios);
+    let effective_delta = crate::stats::median(&deltas);
     let mu = config.mu;
     Ok(ConvergenceReport {
         mu,

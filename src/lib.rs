@@ -38,5 +38,6 @@ pub mod scenario;
 pub mod schemas;
 pub mod service;
 pub mod signals;
+pub mod stats;
 pub mod topics;
 pub mod training;

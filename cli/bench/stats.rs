@@ -1,19 +1,6 @@
 //! Order statistics and the tables every section prints.
 
-/// The `p` quantile (0..=1) of `values` by the nearest rank; NaN for no values.
-pub fn percentile(values: &[f64], p: f64) -> f64 {
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    match sorted.len() {
-        0 => f64::NAN,
-        n => sorted[((n - 1) as f64 * p).round() as usize],
-    }
-}
-
-/// Median and 99th percentile of `values`, the pair every latency is reported as.
-pub fn median_p99(values: &[f64]) -> (f64, f64) {
-    (percentile(values, 0.5), percentile(values, 0.99))
-}
+pub use lifelong::stats::{median_p99, percentile};
 
 /// Prints a Markdown table (so that it can be pasted into the README as it is) under a title.
 pub fn print_table(title: &str, header: &[&str], rows: &[Vec<String>]) {
@@ -38,16 +25,4 @@ pub fn bar(len: u64, prefix: &'static str) -> indicatif::ProgressBar {
     );
     bar.set_prefix(prefix);
     bar
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn nearest_rank_quantiles() {
-        let v: Vec<f64> = (1..=101).map(f64::from).rev().collect();
-        assert_eq!(median_p99(&v), (51.0, 100.0));
-        assert!(percentile(&[], 0.5).is_nan());
-    }
 }

@@ -11,9 +11,7 @@
 mod scoring;
 mod tracking;
 
-pub use scoring::{
-    percentile, score_scenario, ScenarioScore, ScenarioValidation, ScoringError, TRACKING_EVERY_S,
-};
+pub use scoring::{score_scenario, ScenarioScore, ScenarioValidation, ScoringError, TRACKING_EVERY_S};
 pub use tracking::{track, weights_in_force, TrackedRun, Tracking};
 
 use crate::adaptation::{Adapter, AdapterConfig, Sample, Update, WindowProblemFile, PROBLEM_FORMAT_VERSION};

@@ -16,6 +16,7 @@ use crate::model_file::ModelFile;
 use crate::models::ModelError;
 use crate::plant::SimulatedPlant;
 use crate::scenario::Scenario;
+use crate::stats::percentile;
 use serde::Serialize;
 
 /// Seconds between two scored times of the tracking curve behind the harm ratio.
@@ -115,14 +116,6 @@ pub struct ScenarioScore {
     pub harm_ratio: f64,
     /// When the harm ratio was reached [s].
     pub harm_at_s: f64,
-}
-
-/// The sample at the `p` quantile of `sorted` (the rank rounded to the nearest); NaN when empty.
-pub fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
 /// Runs an adapter with each of `configs` on `samples` (the scenario's, updates over the
@@ -226,12 +219,5 @@ mod tests {
         assert!(paper.harm_at_s >= 100.0);
         assert_eq!(paper.ratio_to_before, paper.adapted_after.avg / paper.unadapted_before.avg);
         assert!(paper.solve_ms_median > 0.0 && paper.solve_ms_p99 >= paper.solve_ms_median);
-    }
-
-    #[test]
-    fn the_percentile_rounds_to_the_nearest_rank() {
-        assert!(percentile(&[], 0.5).is_nan());
-        assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 0.5), 3.0);
-        assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 0.99), 4.0);
     }
 }

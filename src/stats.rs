@@ -1,0 +1,38 @@
+//! Order statistics: the one definition of a percentile behind every table, so that a median
+//! printed by the sweep, the demo and the benchmarks means the same thing.
+
+/// The `p` quantile (0..=1) of `values` by the nearest rank, the sorted value at (n − 1) p
+/// rounded; NaN for no values.
+pub fn percentile(values: &[f64], p: f64) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    match sorted.len() {
+        0 => f64::NAN,
+        n => sorted[((n - 1) as f64 * p).round() as usize],
+    }
+}
+
+/// The median by the nearest rank (of an even count, the upper of the two middle values).
+pub fn median(values: &[f64]) -> f64 {
+    percentile(values, 0.5)
+}
+
+/// Median and 99th percentile of `values`, the pair every latency is reported as.
+pub fn median_p99(values: &[f64]) -> (f64, f64) {
+    (percentile(values, 0.5), percentile(values, 0.99))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_percentile_is_the_nearest_rank() {
+        let v: Vec<f64> = (1..=101).rev().map(f64::from).collect();
+        assert_eq!(median_p99(&v), (51.0, 100.0));
+        assert_eq!(percentile(&[1.0, 2.0, 3.0, 4.0], 0.5), 3.0);
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(percentile(&[5.0], 0.99), 5.0);
+        assert!(percentile(&[], 0.5).is_nan());
+    }
+}
