@@ -128,6 +128,15 @@ impl GateSettings {
         if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
             return Err(format!("the gate's dead_zone must be finite and >= 0, got {}", self.dead_zone));
         }
+        if !(self.change_ratio.is_finite() && self.change_ratio >= 0.0) {
+            return Err(format!(
+                "the gate's change_ratio must be finite and >= 0, got {}",
+                self.change_ratio
+            ));
+        }
+        if self.change_ratio > 0.0 && self.archive == 0 {
+            return Err("the gate's change_ratio is measured on its older stretches: set archive >= 1".into());
+        }
         Ok(())
     }
 }

@@ -18,7 +18,10 @@
 //! an update that loses more on them than a share κ of what it gains on the recent windows.
 //! It keeps a right model right (harm at most 1.5 on the suite's still plants with κ = 0.5),
 //! but the stretches hold the plant as it was, so it also holds a drift back, and the default
-//! leaves it off.
+//! leaves it off. Two more options, also off by default: a dead zone, within which the weights
+//! in force need no update (a multiple of the model's own error, plus the noise), and a change
+//! ratio, which bounds how far an update moves the predictions on the older stretches' inputs
+//! (not their outputs, which a drift makes stale) by what it gains on the recent windows.
 
 use super::config::GateSettings;
 use crate::models::{AnyModel, ModelError, RecurrentModel};
