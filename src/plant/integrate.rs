@@ -2,6 +2,26 @@
 //! parameters evaluated at every stage's own time, and no step across a drift's breakpoint.
 //! Shared by every simulated plant; each brings its own right-hand side and substep count.
 
+/// The outputs y_0 … y_{T-1} of a sampled plant started at `x0` at t = 0 and driven by
+/// `inputs`: y_k = `output`(x(t_k)), read before u_k acts; `step(x, u_k, k)` is the state a
+/// sample later, taken only between samples (none after the last).
+pub fn run_sampled<X: Copy, U, Y>(
+    x0: &X,
+    inputs: &[U],
+    output: impl Fn(&X) -> Y,
+    step: impl Fn(&X, &U, usize) -> X,
+) -> Vec<Y> {
+    let mut outputs = Vec::with_capacity(inputs.len());
+    let mut x = *x0;
+    for (k, u) in inputs.iter().enumerate() {
+        outputs.push(output(&x));
+        if k + 1 < inputs.len() {
+            x = step(&x, u, k);
+        }
+    }
+    outputs
+}
+
 /// State at t_k + τ from `x` at t_k. `f(t, inside, x)` is dx/dt at time `t` for the
 /// integration piece that contains `inside` (a step in a parameter is judged at `inside`, so a
 /// stage evaluated exactly at a jump still sees its own side). A sample is cut at every

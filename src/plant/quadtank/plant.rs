@@ -8,7 +8,7 @@
 //! takes about a millisecond.
 
 use super::{derivative, output, Input, Output, Parameters, State};
-use crate::plant::integrate::integrate_sample;
+use crate::plant::integrate::{integrate_sample, run_sampled};
 use crate::plant::DriftSchedule;
 
 /// Sampling time τ [s].
@@ -48,15 +48,7 @@ impl Plant {
 /// Outputs y_0 … y_{T-1} (the levels h1, h2) of `plant` started at `x0` at t = 0 and driven
 /// by `inputs`: y_k = (h1, h2)(t_k), before u_k acts.
 pub fn simulate(plant: &Plant, x0: &State, inputs: &[Input]) -> Vec<Output> {
-    let mut outputs = Vec::with_capacity(inputs.len());
-    let mut x = *x0;
-    for (k, u) in inputs.iter().enumerate() {
-        outputs.push(output(&x));
-        if k + 1 < inputs.len() {
-            x = plant.step(&x, u, Plant::sample_time(k));
-        }
-    }
-    outputs
+    run_sampled(x0, inputs, output, |x, u, k| plant.step(x, u, Plant::sample_time(k)))
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@
 //! requirement, while a 1000-sample sequence still takes well under a millisecond.
 
 use super::{derivative, Input, Parameters, State};
-use crate::plant::integrate::integrate_sample;
+use crate::plant::integrate::{integrate_sample, run_sampled};
 use crate::plant::DriftSchedule;
 
 /// Sampling time τ [s].
@@ -58,15 +58,7 @@ impl Plant {
 /// Outputs y_0 … y_{T-1} of `plant` started at `x0` at t = 0 and driven by `inputs`:
 /// y_k = x(t_k), the state before u_k acts, as in the reference vectors.
 pub fn simulate(plant: &Plant, x0: &State, inputs: &[Input]) -> Vec<State> {
-    let mut outputs = Vec::with_capacity(inputs.len());
-    let mut x = *x0;
-    for (k, u) in inputs.iter().enumerate() {
-        outputs.push(x);
-        if k + 1 < inputs.len() {
-            x = plant.step(&x, u, Plant::sample_time(k));
-        }
-    }
-    outputs
+    run_sampled(x0, inputs, |x| *x, |x, u, k| plant.step(x, u, Plant::sample_time(k)))
 }
 
 #[cfg(test)]
