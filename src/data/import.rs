@@ -12,6 +12,7 @@
 //! Pure: it parses the text and recordings it is handed and returns sequences or an
 //! [`ImportError`] naming the file, line and column; reading files is the binary's job.
 
+use super::sequence::{finite_cell, BadCell};
 use super::{
     sequence_file, DatasetManifest, Normalisation, Sequence, Split, SplitManifest, DATASET_FORMAT_VERSION,
 };
@@ -229,13 +230,13 @@ pub fn parse_csv_log(file: &str, text: &str, signals: &Signals) -> Result<Segmen
         }
         for (value, &c) in values.iter_mut().zip(&columns) {
             let cell = row[c].trim();
-            let v: f64 = cell
-                .parse()
-                .map_err(|_| err(at(line, Some((c, cells[c]))), ImportErrorKind::NotANumber(cell.into())))?;
-            if !v.is_finite() {
-                return Err(err(at(line, Some((c, cells[c]))), ImportErrorKind::NonFinite(cell.into())));
-            }
-            *value = v;
+            *value = finite_cell(cell).map_err(|bad| {
+                let kind = match bad {
+                    BadCell::NotANumber => ImportErrorKind::NotANumber(cell.into()),
+                    BadCell::NonFinite => ImportErrorKind::NonFinite(cell.into()),
+                };
+                err(at(line, Some((c, cells[c]))), kind)
+            })?;
         }
         segmenter.push(values[0], false, &values[1..1 + n_u], &values[1 + n_u..]).map_err(|previous| {
             let kind = ImportErrorKind::BackwardsTime { found: values[0], previous };

@@ -150,13 +150,13 @@ pub fn parse_sequence(text: &str, signals: &Signals) -> Result<Sequence, Sequenc
         check_cell_count(line, cells.len(), expected_cells, &err)?;
         for (i, cell) in cells.iter().enumerate() {
             let column = Some((i + 1, names[i]));
-            let v: f64 = cell
-                .parse()
-                .map_err(|_| err(line, column, SequenceErrorKind::NotANumber(cell.to_string())))?;
-            if !v.is_finite() {
-                return Err(err(line, column, SequenceErrorKind::NonFinite(cell.to_string())));
-            }
-            values[i] = v;
+            values[i] = finite_cell(cell).map_err(|bad| {
+                let kind = match bad {
+                    BadCell::NotANumber => SequenceErrorKind::NotANumber(cell.to_string()),
+                    BadCell::NonFinite => SequenceErrorKind::NonFinite(cell.to_string()),
+                };
+                err(line, column, kind)
+            })?;
         }
         let expected_t = signals.sample_time(k);
         if (values[0] - expected_t).abs() > TIME_TOLERANCE {
@@ -174,6 +174,26 @@ pub fn parse_sequence(text: &str, signals: &Signals) -> Result<Sequence, Sequenc
 
 /// A header of 1 + inputs cells is input-only, one of more is a full one; every row has as many
 /// cells as its header should.
+/// Why a cell is not a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum BadCell {
+    /// It does not parse as a number.
+    NotANumber,
+    /// It is NaN or infinite.
+    NonFinite,
+}
+
+/// A cell's value: a finite number, as every sequence and log must hold (a NaN or an infinity
+/// would pass the parse and poison every error measure after it).
+pub(super) fn finite_cell(cell: &str) -> Result<f64, BadCell> {
+    let v: f64 = cell.parse().map_err(|_| BadCell::NotANumber)?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(BadCell::NonFinite)
+    }
+}
+
 fn check_cell_count(
     line: usize,
     found: usize,
