@@ -31,6 +31,8 @@ import random
 import sys
 import time
 
+from lifelong_zenoh import zenoh_config
+
 TAU = 1.0
 SUBSTEPS = 10
 V_L = 10.0  # tank volume [L]
@@ -120,19 +122,6 @@ def simulate(samples, seed, drift=False, drift_start=200.0, noise=0.0):
         y = [v + noise * noise_rng.gauss(0.0, 1.0) for v in x] if noise > 0 else list(x)
         yield k, t, u, y
         x = step(x, u, t, drift, drift_start)
-
-
-def zenoh_config(zenoh, args):
-    """A Zenoh config that meets only the endpoints given: no multicast scouting, no gossip,
-    nothing listened on unless asked, timestamps on (the recorder logs them)."""
-    config = zenoh.Config()
-    config.insert_json5("mode", json.dumps(args.mode))
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
-    config.insert_json5("listen/endpoints", json.dumps(args.listen))
-    config.insert_json5("connect/endpoints", json.dumps(args.connect))
-    config.insert_json5("timestamping/enabled", "true")
-    return config
 
 
 def wait_for_tokens(session, plant, services, timeout):
@@ -239,7 +228,7 @@ def publish(args, rows):
     and closes. Returns the exit code."""
     import zenoh
 
-    session = zenoh.open(zenoh_config(zenoh, args))
+    session = zenoh.open(zenoh_config(zenoh, args, timestamps=True))
     try:
         # The token a simulator holds: an adapter serving a pattern of plants makes this plant's
         # state when it appears.

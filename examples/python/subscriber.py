@@ -24,17 +24,7 @@ import time
 import numpy as np
 
 from lifelong_model import ModelFile, read_sequence, sequence_mse
-
-
-def zenoh_config(zenoh, args):
-    """A Zenoh config that meets only the endpoints given: no multicast scouting, no gossip."""
-    config = zenoh.Config()
-    config.insert_json5("mode", json.dumps(args.mode))
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
-    config.insert_json5("listen/endpoints", json.dumps(args.listen))
-    config.insert_json5("connect/endpoints", json.dumps(args.connect))
-    return config
+from lifelong_zenoh import zenoh_config
 
 
 def query_model(session, plant, timeout):
