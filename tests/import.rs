@@ -21,6 +21,16 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// Sequences small enough for the tests' short logs.
+const SMALL: [&str; 4] = ["--sequence-samples", "100", "--washout", "10"];
+
+/// `lifelong import --signals SIGNALS --out OUT` with the source and the other flags in `rest`.
+fn import(signals: &Path, out: &Path, rest: &[&str]) -> Output {
+    let mut args = vec!["import", "--signals", s(signals), "--out", s(out)];
+    args.extend_from_slice(rest);
+    lifelong(&args)
+}
+
 /// The simulated quadruple tank's log, as a plant's logger might write it: time in `time`
 /// starting at 50 s, columns in another order, an extra column, and 5 rows missing after row
 /// 700 (a gap).
@@ -54,32 +64,18 @@ fn a_csv_log_is_imported_trained_on_and_evaluated() {
     let logs = write_log(dir.path());
     let quadtank = Signals { time_column: Some("time".into()), ..System::Quadtank.signals() };
     let signals = write_signals(dir.path(), &quadtank);
-    let import = |out: &Path, seed: &str| {
-        lifelong(&[
-            "import",
-            "--signals",
-            s(&signals),
-            "--csv",
-            s(&logs),
-            "--out",
-            s(out),
-            "--sequence-samples",
-            "100",
-            "--washout",
-            "10",
-            "--validation-fraction",
-            "0.2",
-            "--seed",
-            seed,
-        ])
+    let import_seeded = |out: &Path, seed: &str| {
+        let rest =
+            [&["--csv", s(&logs), "--validation-fraction", "0.2", "--seed", seed][..], &SMALL].concat();
+        import(&signals, out, &rest)
     };
     let (data, again) = (dir.path().join("data"), dir.path().join("again"));
-    let summary = ok(import(&data, "3"));
+    let summary = ok(import_seeded(&data, "3"));
     // 1495 rows in segments of 700 and 795: 7 + 7 sequences and a remainder of 95 kept.
     assert!(summary.contains("1495 rows read in 2 segments, 15 sequences"), "{summary}");
     assert!(summary.contains("9 train, 3 validation, 3 test"), "{summary}");
     assert!(summary.contains("0 samples dropped"), "{summary}");
-    ok(import(&again, "3"));
+    ok(import_seeded(&again, "3"));
 
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(data.join("dataset.json")).unwrap()).unwrap();
@@ -157,19 +153,7 @@ fn a_bad_log_is_refused_with_file_line_and_column_and_nothing_written() {
     ];
     for (text, expected) in cases {
         std::fs::write(&log, text).unwrap();
-        let run = lifelong(&[
-            "import",
-            "--signals",
-            s(&signals),
-            "--csv",
-            s(&log),
-            "--out",
-            s(&out),
-            "--sequence-samples",
-            "100",
-            "--washout",
-            "10",
-        ]);
+        let run = import(&signals, &out, &[&["--csv", s(&log)][..], &SMALL].concat());
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert!(!run.status.success());
         assert!(stderr.contains(expected), "{stderr}");
@@ -184,37 +168,13 @@ fn a_recordings_io_samples_are_imported() {
     let signals = write_signals(dir.path(), &Signals::reactor2());
     let recording = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/reference.mcap");
     let out = dir.path().join("data");
-    let summary = ok(lifelong(&[
-        "import",
-        "--signals",
-        s(&signals),
-        "--mcap",
-        s(&recording),
-        "--plant",
-        "reactor2",
-        "--out",
-        s(&out),
-        "--sequence-samples",
-        "100",
-        "--washout",
-        "10",
-    ]));
+    let summary =
+        ok(import(&signals, &out, &[&["--mcap", s(&recording), "--plant", "reactor2"][..], &SMALL].concat()));
     assert!(summary.contains("rows read in"), "{summary}");
     let manifest = std::fs::read_to_string(out.join("dataset.json")).unwrap();
     let manifest = lifelong::data::DatasetManifest::from_json(&manifest).unwrap();
     assert_eq!(manifest.signals, Signals::reactor2());
     assert!(manifest.split(lifelong::data::Split::Test).is_some_and(|s| !s.files.is_empty()));
-    let wrong = lifelong(&[
-        "import",
-        "--signals",
-        s(&signals),
-        "--mcap",
-        s(&recording),
-        "--plant",
-        "reactor9",
-        "--out",
-        s(&out),
-        "--force",
-    ]);
+    let wrong = import(&signals, &out, &["--mcap", s(&recording), "--plant", "reactor9", "--force"]);
     assert!(String::from_utf8_lossy(&wrong.stderr).contains("no io sample of this plant"));
 }
