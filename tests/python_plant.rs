@@ -137,6 +137,30 @@ impl Drop for Script {
     }
 }
 
+/// `lifelong-adapter` on plant `heater`, started from `model`, listening on `listen` for its
+/// subscribers and connecting to the plant at `plant`, with metrics every 0.2 s.
+fn adapter_args<'a>(model: &'a str, listen: &'a str, plant: &'a str) -> Vec<&'a str> {
+    let mut args = vec!["--model", model, "--plant", "heater", "--listen", listen, "--connect", plant];
+    args.extend(["--metrics-interval", "0.2"]);
+    args
+}
+
+/// `subscriber.py` on plant `heater`, connecting to the adapter at `adapter`, exiting after
+/// `updates` weight updates (60 s at most), asking `query_timeout` seconds for the model.
+fn follow_args<'a>(adapter: &'a str, updates: &'a str, query_timeout: &'a str) -> Vec<&'a str> {
+    let mut args = vec!["--connect", adapter, "--plant", "heater", "--updates", updates];
+    args.extend(["--timeout", "60", "--query-timeout", query_timeout]);
+    args
+}
+
+/// `plant.py` on plant `heater`, listening on `listen`: `samples` samples as fast as they are
+/// taken, seeded, fouling from `drift_start` s, once the adapter is there.
+fn plant_args<'a>(listen: &'a str, samples: &'a str, seed: &'a str, drift_start: &'a str) -> Vec<&'a str> {
+    let mut args = vec!["--listen", listen, "--plant", "heater", "--samples", samples, "--rate", "0"];
+    args.extend(["--seed", seed, "--drift", "--drift-start", drift_start, "--wait-for", "adapter"]);
+    args
+}
+
 fn lifelong(args: &[&str]) -> Output {
     let out = Command::new(CLI).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
     assert!(
@@ -196,7 +220,7 @@ async fn a_python_plant_is_recorded_imported_trained_on_adapted_to_and_followed(
     let rec = d("heater.mcap");
     let mut recorder =
         Proc::spawn(RECORDER, &["--out", &rec, "--connect", &plant_ep, "--plant", "heater"], dir.path());
-    let plant_args = [
+    let recorded_args = [
         "--listen",
         &plant_ep,
         "--plant",
@@ -210,7 +234,7 @@ async fn a_python_plant_is_recorded_imported_trained_on_adapted_to_and_followed(
         "--wait-for",
         "recorder",
     ];
-    Script::spawn(&python, "plant.py", &plant_args, dir.path()).success(LONG).await;
+    Script::spawn(&python, "plant.py", &recorded_args, dir.path()).success(LONG).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
     recorder.stop().await;
     let inspect = lifelong(&["inspect", &rec]);
@@ -252,55 +276,15 @@ async fn a_python_plant_is_recorded_imported_trained_on_adapted_to_and_followed(
     Script::spawn(&python, "plant.py", &check_args, dir.path()).success(LONG).await;
     let (plant_ep, adapter_ep) = (ep(free_port()), ep(free_port()));
     let checkpoints = d("checkpoints");
-    let adapter_args = [
-        "--model",
-        &model,
-        "--plant",
-        "heater",
-        "--listen",
-        &adapter_ep,
-        "--connect",
-        &plant_ep,
-        "--checkpoint-dir",
-        &checkpoints,
-        "--metrics-interval",
-        "0.2",
-    ];
+    let mut adapter_args = adapter_args(&model, &adapter_ep, &plant_ep);
+    adapter_args.extend(["--checkpoint-dir", &checkpoints]);
     let mut adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
-    let follow_args = [
-        "--connect",
-        &adapter_ep,
-        "--plant",
-        "heater",
-        "--updates",
-        "2",
-        "--timeout",
-        "60",
-        "--query-timeout",
-        "30",
-    ];
-    let mut follow_args = follow_args.to_vec();
+    let mut follow_args = follow_args(&adapter_ep, "2", "30");
     follow_args.extend(["--check", &check]);
     let mut subscriber = Script::spawn(&python, "subscriber.py", &follow_args, dir.path());
     // The model in force comes from the adapter's answer, not from a file.
     subscriber.printed("from lifelong/heater/model", LONG).await;
-    let plant_args = [
-        "--listen",
-        &plant_ep,
-        "--plant",
-        "heater",
-        "--samples",
-        "400",
-        "--rate",
-        "0",
-        "--seed",
-        "12",
-        "--drift",
-        "--drift-start",
-        "50",
-        "--wait-for",
-        "adapter",
-    ];
+    let plant_args = plant_args(&plant_ep, "400", "12", "50");
     let mut plant = Script::spawn(&python, "plant.py", &plant_args, dir.path());
     let followed = subscriber.success(LONG).await;
     plant.success(LONG).await;
@@ -319,52 +303,12 @@ async fn a_python_subscriber_follows_the_adapter_fed_by_a_python_plant() {
     let dir = tempfile::tempdir().unwrap();
     let model = path(&shipped("examples/python/heater-lstm.json"));
     let (plant_ep, adapter_ep) = (ep(free_port()), ep(free_port()));
-    let adapter_args = [
-        "--model",
-        &model,
-        "--plant",
-        "heater",
-        "--listen",
-        &adapter_ep,
-        "--connect",
-        &plant_ep,
-        "--metrics-interval",
-        "0.2",
-    ];
-    let mut adapter = Proc::spawn(ADAPTER, &adapter_args, dir.path());
-    let follow_args = [
-        "--connect",
-        &adapter_ep,
-        "--plant",
-        "heater",
-        "--updates",
-        "3",
-        "--timeout",
-        "60",
-        "--query-timeout",
-        "2",
-        "--model",
-        &model,
-    ];
+    let mut adapter = Proc::spawn(ADAPTER, &adapter_args(&model, &adapter_ep, &plant_ep), dir.path());
+    let mut follow_args = follow_args(&adapter_ep, "3", "2");
+    follow_args.extend(["--model", &model]);
     let mut subscriber = Script::spawn(&python, "subscriber.py", &follow_args, dir.path());
     subscriber.printed("model: version", LONG).await;
-    let plant_args = [
-        "--listen",
-        &plant_ep,
-        "--plant",
-        "heater",
-        "--samples",
-        "300",
-        "--rate",
-        "0",
-        "--seed",
-        "21",
-        "--drift",
-        "--drift-start",
-        "0",
-        "--wait-for",
-        "adapter",
-    ];
+    let plant_args = plant_args(&plant_ep, "300", "21", "0");
     let mut plant = Script::spawn(&python, "plant.py", &plant_args, dir.path());
     let followed = subscriber.success(LONG).await;
     let published = plant.success(LONG).await;
