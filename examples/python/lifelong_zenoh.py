@@ -8,6 +8,18 @@ or subscriber beside them does the same.
 import json
 
 
+def add_session_arguments(parser):
+    """The flags `zenoh_config` reads, and the plant id both scripts key their topics by."""
+    parser.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                        help="Zenoh endpoint to connect to (repeatable), e.g. tcp/127.0.0.1:7448")
+    parser.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                        help="Zenoh endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447")
+    parser.add_argument("--mode", choices=["peer", "client"], default="peer",
+                        help="Zenoh mode (default peer)")
+    parser.add_argument("--plant", default="heater", metavar="ID",
+                        help="plant id in the keys (default heater)")
+
+
 def zenoh_config(zenoh, args, timestamps=False):
     """A Zenoh config from `args.mode`, `args.listen` and `args.connect`: no multicast
     scouting, no gossip, nothing listened on unless asked; `timestamps` on for a publisher

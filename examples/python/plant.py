@@ -31,7 +31,7 @@ import random
 import sys
 import time
 
-from lifelong_zenoh import zenoh_config
+from lifelong_zenoh import add_session_arguments, zenoh_config
 
 TAU = 1.0
 SUBSTEPS = 10
@@ -181,12 +181,7 @@ def parse_args(argv):
         "publishing one io sample per step on lifelong/<plant>/io over Zenoh.",
         epilog="Without --listen or --connect, listens on tcp/127.0.0.1:7447 as lifelong-sim does.",
     )
-    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                   help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7448 (repeatable)")
-    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                   help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
-    p.add_argument("--mode", choices=["peer", "client"], default="peer", help="Zenoh mode (default peer)")
-    p.add_argument("--plant", default="heater", metavar="ID", help="plant id in the keys (default heater)")
+    add_session_arguments(p)
     p.add_argument("--samples", type=int, default=600, metavar="N", help="samples to publish (default 600)")
     p.add_argument("--rate", type=float, default=1.0, metavar="HZ",
                    help="samples per second of wall-clock time (default 1, real time; 0: as fast "

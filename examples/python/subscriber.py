@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from lifelong_model import ModelFile, read_sequence, sequence_mse
-from lifelong_zenoh import zenoh_config
+from lifelong_zenoh import add_session_arguments, zenoh_config
 
 
 def query_model(session, plant, timeout):
@@ -83,12 +83,7 @@ def parse_args(argv):
         "and predict with it in numpy.",
         epilog="Without --connect, connects to tcp/127.0.0.1:7448, where lifelong-adapter listens.",
     )
-    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                   help="Zenoh endpoint to connect to (repeatable), e.g. the adapter's tcp/127.0.0.1:7448")
-    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                   help="Zenoh endpoint to listen on (repeatable; peer mode)")
-    p.add_argument("--mode", choices=["peer", "client"], default="peer", help="Zenoh mode (default peer)")
-    p.add_argument("--plant", default="heater", metavar="ID", help="plant id in the keys (default heater)")
+    add_session_arguments(p)
     p.add_argument("--updates", type=int, default=1, metavar="N", help="exit after N weight updates (default 1)")
     p.add_argument("--timeout", type=float, default=60.0, metavar="S",
                    help="give up after S seconds without the N updates (default 60)")
