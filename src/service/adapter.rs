@@ -165,7 +165,11 @@ impl AdapterCore {
                     }
                     SampleRejection::OutOfOrder => (RejectReason::OutOfOrder, format!("seq {}", sample.seq)),
                     // Decoding refuses non-finite values, so only a sample fed directly gets here.
-                    _ => (RejectReason::NonFinite, format!("seq {}", sample.seq)),
+                    SampleRejection::NonFinite => (RejectReason::NonFinite, format!("seq {}", sample.seq)),
+                    // Checked above, before a new run may restart the stream.
+                    SampleRejection::WrongDimensions => {
+                        (RejectReason::Dimension, format!("seq {}", sample.seq))
+                    }
                 };
                 return Err(self.reject(reason, detail));
             }
