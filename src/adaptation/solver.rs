@@ -18,6 +18,7 @@ use super::problem::{ProblemError, WindowProblem};
 use crate::models::{RecurrentModel, WindowJacobian, Workspace};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 use std::time::Instant;
 
 /// Tolerances and budgets of one solve.
@@ -89,18 +90,32 @@ pub struct SolveOutcome {
     pub seconds: f64,
 }
 
-/// A reusable Levenberg-Marquardt solver: its buffers are kept between solves, so a solve in
-/// the real-time loop allocates little.
-#[derive(Debug, Default)]
+/// A Levenberg-Marquardt solver: its settings. The buffers of a solve (the window Jacobian,
+/// Jᵀ, JJᵀ, the model's forward and backward passes: about 0.9 MiB for the paper's LSTM) belong
+/// to the thread that solves, not to the solver, so a fleet of thousands of plants, each with
+/// its own solver, holds one set per worker thread and a plant costs only its own state.
+#[derive(Debug, Default, Clone)]
 pub struct LevenbergMarquardt {
     /// Settings of every solve.
     pub settings: SolverSettings,
+}
+
+/// What one solve writes and reads back: kept between solves so that a solve in the real-time
+/// loop allocates little. Every buffer is written in full before it is read, so what a
+/// previous solve (of any model) left in it never changes a result.
+#[derive(Debug, Default)]
+struct SolveBuffers {
     workspace: Workspace,
     jacobian: WindowJacobian,
     jt: DMatrix<f64>,
     gram: DMatrix<f64>,
     residuals: Vec<f64>,
     trial_residuals: Vec<f64>,
+}
+
+thread_local! {
+    /// The solve buffers of this thread.
+    static BUFFERS: RefCell<SolveBuffers> = RefCell::new(SolveBuffers::default());
 }
 
 impl LevenbergMarquardt {
@@ -120,12 +135,23 @@ impl LevenbergMarquardt {
         problem: &WindowProblem,
         start: &[f64],
     ) -> Result<SolveOutcome, ProblemError> {
+        BUFFERS.with_borrow_mut(|buffers| buffers.solve(&self.settings, model, problem, start))
+    }
+}
+
+impl SolveBuffers {
+    fn solve(
+        &mut self,
+        settings: &SolverSettings,
+        model: &mut dyn RecurrentModel,
+        problem: &WindowProblem,
+        start: &[f64],
+    ) -> Result<SolveOutcome, ProblemError> {
         let clock = Instant::now();
         problem.validate(model)?;
         if start.len() != model.n_params() || start.iter().any(|v| !v.is_finite()) {
             return Err(ProblemError::NotFinite("start"));
         }
-        let settings = self.settings.clone();
         let mut theta = start.to_vec();
         model.set_params(&theta)?;
         problem.linearise(model, &mut self.workspace, &mut self.jacobian, &mut self.residuals)?;
@@ -166,7 +192,7 @@ impl LevenbergMarquardt {
                 Verdict::Accept { decrease } => {
                     theta = trial;
                     cost = trial_cost;
-                    if let Some(reason) = converged(&settings, decrease, cost, delta.norm(), norm(&theta)) {
+                    if let Some(reason) = converged(settings, decrease, cost, delta.norm(), norm(&theta)) {
                         termination = reason;
                         break;
                     }

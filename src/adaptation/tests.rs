@@ -228,6 +228,30 @@ fn the_same_samples_give_the_same_updates_bit_for_bit() {
 }
 
 #[test]
+fn adapters_sharing_a_thread_do_not_see_each_other() {
+    // The solve buffers belong to the thread: an adapter whose windows alternate, on one
+    // thread, with those of a larger LSTM and of a GRU gives the updates it gives alone.
+    let teacher = lstm(3, 1);
+    let samples = teacher_samples(&teacher, 300, 5);
+    let updates =
+        |a: &mut Adapter, s: &Sample| a.push(s).unwrap().map(|u| (u.version, u.theta, u.cost_after));
+    let mut alone = adapter(lstm(3, 2), 10, 0.1);
+    let expected: Vec<_> = samples.iter().filter_map(|s| updates(&mut alone, s)).collect();
+    let gru = AnyModel::new(ModelConfig::Gru(crate::models::GruConfig { hidden: 5 }), 6, 4, 3).unwrap();
+    let mut others = [adapter(lstm(6, 4), 10, 0.1), adapter(gru, 7, 0.1)];
+    let mut shared = adapter(lstm(3, 2), 10, 0.1);
+    let mut got = Vec::new();
+    for s in &samples {
+        for other in &mut others {
+            other.push(s).unwrap();
+        }
+        got.extend(updates(&mut shared, s));
+    }
+    assert!(others.iter().all(|o| o.counters().windows > 0));
+    assert_eq!(got, expected);
+}
+
+#[test]
 fn weights_converge_to_a_plant_that_is_the_network_itself() {
     // Proposition 1: the plant is the network with weights Θ°; started from a perturbed Θ with
     // a small μ, the error ε = ‖Θ° − Θ*‖² falls.
