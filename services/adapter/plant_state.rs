@@ -63,7 +63,7 @@ impl PlantStates {
 }
 
 fn resume(core: &mut AdapterCore, path: &Path) -> Result<()> {
-    let checkpoint: ServiceCheckpoint = serde_json::from_str(&common::read_text(path)?)
+    let checkpoint = ServiceCheckpoint::from_json(&common::read_text(path)?)
         .with_context(|| format!("{} is not a checkpoint", path.display()))?;
     core.restore(&checkpoint).with_context(|| format!("{} (remove it to start afresh)", path.display()))?;
     tracing::info!("resumed from {} at version {}", path.display(), checkpoint.latest.version);

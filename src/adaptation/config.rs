@@ -167,13 +167,16 @@ pub struct AdapterConfig {
     /// How the window's residuals are counted: the paper's squares, or Huber's loss.
     pub loss: WindowLoss,
     /// Every prior weight multiplied by 1 + σ̂² / σ₀², σ̂ a running estimate of the white
-    /// measurement noise (see `noise`); absent: the weights as set.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// measurement noise (see `noise`); `false`: the weights as set. Left out of a settings
+    /// file, the default setting's.
+    #[serde(with = "super::switch")]
+    #[schemars(with = "super::switch::Switch<NoiseFollowing>")]
     pub noise_following: Option<NoiseFollowing>,
     /// The validation gate (see `gate`): an update is put in force only if it predicts the
-    /// windows before its own at least as well as the weights in force; absent: every update
-    /// that lowers its window's cost is.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// windows before its own at least as well as the weights in force; `false`: every update
+    /// that lowers its window's cost is. Left out of a settings file, the default setting's.
+    #[serde(with = "super::switch")]
+    #[schemars(with = "super::switch::Switch<GateSettings>")]
     pub gate: Option<GateSettings>,
     /// Samples the state estimate runs before the first window (and after a gap), so that it
     /// forgets its arbitrary start: the 10 s washout.

@@ -7,6 +7,7 @@
 //! * `solver`: [`LevenbergMarquardt`], Gauss-Newton with damping in residual space.
 //! * `damping`: the damping schedule and step tests both Levenberg-Marquardt solvers share.
 //! * `config`: [`AdapterConfig`], horizon, μ, prior form, warm-up, guard, solver settings.
+//! * `switch`: how a settings table that is on by default is written (left out, `false`, a table).
 //! * `adapter`: [`Adapter`], the state machine fed sample by sample.
 //! * `checkpoint`: [`AdapterCheckpoint`], its whole state, to resume it.
 //! * `arrival`: [`ArrivalCost`], a full-matrix prior from past windows, and its solver.
@@ -30,6 +31,7 @@ mod readout;
 mod reference;
 mod robust;
 mod solver;
+mod switch;
 
 pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
 pub use arrival::{solve_with_arrival_cost, ArrivalCost};

@@ -116,7 +116,7 @@ fn a_checkpoint_with_an_open_ended_interval_reads_back_equal() {
         core.handle_sample(&s).unwrap();
     }
     let text = serde_json::to_string(&core.checkpoint()).unwrap();
-    let back: ServiceCheckpoint = serde_json::from_str(&text).unwrap();
+    let back = ServiceCheckpoint::from_json(&text).unwrap();
     assert_eq!(back.config.adapt_between_s, Some([0.0, f64::INFINITY]));
     let mut resumed = AdapterCore::new(&model(), open).unwrap();
     resumed.restore(&back).unwrap();
@@ -159,7 +159,7 @@ fn a_restored_core_continues_exactly() {
         whole.handle_sample(s).unwrap();
     }
     let text = serde_json::to_string(&whole.checkpoint()).unwrap();
-    let checkpoint: ServiceCheckpoint = serde_json::from_str(&text).unwrap();
+    let checkpoint = ServiceCheckpoint::from_json(&text).unwrap();
     assert_eq!(checkpoint, whole.checkpoint());
     let mut resumed = AdapterCore::new(&file, config()).unwrap();
     resumed.restore(&checkpoint).unwrap();
@@ -224,6 +224,45 @@ fn configs_are_checked() {
     assert_eq!(s.speed, 0.0);
     assert!(SimConfig::from_toml("wait_for = [\"nobody\"]\n").unwrap().validate().is_err());
     assert!(SimConfig::from_toml("speed = -1\n").unwrap().validate().is_err());
+}
+
+#[test]
+fn a_settings_file_that_leaves_a_table_out_keeps_the_default_and_false_turns_it_off() {
+    let one_number = AdapterServiceConfig::from_toml("[adapter]\nmu = 1\n").unwrap().adapter;
+    let default = AdapterConfig::default();
+    assert_eq!(one_number, AdapterConfig { mu: 1.0, ..default.clone() });
+    assert!(one_number.gate.is_some() && one_number.noise_following.is_some());
+    let off = "[adapter]\ngate = false\nnoise_following = false\n";
+    let off = AdapterServiceConfig::from_toml(off).unwrap().adapter;
+    assert_eq!(off, AdapterConfig { gate: None, noise_following: None, ..default });
+    let own = AdapterServiceConfig::from_toml("[adapter.gate]\nwindows = 4\n").unwrap().adapter;
+    assert_eq!(own.gate.map(|g| g.windows), Some(4));
+    let vague = AdapterServiceConfig::from_toml("[adapter]\ngate = true\n").unwrap_err();
+    assert!(format!("{vague:#}").contains("false to turn it off"), "{vague:#}");
+    // The paper's setting, both off, survives a round trip through TOML and JSON.
+    let paper = AdapterConfig::paper();
+    assert_eq!(toml::from_str::<AdapterConfig>(&toml::to_string(&paper).unwrap()).unwrap(), paper);
+    assert_eq!(
+        serde_json::from_str::<AdapterConfig>(&serde_json::to_string(&paper).unwrap()).unwrap(),
+        paper
+    );
+}
+
+#[test]
+fn a_checkpoint_that_left_the_gate_out_reads_with_it_off() {
+    // Checkpoints written before the two tables were always written left them out when off.
+    let paper = AdapterConfig { warmup: 20, ..AdapterConfig::paper() };
+    let mut core = AdapterCore::new(&model(), paper.clone()).unwrap();
+    for s in SimCore::new(&short_scenario(4.0)).map(|(io, _)| io) {
+        core.handle_sample(&s).unwrap();
+    }
+    let mut old: serde_json::Value = serde_json::to_value(core.checkpoint()).unwrap();
+    let config = old["config"].as_object_mut().unwrap();
+    assert_eq!(config.remove("gate"), Some(serde_json::Value::Bool(false)));
+    assert_eq!(config.remove("noise_following"), Some(serde_json::Value::Bool(false)));
+    let back = ServiceCheckpoint::from_json(&old.to_string()).unwrap();
+    assert_eq!(back, core.checkpoint());
+    AdapterCore::new(&model(), paper).unwrap().restore(&back).unwrap();
 }
 
 #[test]
