@@ -1,6 +1,7 @@
 //! Section 4: the adapter's resident memory over a long run (it keeps only its window, so it
-//! must not grow with run time) and what each further plant costs (the fleet's budget).
-//! In process: the `AdapterCore` the daemon wraps, fed io samples one by one.
+//! must not grow with run time), what each further plant costs, and a fleet of 10 000 plants
+//! idle between windows (the fleet's budget). In process: the `AdapterCore` the daemon wraps,
+//! fed io samples one by one, and the `Fleet` the daemon runs, fed encoded samples.
 //!
 //! The plant run is generated block by block instead of by `SimCore`, which draws the whole
 //! input sequence up front: 48 MB for 10^6 samples, which would sit in the figure measured.
@@ -10,15 +11,18 @@ use super::Sizes;
 use crate::eval::read_model;
 use anyhow::{anyhow, bail, Context, Result};
 use lifelong::adaptation::AdapterConfig;
-use lifelong::messages::IoSample;
+use lifelong::messages::{encode, IoSample};
 use lifelong::models::RecurrentModel;
 use lifelong::plant::SimulatedPlant;
 use lifelong::rng::Rng;
 use lifelong::scenario::Scenario;
-use lifelong::service::AdapterCore;
+use lifelong::service::{AdapterCore, Fleet, FleetEvent, FleetSettings};
+use lifelong::topics::PlantId;
 use serde::Serialize;
 use std::path::Path;
-use std::time::Instant;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// The LSTM, the paper's family: 10^6 samples (10^5 windows at N = 10) take about a minute on
 /// the idle 2-core machine and 115 s with its cores shared, so it is measured and not a cheaper
@@ -54,6 +58,12 @@ pub struct MemoryFigures {
     pub cores: u64,
     /// RSS growth per adapter.
     pub per_plant_kib: f64,
+    /// The idle fleet: plants registered, each fed until its validation gate was full.
+    pub idle_fleet_plants: u64,
+    /// RSS growth of the idle fleet per plant [KiB].
+    pub idle_fleet_per_plant_kib: f64,
+    /// This process's RSS holding the idle fleet [MiB].
+    pub idle_fleet_rss_mib: f64,
 }
 
 /// Resident memory of this process [bytes], VmRSS of /proc/self/status.
@@ -154,6 +164,7 @@ pub fn run(sizes: &Sizes) -> Result<MemoryFigures> {
         _ => bail!("no memory checkpoint reached"),
     };
     let per_plant_kib = per_plant(&file, &config, sizes.memory_cores)?;
+    let idle = idle_fleet(&file, &config, sizes.idle_fleet_plants)?;
     let figures = MemoryFigures {
         family: file.model.family().to_string(),
         n: config.horizon as u64,
@@ -164,6 +175,9 @@ pub fn run(sizes: &Sizes) -> Result<MemoryFigures> {
         points,
         cores: sizes.memory_cores as u64,
         per_plant_kib,
+        idle_fleet_plants: sizes.idle_fleet_plants as u64,
+        idle_fleet_per_plant_kib: idle.growth_bytes as f64 / 1024.0 / sizes.idle_fleet_plants as f64,
+        idle_fleet_rss_mib: mib(idle.rss_bytes),
     };
     print(&figures);
     Ok(figures)
@@ -193,6 +207,86 @@ fn per_plant(file: &lifelong::model_file::ModelFile, config: &AdapterConfig, cor
     Ok(after.saturating_sub(before) as f64 / 1024.0 / cores as f64)
 }
 
+/// What the idle fleet holds.
+struct IdleFleet {
+    /// RSS growth from before the fleet to holding every plant [bytes].
+    growth_bytes: u64,
+    /// RSS holding every plant [bytes].
+    rss_bytes: u64,
+}
+
+/// RSS of one `Fleet` of `plants` plants (the daemon's, with a worker per core), each fed as
+/// encoded io samples the warm-up and the windows that fill its validation gate, so that it
+/// holds all it holds in a long run, and then left idle, as between windows.
+fn idle_fleet(
+    file: &lifelong::model_file::ModelFile,
+    config: &AdapterConfig,
+    plants: usize,
+) -> Result<IdleFleet> {
+    let windows_each = config.gate.map_or(0, |g| g.windows) + 1;
+    let feed: Vec<Vec<u8>> = EndlessRun::new()
+        .take(config.warmup + windows_each * config.horizon + 1)
+        .map(|s| encode(&s))
+        .collect::<Result<_, _>>()?;
+    let ids: Vec<PlantId> =
+        (0..plants).map(|i| PlantId::new(&format!("idle-{i:05}"))).collect::<Result<_, _>>()?;
+    let before = rss_bytes()?;
+    let windows = Arc::new(AtomicU64::new(0));
+    let counted = Arc::clone(&windows);
+    let (file, config) = (file.clone(), config.clone());
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let fleet = Fleet::new(
+        FleetSettings { workers, backlog: 256 },
+        Box::new(move |_| AdapterCore::new(&file, config.clone()).map_err(|e| e.to_string())),
+        Box::new(|_, _| {}),
+        Box::new(move |event| {
+            if let FleetEvent::Update { .. } = event {
+                counted.fetch_add(1, Ordering::Relaxed);
+            }
+        }),
+    );
+    let wanted = (plants * windows_each) as u64;
+    // As a fleet sampled in real time: every plant's sample k, then the workers catch up
+    // before sample k + 1, so the inboxes stay short as they do beside real plants.
+    let progress = bar(feed.len() as u64, "idle fleet");
+    let deadline = Instant::now() + Duration::from_secs(900);
+    for (k, payload) in feed.iter().enumerate() {
+        for id in &ids {
+            if !fleet.submit(id, payload.clone(), Instant::now()) {
+                bail!("the fleet refused {id}");
+            }
+        }
+        while fleet.stats().backlog > 0 {
+            if Instant::now() > deadline {
+                bail!("the idle fleet did not take sample {k} of its plants in 900 s");
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        progress.set_position(k as u64 + 1);
+    }
+    while windows.load(Ordering::Relaxed) < wanted {
+        if Instant::now() > deadline {
+            bail!(
+                "{} of {wanted} windows of the idle fleet solved in 900 s",
+                windows.load(Ordering::Relaxed)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    progress.finish_and_clear();
+    let stats = fleet.stats();
+    if stats.plants != plants || stats.backlog != 0 {
+        bail!(
+            "the idle fleet holds {} plants with {} samples waiting, not {plants} idle",
+            stats.plants,
+            stats.backlog
+        );
+    }
+    let rss = rss_bytes()?;
+    drop(fleet);
+    Ok(IdleFleet { growth_bytes: rss.saturating_sub(before), rss_bytes: rss })
+}
+
 fn print(f: &MemoryFigures) {
     let rows: Vec<Vec<String>> = f
         .points
@@ -217,5 +311,9 @@ fn print(f: &MemoryFigures) {
     println!(
         "\nRSS ratio last / first {:.3} (growth {:+.2} MiB); per plant {:.0} KiB (RSS growth over {} adapters, one window each)",
         f.ratio_last_to_first, f.growth_mib, f.per_plant_kib, f.cores
+    );
+    println!(
+        "idle fleet: {} plants registered, each until its gate was full, then idle: {:.0} KiB per plant, process RSS {:.0} MiB",
+        f.idle_fleet_plants, f.idle_fleet_per_plant_kib, f.idle_fleet_rss_mib
     );
 }

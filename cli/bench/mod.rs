@@ -43,6 +43,14 @@ pub struct BenchArgs {
     /// report holds every section.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "SECTION,...", conflicts_with = "json")]
     only: Vec<Section>,
+    /// Soak this many samples instead of the run size's (at least 20 000); the resident memory
+    /// is tabled at every power of ten from 10^4 and at the end.
+    #[arg(long, value_name = "SAMPLES")]
+    soak_samples: Option<u64>,
+    /// Also draw the soak's resident memory, every reading against the samples taken, with
+    /// the ±5 % band around its value at the warm-up's end, into FILE.png.
+    #[arg(long, value_name = "FILE.png")]
+    soak_plot: Option<PathBuf>,
     /// Tiny counts that only exercise every section (for the tests; the figures mean little).
     #[arg(long, hide = true, conflicts_with = "quick")]
     smoke: bool,
@@ -80,6 +88,8 @@ pub struct Sizes {
     pub memory_checkpoints: &'static [u64],
     /// Adapters created for the memory per plant.
     pub memory_cores: usize,
+    /// Plants registered in one in-process fleet, each idle after one window.
+    pub idle_fleet_plants: usize,
     /// The fleet sizes tried, in rising order, until one does not keep up.
     pub fleet_plants: &'static [u64],
     /// Plant time of each fleet run [s] (it runs in real time).
@@ -100,6 +110,7 @@ impl Sizes {
         latency_samples: 3_000,
         memory_checkpoints: &[10_000, 100_000, 1_000_000],
         memory_cores: 100,
+        idle_fleet_plants: 10_000,
         fleet_plants: &[250, 500, 750, 1000, 1250, 1500, 1750, 2000, 2500],
         fleet_run_s: 15.0,
         soak_points: &[10_000, 100_000, 1_000_000],
@@ -114,6 +125,7 @@ impl Sizes {
         latency_samples: 500,
         memory_checkpoints: &[10_000, 100_000],
         memory_cores: 50,
+        idle_fleet_plants: 10_000,
         fleet_plants: &[100, 500],
         fleet_run_s: 8.0,
         soak_points: &[10_000, 20_000, 100_000],
@@ -128,6 +140,7 @@ impl Sizes {
         latency_samples: 30,
         memory_checkpoints: &[200, 400],
         memory_cores: 3,
+        idle_fleet_plants: 20,
         fleet_plants: &[3],
         fleet_run_s: 3.0,
         soak_points: &[500, 1_000, 2_000],
@@ -140,13 +153,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
         (false, true) => Sizes::QUICK,
         (false, false) => Sizes::FULL,
     };
+    let soak = soak::SoakRun::new(&sizes, args.soak_samples, args.soak_plot.clone())?;
     let started = Instant::now();
     let bin_dir = procs::bin_dir()?;
     procs::kill_services_on_interrupt()?;
     let machine = machine::describe();
     machine::print(&machine);
     if !args.only.is_empty() {
-        return run_sections(&sizes, &bin_dir, &args.only, started);
+        return run_sections(&sizes, &soak, &bin_dir, &args.only, started);
     }
     // Memory first, on a heap that no other section has grown: memory freed by them would be
     // reused by the adapters without showing in the resident size.
@@ -155,7 +169,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let recorder = recorder::run(&sizes, &bin_dir).context("recorder section")?;
     let latency = latency::run(&sizes, &bin_dir).context("latency section")?;
     let fleet = fleet::run(&sizes, &bin_dir).context("fleet section")?;
-    let soak = soak::run(&sizes, &bin_dir).context("soak section")?;
+    let soak = soak::run(&soak, &bin_dir).context("soak section")?;
     let report = BenchReport::new(
         sizes.name,
         started.elapsed().as_secs_f64(),
@@ -177,7 +191,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
 }
 
 /// Runs the chosen sections alone, printing their tables.
-fn run_sections(sizes: &Sizes, bin_dir: &std::path::Path, only: &[Section], started: Instant) -> Result<()> {
+fn run_sections(
+    sizes: &Sizes,
+    soak: &soak::SoakRun,
+    bin_dir: &std::path::Path,
+    only: &[Section],
+    started: Instant,
+) -> Result<()> {
     for section in
         [Section::Memory, Section::Mhe, Section::Recorder, Section::Latency, Section::Fleet, Section::Soak]
     {
@@ -201,7 +221,7 @@ fn run_sections(sizes: &Sizes, bin_dir: &std::path::Path, only: &[Section], star
                 fleet::run(sizes, bin_dir).context("fleet section")?;
             }
             Section::Soak => {
-                soak::run(sizes, bin_dir).context("soak section")?;
+                soak::run(soak, bin_dir).context("soak section")?;
             }
         }
     }

@@ -36,6 +36,10 @@ pub struct BenchReport {
     pub adapter_rss_ratio: f64,
     /// RSS per further adapter [KiB].
     pub adapter_per_plant_kib: f64,
+    /// RSS per plant of a fleet of idle plants, each past its gate's filling [KiB].
+    pub idle_fleet_per_plant_kib: f64,
+    /// The process's RSS holding that fleet (10 000 plants in a full run) [MiB].
+    pub idle_fleet_rss_mib: f64,
     pub machine: Machine,
     pub mhe: MheFigures,
     pub recorder: RecorderFigures,
@@ -72,6 +76,8 @@ impl BenchReport {
             recorder_zenoh_msgs_per_s: recorder.zenoh.recorded_msgs_per_s,
             adapter_rss_ratio: memory.ratio_last_to_first,
             adapter_per_plant_kib: memory.per_plant_kib,
+            idle_fleet_per_plant_kib: memory.idle_fleet_per_plant_kib,
+            idle_fleet_rss_mib: memory.idle_fleet_rss_mib,
             machine,
             mhe,
             recorder,

@@ -7,11 +7,13 @@ use super::latest::{proc_status_field, Latest};
 use super::procs::{SimAndAdapter, WorkDir};
 use super::stats::{bar, percentile, print_table};
 use super::Sizes;
+use crate::plot::{line_chart, Curve};
 use anyhow::{anyhow, bail, Result};
 use lifelong::messages::Metrics;
 use lifelong::topics::{self, PlantId};
+use plotters::style::RGBColor;
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 const PLANT: &str = "bench-soak";
@@ -56,8 +58,34 @@ fn windows_on(samples: u64) -> u64 {
     samples.saturating_sub(WARMUP) / HORIZON
 }
 
-pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
-    let samples = *sizes.soak_points.last().ok_or_else(|| anyhow!("no soak points"))?;
+/// What the soak runs: the samples at which the process is read (the second ends the warm-up,
+/// the last is the run) and where its memory curve is drawn, if anywhere.
+#[derive(Debug, Clone)]
+pub struct SoakRun {
+    points: Vec<u64>,
+    plot: Option<PathBuf>,
+}
+
+impl SoakRun {
+    /// The run size's points, or every power of ten from 10^4 below `samples` and `samples`.
+    pub fn new(sizes: &Sizes, samples: Option<u64>, plot: Option<PathBuf>) -> Result<Self> {
+        let points = match samples {
+            None => sizes.soak_points.to_vec(),
+            Some(n) if n < 20_000 => bail!("--soak-samples {n}: at least 20000, past the warm-up's 10^4"),
+            Some(n) => {
+                let mut points: Vec<u64> = std::iter::successors(Some(10_000u64), |p| p.checked_mul(10))
+                    .take_while(|&p| p < n)
+                    .collect();
+                points.push(n);
+                points
+            }
+        };
+        Ok(Self { points, plot })
+    }
+}
+
+pub fn run(soak: &SoakRun, bin_dir: &Path) -> Result<SoakFigures> {
+    let samples = *soak.points.last().ok_or_else(|| anyhow!("no soak points"))?;
     let work = WorkDir::new("soak")?;
     let pair = SimAndAdapter::new(&work, WARMUP)?;
     let adapter = pair.spawn_adapter(bin_dir, &work, &["--plant", PLANT, "--metrics-interval", "0.2"])?;
@@ -72,8 +100,9 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
     let progress = bar(samples, "soak");
     let started = Instant::now();
     let mut points = Vec::new();
-    let mut next = sizes.soak_points.iter().copied().peekable();
-    let deadline = started + Duration::from_secs(900);
+    let mut next = soak.points.iter().copied().peekable();
+    // 15 minutes, or 5000 samples a second for a longer run.
+    let deadline = started + Duration::from_secs(900.max(samples / 5000));
     let (mut last_used, mut last_change) = (0, Instant::now());
     // (samples taken, RSS [KiB]) every 100 ms.
     let mut readings: Vec<(u64, u64)> = Vec::new();
@@ -131,7 +160,39 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<SoakFigures> {
         points,
     };
     print(&figures);
+    if let Some(path) = &soak.plot {
+        plot(path, &figures, &readings)?;
+        eprintln!("wrote {}", path.display());
+    }
     Ok(figures)
+}
+
+/// Every RSS reading against the samples taken, with the ±5 % band around the warm-up's RSS.
+fn plot(path: &Path, f: &SoakFigures, readings: &[(u64, u64)]) -> Result<()> {
+    let warm_mib = f.points[1.min(f.points.len() - 1)].rss_mib;
+    let mib: Vec<(f64, f64)> =
+        readings.iter().map(|&(used, kib)| (used as f64, kib as f64 / 1024.0)).collect();
+    let band = |factor: f64, label: &str| Curve {
+        label: label.into(),
+        color: RGBColor(150, 150, 150),
+        dashed: true,
+        points: vec![(0.0, warm_mib * factor), (f.samples as f64, warm_mib * factor)],
+    };
+    let curves = [
+        Curve {
+            label: "RSS, every 100 ms".into(),
+            color: RGBColor(31, 119, 180),
+            dashed: false,
+            points: mib,
+        },
+        band(1.05, "warm-up RSS + 5 %"),
+        band(0.95, "warm-up RSS - 5 %"),
+    ];
+    let title = format!(
+        "lifelong-adapter soak: {} samples in {:.0} s, RSS {:+.1} % after the warm-up (peak {:+.1} %)",
+        f.samples, f.seconds, f.rss_growth_percent, f.rss_peak_growth_percent
+    );
+    line_chart(path, &title, "samples taken", "resident memory [MiB]", &curves)
 }
 
 /// The median RSS [KiB] of the readings over the last tenth of the samples up to `used`

@@ -135,6 +135,8 @@ pub struct Adapter {
     /// The model's own mean squared error per normalised output, when known: the unit of the
     /// gate's dead zone.
     pub(super) model_error: Option<f64>,
+    /// The accumulated curvature F of the curvature-weighted prior, one value per weight;
+    /// empty for the other priors.
     pub(super) curvature: Vec<f64>,
     /// Prior matrix of the information prior (ESN only), features × features.
     pub(super) information: Option<DMatrix<f64>>,
@@ -149,7 +151,10 @@ pub struct Adapter {
     pub(super) gate: Option<ValidationGate>,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
     pub(super) estimator: Option<AnyEstimator>,
+    /// The last window problem, while `keep_problem`.
     pub(super) last_problem: Option<WindowProblem>,
+    /// Whether the last window problem is kept (for export), or dropped after its solve.
+    pub(super) keep_problem: bool,
     pub(super) solver: LevenbergMarquardt,
     pub(super) counters: AdapterCounters,
 }
@@ -216,6 +221,10 @@ impl Adapter {
             }
             _ => None,
         };
+        let curvature = match config.prior {
+            PriorWeighting::Curvature { .. } => vec![0.0; n],
+            _ => Vec::new(),
+        };
         Ok(Self {
             information: None,
             arrival,
@@ -236,8 +245,9 @@ impl Adapter {
             last_t: None,
             tau: None,
             model_error: None,
-            curvature: vec![0.0; n],
+            curvature,
             last_problem: None,
+            keep_problem: true,
             solver,
             counters: AdapterCounters::default(),
         })
@@ -254,6 +264,15 @@ impl Adapter {
     /// reached offline (its validation loss), which the gate's dead zone is measured in.
     pub fn with_model_error(mut self, mse: f64) -> Self {
         self.model_error = Some(mse).filter(|e| e.is_finite() && *e >= 0.0);
+        self
+    }
+
+    /// An adapter that drops each window problem after its solve instead of keeping the last
+    /// for [`Adapter::last_problem`]: a service that never exports one saves twice the size of
+    /// Θ per plant (the problem's prior and prior weights).
+    pub fn without_last_problem(mut self) -> Self {
+        self.keep_problem = false;
+        self.last_problem = None;
         self
     }
 
@@ -287,7 +306,8 @@ impl Adapter {
         &self.model
     }
 
-    /// The last window problem solved (one is kept, so memory stays constant), for export.
+    /// The last window problem solved (one is kept, so memory stays constant), for export;
+    /// `None` before the first window and after [`Adapter::without_last_problem`].
     pub fn last_problem(&self) -> Option<&WindowProblem> {
         self.last_problem.as_ref()
     }
@@ -578,7 +598,9 @@ impl Adapter {
                     self.absorb_window(&problem, [forgetting, process_noise, relaxation]);
                     seconds += clock.elapsed().as_secs_f64();
                 }
-                self.last_problem = Some(problem);
+                if self.keep_problem {
+                    self.last_problem = Some(problem);
+                }
                 let update = Update {
                     version: self.version,
                     seq_end,

@@ -25,7 +25,7 @@ pub struct AdapterCheckpoint {
     pub start_state: Vec<f64>,
     /// Warm-up samples still to run.
     pub warmup_left: usize,
-    /// Accumulated curvature of the curvature-weighted prior.
+    /// Accumulated curvature of the curvature-weighted prior; empty for the other priors.
     pub curvature: Vec<f64>,
     /// The information prior's matrix, row-major, when that prior is used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -89,7 +89,11 @@ impl Adapter {
             }
         };
         fits("theta", &checkpoint.theta, n)?;
-        fits("curvature", &checkpoint.curvature, n)?;
+        // Checkpoints written before the curvature was kept only for its prior carry n zeros.
+        let unused_curvature = self.curvature.is_empty() && checkpoint.curvature.len() == n;
+        if !unused_curvature {
+            fits("curvature", &checkpoint.curvature, self.curvature.len())?;
+        }
         fits("start_state", &checkpoint.start_state, self.model.n_states())?;
         let capacity = self.nnarx_lag() + self.config.window_len() + 1;
         if checkpoint.window.len() > capacity {
@@ -162,7 +166,9 @@ impl Adapter {
         self.recent = checkpoint.window.iter().cloned().collect();
         self.start_state = checkpoint.start_state.clone();
         self.warmup_left = checkpoint.warmup_left;
-        self.curvature = checkpoint.curvature.clone();
+        if !unused_curvature {
+            self.curvature = checkpoint.curvature.clone();
+        }
         self.residual_scale = checkpoint.residual_scale;
         self.noise_variance = checkpoint.noise_variance;
         self.gate = gate;

@@ -83,7 +83,9 @@ impl AdapterCore {
     /// # Errors
     /// [`CoreError::Config`] if the settings are invalid.
     pub fn new(file: &ModelFile, config: AdapterConfig) -> Result<Self, CoreError> {
-        let adapter = Adapter::for_model_file(file, config.clone()).map_err(CoreError::Config)?;
+        // A service never exports its window problems: a plant keeps only its state.
+        let adapter =
+            Adapter::for_model_file(file, config.clone()).map_err(CoreError::Config)?.without_last_problem();
         let family = file.model.family().name();
         let latest = Weights {
             version: 0,

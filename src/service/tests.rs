@@ -249,8 +249,9 @@ fn a_settings_file_that_leaves_a_table_out_keeps_the_default_and_false_turns_it_
 }
 
 #[test]
-fn a_checkpoint_that_left_the_gate_out_reads_with_it_off() {
-    // Checkpoints written before the two tables were always written left them out when off.
+fn a_checkpoint_of_the_earlier_form_reads_as_written_and_restores() {
+    // Checkpoints written before the two tables were always written left them out when off,
+    // and carried a curvature of n zeros whatever the prior.
     let paper = AdapterConfig { warmup: 20, ..AdapterConfig::paper() };
     let mut core = AdapterCore::new(&model(), paper.clone()).unwrap();
     for s in SimCore::new(&short_scenario(4.0)).map(|(io, _)| io) {
@@ -262,7 +263,15 @@ fn a_checkpoint_that_left_the_gate_out_reads_with_it_off() {
     assert_eq!(config.remove("noise_following"), Some(serde_json::Value::Bool(false)));
     let back = ServiceCheckpoint::from_json(&old.to_string()).unwrap();
     assert_eq!(back, core.checkpoint());
-    AdapterCore::new(&model(), paper).unwrap().restore(&back).unwrap();
+    assert!(back.adapter.curvature.is_empty());
+    let mut zeros = back.clone();
+    zeros.adapter.curvature = vec![0.0; crate::models::RecurrentModel::n_params(&model().model)];
+    let mut resumed = AdapterCore::new(&model(), paper).unwrap();
+    resumed.restore(&zeros).unwrap();
+    assert_eq!(resumed.checkpoint(), core.checkpoint());
+    let mut wrong = back;
+    wrong.adapter.curvature = vec![0.0; 3];
+    assert!(resumed.restore(&wrong).is_err());
 }
 
 #[test]
