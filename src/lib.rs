@@ -9,13 +9,14 @@
 //!   logs), normalisation and the error measure every table uses.
 //! * [`models`]: the recurrent model families behind one trait, with exact derivatives.
 //! * [`training`]: offline training (Adam on subsequences, early stopping, L-BFGS polish).
-//! * [`model_file`]: the trained-model file format.
+//! * [`model_file`]: the trained-model file format (the training settings kept as data).
 //! * [`evaluation`]: open-loop prediction and the table error measure.
 //! * [`scenario`]: plant runs described in TOML.
 //! * [`signals`]: a plant's inputs and outputs by name, unit and range, and its sampling time.
-//! * [`schemas`]: the JSON Schemas of the file formats and messages.
-//! * [`messages`]: the messages the services exchange, with their checks.
-//! * [`topics`]: the Zenoh key expressions of those messages.
+//! * [`schemas`]: how a JSON Schema is written (the catalogue of every format is `lifelong schemas`).
+//! * [`messages`]: the messages the services exchange, with their checks: a leaf, which the
+//!   services' cores convert to and from the engine's types.
+//! * [`topics`]: the Zenoh key expressions of those messages and their schemas.
 //! * [`service`]: the services' logic without the network (adapter daemon, simulator).
 //! * [`recording`]: MCAP recordings of the messages, written and read.
 //!

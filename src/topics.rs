@@ -115,6 +115,21 @@ impl Topic {
         format!("{ROOT}/{plant}/{}", self.suffix())
     }
 
+    /// The JSON Schema of this topic's messages, as recorded on its MCAP channel; `schemas/`
+    /// holds the same text under [`Topic::schema_file`].
+    pub fn schema(self) -> schemars::Schema {
+        use crate::messages;
+        use schemars::schema_for;
+        match self {
+            Topic::Io => schema_for!(messages::IoSample),
+            Topic::Truth => schema_for!(messages::Truth),
+            Topic::Weights | Topic::WeightsLatest => schema_for!(messages::Weights),
+            Topic::Metrics => schema_for!(messages::Metrics),
+            Topic::Fleet => schema_for!(messages::FleetStatus),
+            Topic::Model => schema_for!(messages::ModelInForce),
+        }
+    }
+
     /// The file under `schemas/` describing this topic's messages.
     pub fn schema_file(self) -> &'static str {
         match self {

@@ -121,7 +121,7 @@ thread_local! {
 impl LevenbergMarquardt {
     /// A solver with the given settings.
     pub fn new(settings: SolverSettings) -> Self {
-        Self { settings, ..Self::default() }
+        Self { settings }
     }
 
     /// Minimises the window cost starting from `start`, with `model`'s weights used as scratch;

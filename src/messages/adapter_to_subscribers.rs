@@ -3,7 +3,6 @@
 
 use super::plant_to_adapter::non_negative_time;
 use super::{finite, finite_values, Message, MessageError};
-use crate::adaptation::TerminationReason;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -32,7 +31,7 @@ pub struct Weights {
     /// Solver iterations.
     pub iterations: u64,
     /// Why the solver stopped; null for version 0.
-    pub termination: Option<TerminationReason>,
+    pub termination: Option<Termination>,
     /// Solve time [ms] (wall clock: the one field that differs between identical runs).
     pub solve_ms: f64,
     /// False when the solution was refused (no decrease, the stability guard or the
@@ -44,6 +43,27 @@ pub struct Weights {
     /// predicted the recent windows worse than `theta`; absent otherwise. Finite.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub candidate: Option<Vec<f64>>,
+}
+
+/// Why the solver of an update stopped, as the weights message tells it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+#[schemars(rename = "TerminationReason")]
+pub enum Termination {
+    /// The cost stopped decreasing by more than the cost tolerance.
+    CostConverged,
+    /// The step became shorter than the step tolerance.
+    StepConverged,
+    /// The gradient vanished.
+    GradientConverged,
+    /// The iteration budget ran out.
+    MaxIterations,
+    /// The time budget ran out.
+    Timeout,
+    /// No step could lower the cost (every damping tried failed).
+    NoProgress,
+    /// Solved exactly in one step (the ESN's linear readout).
+    ClosedForm,
 }
 
 /// Wire form of [`Weights`].
@@ -59,7 +79,7 @@ pub struct WeightsWire {
     cost_before: Option<f64>,
     cost_after: Option<f64>,
     iterations: u64,
-    termination: Option<TerminationReason>,
+    termination: Option<Termination>,
     solve_ms: Option<f64>,
     accepted: bool,
     guarded: bool,

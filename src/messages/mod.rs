@@ -21,7 +21,7 @@ mod json;
 mod model_in_force;
 mod plant_to_adapter;
 
-pub use adapter_to_subscribers::{Metrics, Rejections, Weights};
+pub use adapter_to_subscribers::{Metrics, Rejections, Termination, Weights};
 pub use fleet_status::FleetStatus;
 pub use model_in_force::ModelInForce;
 pub use plant_to_adapter::{IoSample, Truth};

@@ -57,13 +57,6 @@ impl Message for IoSample {
     }
 }
 
-impl IoSample {
-    /// The adapter's view of the sample.
-    pub fn to_sample(&self) -> crate::adaptation::Sample {
-        crate::adaptation::Sample { seq: self.seq, t: self.t, u: self.u.clone(), y: self.y.clone() }
-    }
-}
-
 /// The simulator's true parameters at a sample, `lifelong/<plant>/truth`: the ones its drift
 /// schedule changes (kA in the paper's scenario).
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]

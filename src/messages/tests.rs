@@ -1,5 +1,4 @@
 use super::*;
-use crate::adaptation::TerminationReason;
 
 fn sample() -> IoSample {
     IoSample {
@@ -21,7 +20,7 @@ fn weights() -> Weights {
         cost_before: Some(0.5),
         cost_after: Some(0.25),
         iterations: 4,
-        termination: Some(TerminationReason::CostConverged),
+        termination: Some(Termination::CostConverged),
         solve_ms: 0.6,
         accepted: true,
         guarded: false,
@@ -46,7 +45,7 @@ fn io_round_trip_is_bit_exact() {
     let back: IoSample = decode(&bytes).unwrap();
     assert_eq!(back, s);
     assert_eq!(back.y[3].to_bits(), s.y[3].to_bits());
-    assert_eq!(back.to_sample().seq, 42);
+    assert_eq!(back.seq, 42);
 }
 
 #[test]

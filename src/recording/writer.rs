@@ -61,7 +61,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
         let no_metadata = BTreeMap::new();
         let id = match Topic::parse(topic) {
             Some((_, known)) => {
-                let schema = crate::schemas::render(&crate::schemas::for_topic(known));
+                let schema = crate::schemas::render(&known.schema());
                 let schema_id =
                     self.writer.add_schema(known.schema_name(), "jsonschema", schema.as_bytes())?;
                 self.writer.add_channel(schema_id, topic, "json", &no_metadata)?

@@ -3,8 +3,10 @@
 //! weights in force for the `latest` queryable, and never lets a non-finite weight out.
 
 use super::checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
-use crate::adaptation::{Adapter, AdapterConfig, SampleRejection, Update};
-use crate::messages::{decode, IoSample, Metrics, RejectReason, Rejections, Weights, PROTOCOL_VERSION};
+use crate::adaptation::{Adapter, AdapterConfig, Sample, SampleRejection, TerminationReason, Update};
+use crate::messages::{
+    decode, IoSample, Metrics, RejectReason, Rejections, Termination, Weights, PROTOCOL_VERSION,
+};
 use crate::model_file::ModelFile;
 use crate::models::RecurrentModel;
 use schemars::JsonSchema;
@@ -60,6 +62,24 @@ pub enum CoreError {
     /// The checkpoint belongs to another model, other settings or another format.
     #[error("checkpoint does not fit: {0}")]
     Checkpoint(String),
+}
+
+/// The adapter's view of a plant's io sample.
+pub fn adapter_sample(io: &IoSample) -> Sample {
+    Sample { seq: io.seq, t: io.t, u: io.u.clone(), y: io.y.clone() }
+}
+
+/// Why a solve ended, as the weights message tells it.
+pub fn wire_termination(reason: TerminationReason) -> Termination {
+    match reason {
+        TerminationReason::CostConverged => Termination::CostConverged,
+        TerminationReason::StepConverged => Termination::StepConverged,
+        TerminationReason::GradientConverged => Termination::GradientConverged,
+        TerminationReason::MaxIterations => Termination::MaxIterations,
+        TerminationReason::Timeout => Termination::Timeout,
+        TerminationReason::NoProgress => Termination::NoProgress,
+        TerminationReason::ClosedForm => Termination::ClosedForm,
+    }
 }
 
 /// The core; see the module documentation.
@@ -156,7 +176,7 @@ impl AdapterCore {
             self.run = Some(run);
         }
         let gaps_before = self.adapter.counters().gaps;
-        let result = self.adapter.push(&sample.to_sample());
+        let result = self.adapter.push(&adapter_sample(sample));
         self.counters.gaps += self.adapter.counters().gaps - gaps_before;
         let update = match result {
             Ok(update) => update,
@@ -203,7 +223,7 @@ impl AdapterCore {
             cost_before: Some(update.cost_before).filter(|c| c.is_finite()),
             cost_after: Some(update.cost_after).filter(|c| c.is_finite()),
             iterations: update.iterations as u64,
-            termination: Some(update.termination),
+            termination: Some(wire_termination(update.termination)),
             solve_ms: if update.solve_ms.is_finite() { update.solve_ms.max(0.0) } else { 0.0 },
             accepted: update.accepted,
             guarded: update.guarded,

@@ -19,7 +19,7 @@ mod log_limit;
 mod offline;
 mod sim;
 
-pub use adapter::{AdapterCore, CoreCounters, CoreError, Rejected};
+pub use adapter::{adapter_sample, wire_termination, AdapterCore, CoreCounters, CoreError, Rejected};
 pub use checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
 pub use config::{parse_seconds_interval, AdapterServiceConfig, ConfigError, SimConfig};
 pub use fleet::{CoreFactory, EventSink, Fleet, FleetEvent, FleetSettings, FleetStats, Persist};

@@ -25,7 +25,7 @@ fn sim_core_reproduces_the_scenario_samples() {
     assert_eq!(sim.len(), 300);
     let mut n = 0;
     for ((io, truth), want) in sim.zip(&expected) {
-        assert_eq!(io.to_sample(), *want);
+        assert_eq!(adapter_sample(&io), *want);
         assert_eq!(truth.seq, io.seq);
         assert_eq!(truth.params.len(), 1);
         n += 1;
@@ -42,7 +42,7 @@ fn sim_core_adds_the_scenario_noise_and_reports_the_drift() {
     assert!(noisy.iter().zip(&clean).all(|((io, _), c)| io.u == c.u && io.y[0] == c.y[0]));
     assert!(noisy.iter().zip(&clean).any(|((io, _), c)| io.y[3] != c.y[3]));
     // The experiments feed the adapter what the simulator publishes, noise and all.
-    assert!(noisy.iter().zip(scenario_samples(&scenario)).all(|((io, _), s)| io.to_sample() == s));
+    assert!(noisy.iter().zip(scenario_samples(&scenario)).all(|((io, _), s)| adapter_sample(io) == s));
     let ka = |k: usize| noisy[k].1.params["kA"];
     assert_eq!(ka(0), 0.336);
     assert!((ka(2499) - 0.326).abs() < 1e-12);
@@ -57,7 +57,7 @@ fn the_core_gives_the_adapters_updates_bit_for_bit() {
     let mut n = 0;
     for s in &samples {
         let from_core = core.handle_payload(&encode(s).unwrap()).unwrap();
-        let from_plain = plain.push(&s.to_sample()).unwrap();
+        let from_plain = plain.push(&adapter_sample(s)).unwrap();
         assert_eq!(from_core.is_some(), from_plain.is_some());
         if let (Some(w), Some(u)) = (from_core, from_plain) {
             assert_eq!(w.version, u.version);
@@ -317,4 +317,22 @@ fn an_offline_run_reproduces_a_recording_and_spots_a_changed_bit() {
     assert!(!report.reproduced());
     let other = AdapterConfig { mu: 0.2, ..config() };
     assert_eq!(adapt_recording(&recording, &file, other, &plant).unwrap().matched, 0);
+}
+
+#[test]
+fn the_wire_termination_reads_as_the_solvers() {
+    use crate::adaptation::TerminationReason as R;
+    let every = [
+        R::CostConverged,
+        R::StepConverged,
+        R::GradientConverged,
+        R::MaxIterations,
+        R::Timeout,
+        R::NoProgress,
+        R::ClosedForm,
+    ];
+    for reason in every {
+        let wire = serde_json::to_string(&wire_termination(reason)).unwrap();
+        assert_eq!(wire, serde_json::to_string(&reason).unwrap());
+    }
 }
