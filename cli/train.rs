@@ -232,7 +232,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             data_seed: dataset.manifest.seed,
             training_sequences: training.len(),
             validation_sequences: validation.len(),
-            training: config,
+            training: serde_json::to_value(&config).context("cannot write the training settings")?,
             outcome: outcome.clone(),
         },
     };

@@ -9,7 +9,6 @@
 use crate::data::Normalisation;
 use crate::models::{AnyModel, ModelError, RecurrentModel};
 use crate::signals::Signals;
-use crate::training::{TrainingConfig, TrainingOutcome};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -31,10 +30,45 @@ pub struct Provenance {
     pub training_sequences: usize,
     /// Validation sequences held out for early stopping.
     pub validation_sequences: usize,
-    /// The settings.
-    pub training: TrainingConfig,
+    /// The training settings, as `lifelong train` wrote them (its `TrainingConfig`): data
+    /// here, read by people and tools, so that a model file does not depend on the trainer.
+    #[schemars(with = "serde_json::Map<String, serde_json::Value>")]
+    pub training: serde_json::Value,
     /// How training went.
     pub outcome: TrainingOutcome,
+}
+
+/// Why training ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Every epoch and polish iteration ran.
+    Completed,
+    /// The validation loss stopped improving.
+    EarlyStopping,
+    /// The polish could not decrease the loss any further.
+    Converged,
+    /// The wall-clock budget ran out.
+    Budget,
+    /// The observer asked to stop (Ctrl-C).
+    Interrupted,
+}
+
+/// How training went: the result of `training::train`, kept in the model file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct TrainingOutcome {
+    /// Adam epochs run.
+    pub epochs: usize,
+    /// L-BFGS iterations run.
+    pub polish_iterations: usize,
+    /// Training loss (full sequences, after the washout) of the kept weights.
+    pub train_loss: f64,
+    /// Validation loss of the kept weights.
+    pub validation_loss: f64,
+    /// Why it ended.
+    pub stop_reason: StopReason,
+    /// Wall-clock seconds.
+    pub seconds: f64,
 }
 
 /// A model file's contents.
@@ -141,7 +175,6 @@ impl ModelFile {
 mod tests {
     use super::*;
     use crate::models::ModelConfig;
-    use crate::training::StopReason;
 
     fn file(n_inputs: usize) -> ModelFile {
         let model =
@@ -161,7 +194,7 @@ mod tests {
                 data_seed: 1,
                 training_sequences: 9,
                 validation_sequences: 1,
-                training: TrainingConfig::default(),
+                training: serde_json::json!({ "epochs": 1 }),
                 outcome: TrainingOutcome {
                     epochs: 1,
                     polish_iterations: 0,
@@ -171,6 +204,31 @@ mod tests {
                     seconds: 0.5,
                 },
             },
+        }
+    }
+
+    #[test]
+    fn the_training_settings_write_back_as_they_were_read() {
+        // They are data: read and written again, every shipped model file keeps every
+        // setting and value (the keys come out in alphabetical order).
+        let training_settings = |json: &str| {
+            let value: serde_json::Value = serde_json::from_str(json).unwrap();
+            value["provenance"]["training"].clone()
+        };
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "json") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let file = ModelFile::from_json(&text).unwrap();
+                assert!(file.provenance.training.is_object(), "{}", path.display());
+                assert_eq!(
+                    training_settings(&file.to_json()),
+                    training_settings(&text),
+                    "{}",
+                    path.display()
+                );
+            }
         }
     }
 

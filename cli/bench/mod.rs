@@ -33,7 +33,7 @@ pub use report::BenchReport;
 /// of 10^6 samples. The service binaries must sit beside this one.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Fewer windows and smaller counts: about a minute instead of 5 to 7.
+    /// Fewer windows and smaller counts: about two minutes instead of 6 to 8.
     #[arg(long)]
     quick: bool,
     /// Also write every figure and the machine description as one JSON object into FILE.

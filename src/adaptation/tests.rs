@@ -296,8 +296,7 @@ fn the_reference_solver_agrees_with_levenberg_marquardt() {
 
 #[test]
 fn window_problem_files_round_trip_and_refuse_mismatches() {
-    use crate::model_file::{ModelFile, Provenance, MODEL_FORMAT_VERSION};
-    use crate::training::{StopReason, TrainingConfig, TrainingOutcome};
+    use crate::model_file::{ModelFile, Provenance, StopReason, TrainingOutcome, MODEL_FORMAT_VERSION};
     let model = lstm(3, 1);
     let samples = teacher_samples(&model, 11, 7);
     let problem = window_problem(&model, &samples, 0.1);
@@ -313,7 +312,7 @@ fn window_problem_files_round_trip_and_refuse_mismatches() {
                 data_seed: 0,
                 training_sequences: 0,
                 validation_sequences: 0,
-                training: TrainingConfig::default(),
+                training: serde_json::Value::Null,
                 outcome: TrainingOutcome {
                     epochs: 0,
                     polish_iterations: 0,

@@ -8,7 +8,6 @@ use super::optimisers::{axpy, dot, wolfe_line_search, Adam, Lbfgs};
 use super::TrainingConfig;
 use crate::models::{ModelError, RecurrentModel};
 use crate::rng::Rng;
-use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -67,38 +66,7 @@ impl Observer for Silent {
     }
 }
 
-/// Why training ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum StopReason {
-    /// Every epoch and polish iteration ran.
-    Completed,
-    /// The validation loss stopped improving.
-    EarlyStopping,
-    /// The polish could not decrease the loss any further.
-    Converged,
-    /// The wall-clock budget ran out.
-    Budget,
-    /// The observer asked to stop (Ctrl-C).
-    Interrupted,
-}
-
-/// The result of [`train`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct TrainingOutcome {
-    /// Adam epochs run.
-    pub epochs: usize,
-    /// L-BFGS iterations run.
-    pub polish_iterations: usize,
-    /// Training loss (full sequences, after the washout) of the kept weights.
-    pub train_loss: f64,
-    /// Validation loss of the kept weights.
-    pub validation_loss: f64,
-    /// Why it ended.
-    pub stop_reason: StopReason,
-    /// Wall-clock seconds.
-    pub seconds: f64,
-}
+pub use crate::model_file::{StopReason, TrainingOutcome};
 
 /// Why training could not run.
 #[derive(Debug, thiserror::Error)]
