@@ -13,6 +13,7 @@ use std::marker::PhantomData;
 #[derive(JsonSchema)]
 #[serde(untagged)]
 #[schemars(rename = "{T}OrOff")]
+// Only its JSON schema is used: the functions below read and write the values.
 #[allow(dead_code)]
 pub(super) enum Switch<T> {
     /// `false`: off.
