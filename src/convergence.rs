@@ -78,7 +78,7 @@ pub fn convergence_run(
     student.set_params(&start).map_err(|e| e.to_string())?;
     let error = |theta: &[f64]| theta.iter().zip(&truth).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
     let epsilon_0 = error(&start);
-    let mut adapter = Adapter::new(student, identity, config.clone())?;
+    let mut adapter = Adapter::new(student, identity, config.clone()).map_err(|e| e.to_string())?;
     let mut points = Vec::new();
     for (k, u) in inputs.iter().enumerate() {
         let n_y = plant.n_outputs();

@@ -8,7 +8,7 @@
 //! first of the next window, as in the paper, where windows share their boundary sample.
 
 use super::arrival::{solve_with_arrival_cost, ArrivalCost};
-use super::config::{AdapterConfig, PriorWeighting};
+use super::config::{invalid, AdapterConfig, PriorWeighting, SettingsError};
 use super::gate::{DeadZone, ValidationGate};
 use super::problem::{ProblemError, WindowProblem};
 use super::readout::{reservoir_features, solve_readout, solve_readout_with_information};
@@ -173,8 +173,12 @@ impl Adapter {
     /// An adapter starting from `model`'s weights as Θ*_0.
     ///
     /// # Errors
-    /// A message if the settings are invalid.
-    pub fn new(model: AnyModel, normalisation: Normalisation, config: AdapterConfig) -> Result<Self, String> {
+    /// [`SettingsError`] naming the setting that is invalid or does not fit the model.
+    pub fn new(
+        model: AnyModel,
+        normalisation: Normalisation,
+        config: AdapterConfig,
+    ) -> Result<Self, SettingsError> {
         config.validate()?;
         let theta_star = model.params().to_vec();
         let start_state = model.initial_state();
@@ -183,23 +187,32 @@ impl Adapter {
         let estimator = match (&config.estimator, model.family()) {
             (_, Family::Nnarx) | (EstimatorConfig::OpenLoop, _) => None,
             (chosen, family) if !chosen.applies_to(family) => {
-                return Err(format!("estimator {chosen:?} does not apply to the {family} family"));
+                return Err(invalid(
+                    "estimator",
+                    format!("estimator {chosen:?} does not apply to the {family} family"),
+                ));
             }
-            (chosen, _) => Some(chosen.build(&model).map_err(|e| format!("estimator: {e}"))?),
+            (chosen, _) => {
+                Some(chosen.build(&model).map_err(|e| invalid("estimator", format!("estimator: {e}")))?)
+            }
         };
         if estimator.is_some() && config.window_len() != config.horizon {
-            return Err("a window longer than the horizon needs the open-loop state estimate".into());
+            return Err(invalid(
+                "window",
+                "a window longer than the horizon needs the open-loop state estimate",
+            ));
         }
         if matches!(config.prior, PriorWeighting::Information { .. }) && model.family() != Family::Esn {
-            return Err("the information prior needs a linear readout (the ESN family)".into());
+            return Err(invalid("prior", "the information prior needs a linear readout (the ESN family)"));
         }
         if matches!(config.prior, PriorWeighting::Information { .. }) && config.loss != WindowLoss::Squared {
-            return Err(
-                "the information prior accumulates unweighted windows; use the squared loss with it".into()
-            );
+            return Err(invalid(
+                "loss",
+                "the information prior accumulates unweighted windows; use the squared loss with it",
+            ));
         }
         if config.gate.is_some() && estimator.is_some() {
-            return Err("the validation gate needs the open-loop state estimate".into());
+            return Err(invalid("gate", "the validation gate needs the open-loop state estimate"));
         }
         let lag = model.as_nnarx().map_or(0, |m| m.config().lag);
         let gate = config.gate.map(|g| ValidationGate::new(g, config.horizon, lag));
@@ -209,9 +222,9 @@ impl Adapter {
                     Some(len) => len,
                     None if readout_scale == 1.0 => 0,
                     None => {
-                        return Err(format!(
-                            "readout_scale applies to the LSTM and GRU, not the {}",
-                            model.family()
+                        return Err(invalid(
+                            "prior.readout_scale",
+                            format!("readout_scale applies to the LSTM and GRU, not the {}", model.family()),
                         ))
                     }
                 };
@@ -279,8 +292,8 @@ impl Adapter {
     /// An adapter for a model file: its model, normalisation, sampling time and own error.
     ///
     /// # Errors
-    /// A message if the settings are invalid.
-    pub fn for_model_file(file: &ModelFile, config: AdapterConfig) -> Result<Self, String> {
+    /// [`SettingsError`] naming the setting that is invalid or does not fit the model.
+    pub fn for_model_file(file: &ModelFile, config: AdapterConfig) -> Result<Self, SettingsError> {
         Ok(Self::new(file.model.clone(), file.normalisation.clone(), config)?
             .with_sampling_time(file.signals.tau)
             .with_model_error(file.provenance.outcome.validation_loss))

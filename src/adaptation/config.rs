@@ -7,6 +7,21 @@ use crate::observer::EstimatorConfig;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+/// Why adapter settings were refused: the setting at fault, by its name in a settings file
+/// (`horizon`, `gate.dead_zone`, `prior.readout_mu`, ...), and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{reason}")]
+pub struct SettingsError {
+    /// The setting at fault.
+    pub setting: &'static str,
+    /// What is wrong, in a sentence that names the setting.
+    pub reason: String,
+}
+
+pub(super) fn invalid(setting: &'static str, reason: impl Into<String>) -> SettingsError {
+    SettingsError { setting, reason: reason.into() }
+}
+
 /// How the prior term weighs the distance to the previous weights.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -114,28 +129,34 @@ impl GateSettings {
         }
     }
 
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), SettingsError> {
         if self.windows == 0 {
-            return Err("the validation gate needs at least 1 window".into());
+            return Err(invalid("gate.windows", "the validation gate needs at least 1 window"));
         }
         let older_fit = self.archive_windows >= 1
             && self.archive_every >= self.archive_windows
             && self.archive_give_back.is_finite()
             && self.archive_give_back >= 0.0;
         if self.archive > 0 && !older_fit {
-            return Err("the gate's older stretches need 1 <= archive_windows <= archive_every and a finite archive_give_back >= 0".into());
+            return Err(invalid("gate.archive", "the gate's older stretches need 1 <= archive_windows <= archive_every and a finite archive_give_back >= 0"));
         }
         if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
-            return Err(format!("the gate's dead_zone must be finite and >= 0, got {}", self.dead_zone));
+            return Err(invalid(
+                "gate.dead_zone",
+                format!("the gate's dead_zone must be finite and >= 0, got {}", self.dead_zone),
+            ));
         }
         if !(self.change_ratio.is_finite() && self.change_ratio >= 0.0) {
-            return Err(format!(
-                "the gate's change_ratio must be finite and >= 0, got {}",
-                self.change_ratio
+            return Err(invalid(
+                "gate.change_ratio",
+                format!("the gate's change_ratio must be finite and >= 0, got {}", self.change_ratio),
             ));
         }
         if self.change_ratio > 0.0 && self.archive == 0 {
-            return Err("the gate's change_ratio is measured on its older stretches: set archive >= 1".into());
+            return Err(invalid(
+                "gate.change_ratio",
+                "the gate's change_ratio is measured on its older stretches: set archive >= 1",
+            ));
         }
         Ok(())
     }
@@ -245,20 +266,22 @@ impl AdapterConfig {
     }
 
     /// Checks the settings.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingsError> {
         if self.horizon == 0 {
-            return Err("horizon must be at least 1".into());
+            return Err(invalid("horizon", "horizon must be at least 1"));
         }
         if self.window_len() < self.horizon {
-            return Err(format!(
-                "window ({}) must be at least the horizon ({})",
-                self.window_len(),
-                self.horizon
+            return Err(invalid(
+                "window",
+                format!("window ({}) must be at least the horizon ({})", self.window_len(), self.horizon),
             ));
         }
         if let Some([from, until]) = self.adapt_between_s {
             if !(from.is_finite() && from < until) {
-                return Err(format!("adapt_between_s needs a finite from < until, got [{from}, {until}]"));
+                return Err(invalid(
+                    "adapt_between_s",
+                    format!("adapt_between_s needs a finite from < until, got [{from}, {until}]"),
+                ));
             }
         }
         self.loss.validate()?;
@@ -269,21 +292,24 @@ impl AdapterConfig {
             gate.validate()?;
         }
         if !(self.mu.is_finite() && self.mu >= 0.0) {
-            return Err(format!("mu must be finite and >= 0, got {}", self.mu));
+            return Err(invalid("mu", format!("mu must be finite and >= 0, got {}", self.mu)));
         }
         if let PriorWeighting::Curvature { strength, decay } = self.prior {
             if !(strength.is_finite() && strength >= 0.0 && decay > 0.0 && decay <= 1.0) {
-                return Err("curvature prior needs strength >= 0 and decay in (0, 1]".into());
+                return Err(invalid("prior", "curvature prior needs strength >= 0 and decay in (0, 1]"));
             }
         }
         if let PriorWeighting::SplitReadout { readout_mu } = self.prior {
             if !(readout_mu.is_finite() && readout_mu > 0.0) {
-                return Err(format!("split readout prior needs readout_mu finite and > 0, got {readout_mu}"));
+                return Err(invalid(
+                    "prior.readout_mu",
+                    format!("split readout prior needs readout_mu finite and > 0, got {readout_mu}"),
+                ));
             }
         }
         if let PriorWeighting::Information { decay } = self.prior {
             if !(decay > 0.0 && decay <= 1.0) || self.mu <= 0.0 {
-                return Err("information prior needs decay in (0, 1] and mu > 0".into());
+                return Err(invalid("prior", "information prior needs decay in (0, 1] and mu > 0"));
             }
         }
         if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation, readout_scale } =
@@ -297,10 +323,9 @@ impl AdapterConfig {
                 && readout_scale.is_finite()
                 && readout_scale > 0.0;
             if !valid || self.mu <= 0.0 {
-                return Err(
-                    "arrival cost needs forgetting in (0, 1], process_noise >= 0, relaxation in [0, 1), readout_scale > 0 and mu > 0"
-                        .into(),
-                );
+                return Err(invalid("prior", 
+                    "arrival cost needs forgetting in (0, 1], process_noise >= 0, relaxation in [0, 1), readout_scale > 0 and mu > 0",
+                ));
             }
         }
         Ok(())

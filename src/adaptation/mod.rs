@@ -36,7 +36,7 @@ mod switch;
 pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
 pub use arrival::{solve_with_arrival_cost, ArrivalCost};
 pub use checkpoint::{AdapterCheckpoint, CheckpointMismatch};
-pub use config::{AdapterConfig, GateSettings, Preset, PriorWeighting};
+pub use config::{AdapterConfig, GateSettings, Preset, PriorWeighting, SettingsError};
 pub use gate::{GateState, GateStretch};
 pub use noise::{white_noise_variance, NoiseFollowing};
 pub use problem::{ProblemError, WindowProblem};

@@ -15,6 +15,7 @@
 //! vanish in it. The median absolute second difference (divided by 0.6745 √6) ignores the
 //! few samples where an input step puts a kink in the outputs.
 
+use super::config::{invalid, SettingsError};
 use super::robust::median_abs;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -47,12 +48,18 @@ impl NoiseFollowing {
     }
 
     /// Checks the settings.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingsError> {
         if !(self.reference.is_finite() && self.reference > 0.0) {
-            return Err(format!("noise reference must be finite and > 0, got {}", self.reference));
+            return Err(invalid(
+                "noise_following.reference",
+                format!("noise reference must be finite and > 0, got {}", self.reference),
+            ));
         }
         if !(0.0..1.0).contains(&self.smoothing) {
-            return Err(format!("noise smoothing must be in [0, 1), got {}", self.smoothing));
+            return Err(invalid(
+                "noise_following.smoothing",
+                format!("noise smoothing must be in [0, 1), got {}", self.smoothing),
+            ));
         }
         Ok(())
     }

@@ -15,6 +15,7 @@
 //! the residual at the prior weights: one iteratively-reweighted least-squares step, whose
 //! gradient at the prior is that of Huber's loss. The solvers are unchanged.
 
+use super::config::{invalid, SettingsError};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -48,15 +49,21 @@ impl WindowLoss {
     }
 
     /// Checks the settings.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingsError> {
         match *self {
             Self::Squared => Ok(()),
             Self::Huber { threshold, smoothing } => {
                 if !(threshold.is_finite() && threshold > 0.0) {
-                    return Err(format!("Huber threshold must be finite and > 0, got {threshold}"));
+                    return Err(invalid(
+                        "loss.threshold",
+                        format!("Huber threshold must be finite and > 0, got {threshold}"),
+                    ));
                 }
                 if !(0.0..1.0).contains(&smoothing) {
-                    return Err(format!("Huber smoothing must be in [0, 1), got {smoothing}"));
+                    return Err(invalid(
+                        "loss.smoothing",
+                        format!("Huber smoothing must be in [0, 1), got {smoothing}"),
+                    ));
                 }
                 Ok(())
             }

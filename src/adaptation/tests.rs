@@ -510,3 +510,19 @@ fn overlapping_windows_update_every_n_samples_with_w_plus_one_held() {
     let bad = AdapterConfig { horizon: 10, window: Some(5), ..AdapterConfig::paper() };
     assert!(Adapter::new(lstm(3, 2), identity(), bad).is_err());
 }
+
+#[test]
+fn refused_settings_name_the_setting_at_fault() {
+    let refused = |config: AdapterConfig| config.validate().unwrap_err().setting;
+    let paper = AdapterConfig::paper();
+    assert_eq!(refused(AdapterConfig { horizon: 0, ..paper.clone() }), "horizon");
+    assert_eq!(refused(AdapterConfig { mu: f64::NAN, ..paper.clone() }), "mu");
+    assert_eq!(refused(AdapterConfig { loss: WindowLoss::huber(-1.0), ..paper.clone() }), "loss.threshold");
+    let gate = GateSettings { dead_zone: -1.0, ..GateSettings::recent(3) };
+    assert_eq!(refused(AdapterConfig { gate: Some(gate), ..paper.clone() }), "gate.dead_zone");
+    // Settings that are valid alone but do not fit the model.
+    let information = AdapterConfig { prior: PriorWeighting::Information { decay: 1.0 }, ..paper };
+    let error = Adapter::new(lstm(3, 1), identity(), information).unwrap_err();
+    assert_eq!(error.setting, "prior");
+    assert!(error.to_string().contains("ESN"), "{error}");
+}

@@ -172,7 +172,7 @@ fn the_dead_zone_keeps_a_right_model_in_force_and_lets_a_wrong_one_move() {
     let zoned = GateSettings { dead_zone: 4.0, ..GATE };
     let refused = |gate| AdapterConfig { gate: Some(gate), ..AdapterConfig::default() }.validate();
     assert!(refused(GateSettings { dead_zone: -1.0, ..GATE }).is_err());
-    assert!(refused(GateSettings { change_ratio: 1.0, ..GATE }).unwrap_err().contains("archive"));
+    assert!(refused(GateSettings { change_ratio: 1.0, ..GATE }).unwrap_err().reason.contains("archive"));
     assert!(refused(GateSettings { change_ratio: f64::NAN, archive: 2, ..GATE }).is_err());
     let noise = Some(NoiseFollowing::with_reference(1e-3));
     // A right model on noisy samples: what it gets wrong is the noise, within the zone.

@@ -132,5 +132,5 @@ fn the_information_prior_refuses_hubers_loss() {
         loss: WindowLoss::huber(1.0),
         ..AdapterConfig::paper()
     };
-    assert!(Adapter::new(model, identity(), config).unwrap_err().contains("squared loss"));
+    assert!(Adapter::new(model, identity(), config).unwrap_err().reason.contains("squared loss"));
 }

@@ -10,7 +10,7 @@ fn gru(hidden: usize, seed: u64) -> AnyModel {
     AnyModel::new(ModelConfig::Gru(GruConfig { hidden }), 6, 4, seed).unwrap()
 }
 
-fn adapter(model: AnyModel, prior: PriorWeighting) -> Result<Adapter, String> {
+fn adapter(model: AnyModel, prior: PriorWeighting) -> Result<Adapter, SettingsError> {
     let config = AdapterConfig { horizon: 10, mu: 0.5, prior, warmup: 20, ..AdapterConfig::paper() };
     Adapter::new(model, identity(), config)
 }
@@ -91,6 +91,6 @@ fn the_esn_is_all_readout_the_nnarx_all_dynamics_and_bad_weights_are_refused() {
         let Err(error) = adapter(gru(3, 1), PriorWeighting::SplitReadout { readout_mu }) else {
             panic!("readout_mu {readout_mu}: accepted")
         };
-        assert!(error.contains("readout_mu"), "{readout_mu}: {error}");
+        assert_eq!(error.setting, "prior.readout_mu", "{readout_mu}: {error}");
     }
 }

@@ -66,7 +66,7 @@ pub fn run_adaptation(
     t_end: f64,
 ) -> Result<AdaptationRun, String> {
     let config = AdapterConfig { adapt_between_s: Some([t_start, t_end]), ..config.clone() };
-    let mut adapter = Adapter::for_model_file(file, config)?;
+    let mut adapter = Adapter::for_model_file(file, config).map_err(|e| e.to_string())?;
     let mut updates = Vec::new();
     for sample in samples {
         if let Ok(Some(update)) = adapter.push(sample) {
@@ -90,7 +90,7 @@ pub fn export_window(
     t_start: f64,
     t_at: f64,
 ) -> Result<WindowProblemFile, String> {
-    let mut adapter = Adapter::for_model_file(file, config.clone())?;
+    let mut adapter = Adapter::for_model_file(file, config.clone()).map_err(|e| e.to_string())?;
     for sample in samples {
         let t = sample.t;
         adapter.set_updating(t >= t_start);

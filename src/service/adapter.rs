@@ -3,7 +3,9 @@
 //! weights in force for the `latest` queryable, and never lets a non-finite weight out.
 
 use super::checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
-use crate::adaptation::{Adapter, AdapterConfig, Sample, SampleRejection, TerminationReason, Update};
+use crate::adaptation::{
+    Adapter, AdapterConfig, Sample, SampleRejection, SettingsError, TerminationReason, Update,
+};
 use crate::messages::{
     decode, IoSample, Metrics, RejectReason, Rejections, Termination, Weights, PROTOCOL_VERSION,
 };
@@ -58,7 +60,7 @@ pub struct Rejected {
 pub enum CoreError {
     /// The adapter settings are invalid.
     #[error("adapter settings: {0}")]
-    Config(String),
+    Config(#[from] SettingsError),
     /// The checkpoint belongs to another model, other settings or another format.
     #[error("checkpoint does not fit: {0}")]
     Checkpoint(String),
