@@ -85,8 +85,8 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<FleetFigures> {
     Ok(figures)
 }
 
-/// The bench's adapter settings: the shipped LSTM, N = 10, μ = 0.1, a short warm-up, updates
-/// all along.
+/// The bench's adapter settings: the default setting (N = 10) with a short warm-up and updates
+/// all along, as in the settings file the adapter process is started with.
 fn adapter_config() -> AdapterConfig {
     AdapterConfig { warmup: WARMUP, adapt_between_s: Some([0.0, f64::INFINITY]), ..AdapterConfig::default() }
 }

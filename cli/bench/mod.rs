@@ -88,7 +88,8 @@ pub struct Sizes {
     pub memory_checkpoints: &'static [u64],
     /// Adapters created for the memory per plant.
     pub memory_cores: usize,
-    /// Plants registered in one in-process fleet, each idle after one window.
+    /// Plants registered in one in-process fleet, each fed until its validation gate is full,
+    /// then idle.
     pub idle_fleet_plants: usize,
     /// The fleet sizes tried, in rising order, until one does not keep up.
     pub fleet_plants: &'static [u64],

@@ -141,9 +141,7 @@ pub fn run(soak: &SoakRun, bin_dir: &Path) -> Result<SoakFigures> {
     let mut adapter = adapter;
     adapter.stop(Duration::from_secs(60))?;
     latest.close();
-    // The first point is the warm-up's end: what a fresh process allocates as it meets its first
-    // bursts is not growth.
-    let (first, end) = (&points[1.min(points.len() - 1)], &points[points.len() - 1]);
+    let (first, end) = (warm_up_end(&points), &points[points.len() - 1]);
     let peak_kib = readings.iter().filter(|(used, _)| *used > first.samples).map(|r| r.1).max().unwrap_or(0);
     let figures = SoakFigures {
         samples,
@@ -167,9 +165,15 @@ pub fn run(soak: &SoakRun, bin_dir: &Path) -> Result<SoakFigures> {
     Ok(figures)
 }
 
+/// The point growth is counted from, the warm-up's end (the second): what a fresh process
+/// allocates as it meets its first bursts is not growth. `points` is not empty.
+fn warm_up_end(points: &[SoakPoint]) -> &SoakPoint {
+    &points[1.min(points.len() - 1)]
+}
+
 /// Every RSS reading against the samples taken, with the ±5 % band around the warm-up's RSS.
 fn plot(path: &Path, f: &SoakFigures, readings: &[(u64, u64)]) -> Result<()> {
-    let warm_mib = f.points[1.min(f.points.len() - 1)].rss_mib;
+    let warm_mib = warm_up_end(&f.points).rss_mib;
     let mib: Vec<(f64, f64)> =
         readings.iter().map(|&(used, kib)| (used as f64, kib as f64 / 1024.0)).collect();
     let band = |factor: f64, label: &str| Curve {
