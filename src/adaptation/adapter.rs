@@ -7,19 +7,18 @@
 //! moves to x̂_k, the model's state after N steps with the new weights. Sample k is then the
 //! first of the next window, as in the paper, where windows share their boundary sample.
 
-use super::arrival::{solve_with_arrival_cost, ArrivalCost};
-use super::config::{invalid, AdapterConfig, PriorWeighting, SettingsError};
+use super::config::{invalid, AdapterConfig, SettingsError};
 use super::gate::{DeadZone, ValidationGate};
+use super::prior::{self, WindowPrior};
 use super::problem::{ProblemError, WindowProblem};
-use super::readout::{reservoir_features, solve_readout, solve_readout_with_information};
 use super::robust::WindowLoss;
-use super::solver::{LevenbergMarquardt, TerminationReason};
+use super::solver::{LevenbergMarquardt, SolveOutcome, TerminationReason};
 use crate::data::Normalisation;
 use crate::model_file::ModelFile;
 use crate::models::{AnyModel, Family, RecurrentModel};
 use crate::observer::{AnyEstimator, EstimatorConfig, StateEstimator};
-use nalgebra::DMatrix;
 use std::collections::VecDeque;
+use std::time::Instant;
 
 /// Largest difference, as a fraction of τ, between the time step of two consecutive samples
 /// and τ before the adapter treats them as separated by a gap.
@@ -135,13 +134,8 @@ pub struct Adapter {
     /// The model's own mean squared error per normalised output, when known: the unit of the
     /// gate's dead zone.
     pub(super) model_error: Option<f64>,
-    /// The accumulated curvature F of the curvature-weighted prior, one value per weight;
-    /// empty for the other priors.
-    pub(super) curvature: Vec<f64>,
-    /// Prior matrix of the information prior (ESN only), features × features.
-    pub(super) information: Option<DMatrix<f64>>,
-    /// Covariance of the weights of the arrival-cost prior, n × n.
-    pub(super) arrival: Option<ArrivalCost>,
+    /// The window problem's prior, with its solve and what it learns from window to window.
+    pub(super) prior: Box<dyn WindowPrior>,
     /// Running size σ̂ of the residuals at the prior weights, for Huber's loss; `None` before
     /// the first window.
     pub(super) residual_scale: Option<f64>,
@@ -159,16 +153,6 @@ pub struct Adapter {
     pub(super) counters: AdapterCounters,
 }
 
-/// Number of readout weights (U_y, b_y), the last of the parameter vector, for the families
-/// whose output is a linear map of the hidden state: the LSTM (of h, half its state) and the GRU.
-pub(super) fn readout_len(model: &AnyModel) -> Option<usize> {
-    match model.family() {
-        Family::Lstm => Some(model.n_outputs() * (model.n_states() / 2 + 1)),
-        Family::Gru => Some(model.n_outputs() * (model.n_states() + 1)),
-        _ => None,
-    }
-}
-
 impl Adapter {
     /// An adapter starting from `model`'s weights as Θ*_0.
     ///
@@ -182,7 +166,6 @@ impl Adapter {
         config.validate()?;
         let theta_star = model.params().to_vec();
         let start_state = model.initial_state();
-        let n = model.n_params();
         let solver = LevenbergMarquardt::new(config.solver.clone());
         let estimator = match (&config.estimator, model.family()) {
             (_, Family::Nnarx) | (EstimatorConfig::OpenLoop, _) => None,
@@ -202,45 +185,14 @@ impl Adapter {
                 "a window longer than the horizon needs the open-loop state estimate",
             ));
         }
-        if matches!(config.prior, PriorWeighting::Information { .. }) && model.family() != Family::Esn {
-            return Err(invalid("prior", "the information prior needs a linear readout (the ESN family)"));
-        }
-        if matches!(config.prior, PriorWeighting::Information { .. }) && config.loss != WindowLoss::Squared {
-            return Err(invalid(
-                "loss",
-                "the information prior accumulates unweighted windows; use the squared loss with it",
-            ));
-        }
+        let prior = prior::build(&config, &model)?;
         if config.gate.is_some() && estimator.is_some() {
             return Err(invalid("gate", "the validation gate needs the open-loop state estimate"));
         }
         let lag = model.as_nnarx().map_or(0, |m| m.config().lag);
         let gate = config.gate.map(|g| ValidationGate::new(g, config.horizon, lag));
-        let arrival = match config.prior {
-            PriorWeighting::ArrivalCost { readout_scale, .. } => {
-                let readout = match readout_len(&model) {
-                    Some(len) => len,
-                    None if readout_scale == 1.0 => 0,
-                    None => {
-                        return Err(invalid(
-                            "prior.readout_scale",
-                            format!("readout_scale applies to the LSTM and GRU, not the {}", model.family()),
-                        ))
-                    }
-                };
-                let mut variance = vec![1.0 / config.mu; n];
-                variance[n - readout..].iter_mut().for_each(|v| *v *= readout_scale);
-                Some(ArrivalCost::with_variance(variance))
-            }
-            _ => None,
-        };
-        let curvature = match config.prior {
-            PriorWeighting::Curvature { .. } => vec![0.0; n],
-            _ => Vec::new(),
-        };
         Ok(Self {
-            information: None,
-            arrival,
+            prior,
             residual_scale: None,
             noise_variance: None,
             gate,
@@ -258,7 +210,6 @@ impl Adapter {
             last_t: None,
             tau: None,
             model_error: None,
-            curvature,
             last_problem: None,
             keep_problem: true,
             solver,
@@ -485,27 +436,7 @@ impl Adapter {
             }
             None => self.start_state.clone(),
         };
-        let n = self.theta_star.len();
-        let prior_weights = match self.config.prior {
-            PriorWeighting::Scalar
-            | PriorWeighting::Information { .. }
-            | PriorWeighting::ArrivalCost { .. } => {
-                vec![self.config.mu; n]
-            }
-            PriorWeighting::SplitReadout { readout_mu } => {
-                let mut weights = vec![self.config.mu; n];
-                // The ESN's weights are all readout; the NNARX has no separate one.
-                let readout = match self.model.family() {
-                    Family::Esn => n,
-                    _ => readout_len(&self.model).unwrap_or(0),
-                };
-                weights[n - readout..].iter_mut().for_each(|w| *w = readout_mu);
-                weights
-            }
-            PriorWeighting::Curvature { strength, .. } => {
-                self.curvature.iter().map(|f| self.config.mu + strength * f).collect()
-            }
-        };
+        let prior_weights = self.prior.weights();
         Ok(WindowProblem {
             initial_state,
             inputs,
@@ -555,99 +486,35 @@ impl Adapter {
         Some(DeadZone { model: zone * model_error, noise: self.noise_variance.unwrap_or(0.0) })
     }
 
+    /// One window, in the paper's steps: the window's problem (eq. 2, the prior's weights
+    /// scaled to the noise, the residuals weighed by the loss), its solve, and what is put in
+    /// force; then the state estimate moves on under the weights in force.
     fn solve_window(&mut self, seq_end: u64) -> Update {
         self.counters.windows += 1;
         self.version += 1;
-        let problem = self.window_problem().and_then(|mut problem| {
+        let solved = self.window_problem().and_then(|mut problem| {
             self.weigh_residuals(&mut problem)?;
-            Ok(problem)
-        });
-        let result = problem.and_then(|problem| {
-            let outcome = if let PriorWeighting::Information { decay } = self.config.prior {
-                let phi = reservoir_features(&self.model, &problem)?;
-                let features = phi.ncols();
-                let mu = self.config.mu;
-                let information =
-                    self.information.get_or_insert_with(|| DMatrix::identity(features, features) * mu);
-                let outcome = solve_readout_with_information(&mut self.model, &problem, &phi, information)?;
-                *information = (&*information + phi.transpose() * &phi) * decay
-                    + DMatrix::identity(features, features) * ((1.0 - decay) * mu);
-                outcome
-            } else if let Some(arrival) = &self.arrival {
-                solve_with_arrival_cost(&self.solver.settings, &mut self.model, &problem, arrival)?
-            } else if self.model.family() == Family::Esn {
-                solve_readout(&mut self.model, &problem)?
-            } else {
-                self.solver.solve(&mut self.model, &problem, &self.theta_star.clone())?
-            };
+            let outcome = self.prior.solve(&mut self.solver, &mut self.model, &problem)?;
             Ok((problem, outcome))
         });
-        let (accepted, guarded, update) = match result {
-            Ok((problem, outcome)) => {
-                let improved =
-                    outcome.cost_after < outcome.cost_before && outcome.theta.iter().all(|v| v.is_finite());
-                let (theta, guarded) = if improved { self.guard(&outcome.theta) } else { (None, false) };
-                // The gate's verdict is part of the window's work: count it in its time.
-                let clock = std::time::Instant::now();
-                let (theta, candidate) = match theta {
-                    Some(theta) if !self.passes_gate(&theta) => (None, Some(theta)),
-                    theta => (theta, None),
-                };
-                let gate_seconds = clock.elapsed().as_secs_f64();
-                let accepted = theta.is_some();
-                if let Some(theta) = theta {
-                    self.theta_star = theta;
-                }
-                self.counters.gated += u64::from(candidate.is_some());
-                if let PriorWeighting::Curvature { decay, .. } = self.config.prior {
-                    self.accumulate_curvature(&problem, decay);
-                }
-                // The arrival cost's update is part of the window's work: count it in its time.
-                let mut seconds = outcome.seconds + gate_seconds;
-                if let PriorWeighting::ArrivalCost { forgetting, process_noise, relaxation, .. } =
-                    self.config.prior
-                {
-                    let clock = std::time::Instant::now();
-                    self.absorb_window(&problem, [forgetting, process_noise, relaxation]);
-                    seconds += clock.elapsed().as_secs_f64();
-                }
-                if self.keep_problem {
-                    self.last_problem = Some(problem);
-                }
-                let update = Update {
-                    version: self.version,
-                    seq_end,
-                    theta: self.theta_star.clone(),
-                    cost_before: outcome.cost_before,
-                    cost_after: if accepted { outcome.cost_after } else { outcome.cost_before },
-                    iterations: outcome.iterations,
-                    termination: outcome.termination,
-                    solve_ms: seconds * 1e3,
-                    accepted,
-                    guarded,
-                    candidate,
-                };
-                (accepted, guarded, update)
-            }
-            Err(_) => {
-                let update = Update {
-                    version: self.version,
-                    seq_end,
-                    theta: self.theta_star.clone(),
-                    cost_before: f64::NAN,
-                    cost_after: f64::NAN,
-                    iterations: 0,
-                    termination: TerminationReason::NoProgress,
-                    solve_ms: 0.0,
-                    accepted: false,
-                    guarded: false,
-                    candidate: None,
-                };
-                (false, false, update)
-            }
+        let update = match solved {
+            Ok((problem, outcome)) => self.conclude(problem, outcome, seq_end),
+            Err(_) => Update {
+                version: self.version,
+                seq_end,
+                theta: self.theta_star.clone(),
+                cost_before: f64::NAN,
+                cost_after: f64::NAN,
+                iterations: 0,
+                termination: TerminationReason::NoProgress,
+                solve_ms: 0.0,
+                accepted: false,
+                guarded: false,
+                candidate: None,
+            },
         };
-        self.counters.refused += u64::from(!accepted);
-        self.counters.guarded += u64::from(guarded);
+        self.counters.refused += u64::from(!update.accepted);
+        self.counters.guarded += u64::from(update.guarded);
         // The model keeps Θ*; without an observer the estimate moves to the window's last
         // sample under it (the observer path moves it itself).
         let _ = self.model.set_params(&self.theta_star);
@@ -655,6 +522,46 @@ impl Adapter {
             self.advance_window();
         }
         update
+    }
+
+    /// What a solved window puts in force: the solution if it lowered the window's cost, as
+    /// far as the stability guard lets it and if the validation gate passes it (else it is
+    /// published as a candidate); then the prior learns from the window.
+    fn conclude(&mut self, problem: WindowProblem, outcome: SolveOutcome, seq_end: u64) -> Update {
+        let improved =
+            outcome.cost_after < outcome.cost_before && outcome.theta.iter().all(|v| v.is_finite());
+        let (theta, guarded) = if improved { self.guard(&outcome.theta) } else { (None, false) };
+        // The gate's verdict and what the prior learns are part of the window's work: count
+        // them in its time.
+        let clock = Instant::now();
+        let (theta, candidate) = match theta {
+            Some(theta) if !self.passes_gate(&theta) => (None, Some(theta)),
+            theta => (theta, None),
+        };
+        let accepted = theta.is_some();
+        if let Some(theta) = theta {
+            self.theta_star = theta;
+        }
+        self.counters.gated += u64::from(candidate.is_some());
+        let _ = self.model.set_params(&self.theta_star);
+        self.prior.absorb(&self.model, &problem);
+        let seconds = outcome.seconds + clock.elapsed().as_secs_f64();
+        if self.keep_problem {
+            self.last_problem = Some(problem);
+        }
+        Update {
+            version: self.version,
+            seq_end,
+            theta: self.theta_star.clone(),
+            cost_before: outcome.cost_before,
+            cost_after: if accepted { outcome.cost_after } else { outcome.cost_before },
+            iterations: outcome.iterations,
+            termination: outcome.termination,
+            solve_ms: seconds * 1e3,
+            accepted,
+            guarded,
+            candidate,
+        }
     }
 
     /// The stability guard: Θ itself, a shrunk step towards it, or `None`; and whether the guard
@@ -681,26 +588,6 @@ impl Adapter {
             fraction *= 0.5;
         }
         (None, true)
-    }
-
-    fn accumulate_curvature(&mut self, problem: &WindowProblem, decay: f64) {
-        let _ = self.model.set_params(&self.theta_star);
-        if let Ok(j) = self.model.window_jacobian(&problem.initial_state, &problem.inputs) {
-            for (f, column) in self.curvature.iter_mut().zip(j.d_theta.column_iter()) {
-                *f = decay * *f + column.norm_squared();
-            }
-        }
-    }
-
-    /// The arrival cost absorbs the window's information at the weights now in force; a window
-    /// whose Jacobian cannot be taken leaves it as it was.
-    fn absorb_window(&mut self, problem: &WindowProblem, [forgetting, process_noise, relaxation]: [f64; 3]) {
-        let _ = self.model.set_params(&self.theta_star);
-        if let (Some(arrival), Ok(j)) =
-            (self.arrival.as_mut(), self.model.window_jacobian(&problem.initial_state, &problem.inputs))
-        {
-            let _ = arrival.absorb(&j.d_theta, forgetting, process_noise, relaxation);
-        }
     }
 
     /// Moves the window start forward by N samples: the estimate there is the model's state

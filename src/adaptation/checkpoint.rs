@@ -5,7 +5,6 @@ use super::adapter::Adapter;
 use super::gate::GateState;
 use crate::models::RecurrentModel;
 use crate::observer::StateEstimator;
-use nalgebra::DMatrix;
 
 /// Everything needed to resume an adapter where it stopped: Θ*, the version, the window, the
 /// state estimate, the accumulated curvature and the running residual scale. Bounded in size
@@ -55,21 +54,23 @@ pub struct CheckpointMismatch(pub String);
 impl Adapter {
     /// A checkpoint of the whole adapter state.
     pub fn checkpoint(&self) -> AdapterCheckpoint {
-        AdapterCheckpoint {
+        let mut checkpoint = AdapterCheckpoint {
             version: self.version,
             theta: self.theta_star.clone(),
             last_seq: self.last_seq,
             window: self.recent.iter().cloned().collect(),
             start_state: self.start_state.clone(),
             warmup_left: self.warmup_left,
-            curvature: self.curvature.clone(),
-            information: self.information.as_ref().map(|m| m.transpose().as_slice().to_vec()),
-            arrival_covariance: self.arrival.as_ref().map(|a| a.covariance.transpose().as_slice().to_vec()),
+            curvature: Vec::new(),
+            information: None,
+            arrival_covariance: None,
             estimator_state: self.estimator.as_ref().map(|e| e.state().to_vec()),
             residual_scale: self.residual_scale,
             noise_variance: self.noise_variance,
             gate: self.gate.as_ref().map(|g| g.snapshot()),
-        }
+        };
+        self.prior.save(&mut checkpoint);
+        checkpoint
     }
 
     /// Resumes from a checkpoint taken from an adapter of the same model family and sizes.
@@ -78,22 +79,7 @@ impl Adapter {
     /// [`CheckpointMismatch`] if a length does not fit, a value is not finite, or the window is
     /// longer than this adapter's; the adapter is then unchanged.
     pub fn restore(&mut self, checkpoint: &AdapterCheckpoint) -> Result<(), CheckpointMismatch> {
-        let n = self.model.n_params();
-        let fits = |what: &str, v: &[f64], len: usize| {
-            if v.len() != len {
-                Err(CheckpointMismatch(format!("{what} has {} values, the model needs {len}", v.len())))
-            } else if v.iter().any(|x| !x.is_finite()) {
-                Err(CheckpointMismatch(format!("{what} has a non-finite value")))
-            } else {
-                Ok(())
-            }
-        };
-        fits("theta", &checkpoint.theta, n)?;
-        // Checkpoints written before the curvature was kept only for its prior carry n zeros.
-        let unused_curvature = self.curvature.is_empty() && checkpoint.curvature.len() == n;
-        if !unused_curvature {
-            fits("curvature", &checkpoint.curvature, self.curvature.len())?;
-        }
+        fits("theta", &checkpoint.theta, self.model.n_params())?;
         fits("start_state", &checkpoint.start_state, self.model.n_states())?;
         let capacity = self.nnarx_lag() + self.config.window_len() + 1;
         if checkpoint.window.len() > capacity {
@@ -143,18 +129,7 @@ impl Adapter {
                 return Err(CheckpointMismatch("gate samples without the validation gate".into()))
             }
         };
-        let features = self.model.n_states() + 1;
-        if let Some(m) = &checkpoint.information {
-            fits("information", m, features * features)?;
-        }
-        match (&self.arrival, &checkpoint.arrival_covariance) {
-            (Some(_), Some(p)) => fits("arrival_covariance", p, n * n)?,
-            (None, None) => {}
-            (Some(_), None) => return Err(CheckpointMismatch("arrival_covariance is missing".into())),
-            (None, Some(_)) => {
-                return Err(CheckpointMismatch("arrival_covariance without that prior".into()))
-            }
-        }
+        self.prior.check(checkpoint)?;
         self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
         if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
             estimator.weights_changed(&self.model);
@@ -166,17 +141,24 @@ impl Adapter {
         self.recent = checkpoint.window.iter().cloned().collect();
         self.start_state = checkpoint.start_state.clone();
         self.warmup_left = checkpoint.warmup_left;
-        if !unused_curvature {
-            self.curvature = checkpoint.curvature.clone();
-        }
         self.residual_scale = checkpoint.residual_scale;
         self.noise_variance = checkpoint.noise_variance;
         self.gate = gate;
-        self.information =
-            checkpoint.information.as_ref().map(|m| DMatrix::from_row_slice(features, features, m));
-        if let (Some(arrival), Some(p)) = (self.arrival.as_mut(), &checkpoint.arrival_covariance) {
-            arrival.covariance = DMatrix::from_row_slice(n, n, p);
-        }
+        self.prior.restore(checkpoint);
+        Ok(())
+    }
+}
+
+/// Checks that `values`, the checkpoint's field `what`, has `len` finite values.
+///
+/// # Errors
+/// [`CheckpointMismatch`] naming the field and what is wrong with it.
+pub(super) fn fits(what: &str, values: &[f64], len: usize) -> Result<(), CheckpointMismatch> {
+    if values.len() != len {
+        Err(CheckpointMismatch(format!("{what} has {} values, the model needs {len}", values.len())))
+    } else if values.iter().any(|x| !x.is_finite()) {
+        Err(CheckpointMismatch(format!("{what} has a non-finite value")))
+    } else {
         Ok(())
     }
 }

@@ -10,6 +10,8 @@
 //! * `switch`: how a settings table that is on by default is written (left out, `false`, a table).
 //! * `adapter`: [`Adapter`], the state machine fed sample by sample.
 //! * `checkpoint`: [`AdapterCheckpoint`], its whole state, to resume it.
+//! * `prior`: the window problem's prior in each of its forms, behind one interface that owns
+//!   its solve and its state between windows.
 //! * `arrival`: [`ArrivalCost`], a full-matrix prior from past windows, and its solver.
 //! * `readout`: [`solve_readout`], the ESN's update in closed form.
 //! * `robust`: [`WindowLoss`], the paper's squared residuals or Huber's loss.
@@ -25,6 +27,7 @@ mod config;
 mod damping;
 mod gate;
 mod noise;
+mod prior;
 mod problem;
 mod problem_file;
 mod readout;

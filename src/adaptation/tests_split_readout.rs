@@ -1,7 +1,7 @@
 //! The split readout prior: which weights it treats as the readout, its reduction to the
 //! scalar prior, what it means for the families without a separate readout, and bad weights.
 
-use super::adapter::readout_len;
+use super::prior::readout_len;
 use super::tests::{identity, lstm, teacher_samples};
 use super::*;
 use crate::models::{AnyModel, EsnConfig, GruConfig, ModelConfig, NnarxConfig, RecurrentModel};
