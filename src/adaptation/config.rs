@@ -241,6 +241,11 @@ impl Default for AdapterConfig {
 }
 
 impl AdapterConfig {
+    /// The settings tables that are on by default and written `false` when off (see
+    /// `switch`): a reader of settings written before they were always written takes a left
+    /// out one as off.
+    pub const SWITCHED: [&'static str; 2] = ["noise_following", "gate"];
+
     /// The paper's setting, Table III's best: N = 10, the scalar prior μ = 0.1, squared
     /// residuals, every update that lowers its window's cost put in force.
     pub fn paper() -> Self {

@@ -526,3 +526,19 @@ fn refused_settings_name_the_setting_at_fault() {
     assert_eq!(error.setting, "prior");
     assert!(error.to_string().contains("ESN"), "{error}");
 }
+
+#[test]
+fn the_switched_settings_are_every_table_that_can_be_written_off() {
+    let schema = serde_json::to_value(schemars::schema_for!(AdapterConfig)).unwrap();
+    let mut switched: Vec<&str> = schema["properties"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(_, property)| property["$ref"].as_str().is_some_and(|r| r.ends_with("OrOff")))
+        .map(|(key, _)| key.as_str())
+        .collect();
+    switched.sort_unstable();
+    let mut listed = AdapterConfig::SWITCHED.to_vec();
+    listed.sort_unstable();
+    assert_eq!(switched, listed);
+}

@@ -38,17 +38,17 @@ pub struct ServiceCheckpoint {
 }
 
 impl ServiceCheckpoint {
-    /// Reads a checkpoint. Checkpoints written before the adapter settings' `gate` and
-    /// `noise_following` were always written left them out when they were off; such a
-    /// checkpoint reads as written, with both off, although a settings file that leaves them
-    /// out now takes the default's.
+    /// Reads a checkpoint. Checkpoints written before the adapter settings' switched tables
+    /// ([`AdapterConfig::SWITCHED`]: the gate, the noise-following prior) were always written
+    /// left them out when they were off; such a checkpoint reads as written, with them off,
+    /// although a settings file that leaves them out now takes the default's.
     ///
     /// # Errors
     /// A [`serde_json::Error`] saying what in the text is not a checkpoint.
     pub fn from_json(text: &str) -> Result<Self, serde_json::Error> {
         let mut value: serde_json::Value = serde_json::from_str(text)?;
         if let Some(config) = value.get_mut("config").and_then(|c| c.as_object_mut()) {
-            for key in ["gate", "noise_following"] {
+            for key in AdapterConfig::SWITCHED {
                 config.entry(key).or_insert(serde_json::Value::Bool(false));
             }
         }
