@@ -14,12 +14,13 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::equations::StepAdjoint;
 use super::error::ModelError;
 use super::esn::{Esn, EsnConfig, Reservoir};
 use super::gru::{Gru, GruConfig};
 use super::lstm::{Lstm, LstmConfig};
 use super::nnarx::{Nnarx, NnarxConfig};
-use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
+use super::traits::{Family, RecurrentModel};
 
 /// A family together with its size configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -222,67 +223,12 @@ impl From<Esn> for AnyModel {
     }
 }
 
+/// Every method comes from the family inside, through its equations.
 impl RecurrentModel for AnyModel {
-    fn family(&self) -> Family {
-        dispatch!(self, m => m.family())
+    fn equations(&self) -> &dyn StepAdjoint {
+        dispatch!(self, m => m)
     }
-    fn n_inputs(&self) -> usize {
-        dispatch!(self, m => m.n_inputs())
-    }
-    fn n_outputs(&self) -> usize {
-        dispatch!(self, m => m.n_outputs())
-    }
-    fn n_states(&self) -> usize {
-        dispatch!(self, m => m.n_states())
-    }
-    fn n_params(&self) -> usize {
-        dispatch!(self, m => m.n_params())
-    }
-    fn params(&self) -> &[f64] {
-        dispatch!(self, m => m.params())
-    }
-    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
-        dispatch!(self, m => m.set_params(theta))
-    }
-    fn initial_state(&self) -> Vec<f64> {
-        dispatch!(self, m => m.initial_state())
-    }
-    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        dispatch!(self, m => m.step(x, u, x_next))
-    }
-    fn output(&self, x: &[f64], u: &[f64], y: &mut [f64]) {
-        dispatch!(self, m => m.output(x, u, y))
-    }
-    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
-        dispatch!(self, m => m.simulate(x0, inputs))
-    }
-    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
-        dispatch!(self, m => m.state_jacobians(x, u))
-    }
-    fn loss_and_gradient_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        targets: &[f64],
-        washout: usize,
-        grad: &mut [f64],
-    ) -> Result<f64, ModelError> {
-        dispatch!(self, m => m.loss_and_gradient_in(workspace, x0, inputs, targets, washout, grad))
-    }
-    fn window_jacobian_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        jacobian: &mut WindowJacobian,
-    ) -> Result<(), ModelError> {
-        dispatch!(self, m => m.window_jacobian_in(workspace, x0, inputs, jacobian))
-    }
-    fn stability_residual(&self) -> Option<f64> {
-        dispatch!(self, m => m.stability_residual())
-    }
-    fn stability_residual_gradient(&self) -> Option<Vec<f64>> {
-        dispatch!(self, m => m.stability_residual_gradient())
+    fn equations_mut(&mut self) -> &mut dyn StepAdjoint {
+        dispatch!(self, m => m)
     }
 }

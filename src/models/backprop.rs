@@ -13,68 +13,83 @@
 
 use nalgebra::DMatrix;
 
+use super::equations::{Adjoints, StepAdjoint, StepData};
+use super::error::check_len;
 use super::traits::{
-    validate_sequence, validate_targets, RecurrentModel, Simulation, WindowJacobian, Workspace,
+    validate_sequence, validate_targets, RecurrentModel, SequenceData, Simulation, WindowJacobian, Workspace,
 };
 use super::ModelError;
 
-/// Borrowed data of one stored step `k`.
-pub(crate) struct StepData<'a> {
-    /// State `x_k`.
-    pub x: &'a [f64],
-    /// Input `u_k`.
-    pub u: &'a [f64],
-    /// State `x_{k+1}`.
-    pub x_next: &'a [f64],
-    /// What [`StepAdjoint::forward_cached`] stored for this step.
-    pub cache: &'a [f64],
+/// A sequence checked against the model: `samples` inputs to apply from `x0`.
+#[derive(Debug, Clone, Copy)]
+pub struct Checked<'a> {
+    /// Initial state, `n_states` finite values.
+    pub x0: &'a [f64],
+    /// Inputs, `samples * n_inputs` finite values.
+    pub inputs: &'a [f64],
+    /// Number of samples, at least one.
+    pub samples: usize,
 }
 
-/// One-step forward pass with a cache, and its vector-Jacobian product.
-pub(crate) trait StepAdjoint: RecurrentModel {
-    /// Values kept per step by [`forward_cached`](Self::forward_cached).
-    fn cache_len(&self) -> usize;
-    /// Temporary values needed by [`backward_step`](Self::backward_step).
-    fn scratch_len(&self) -> usize;
-    /// `false` when Θ only enters the readout (ESN), so the loss gradient
-    /// needs no state adjoint.
-    fn params_affect_dynamics(&self) -> bool {
-        true
+impl<'a> Checked<'a> {
+    /// Checks `x0` and `inputs` against `model`.
+    ///
+    /// # Errors
+    /// [`ModelError`] on wrong lengths, non-finite values or no samples.
+    pub(crate) fn new<M: RecurrentModel + ?Sized>(
+        model: &M,
+        x0: &'a [f64],
+        inputs: &'a [f64],
+    ) -> Result<Self, ModelError> {
+        let samples = validate_sequence(model, x0, inputs)?;
+        Ok(Self { x0, inputs, samples })
     }
-    /// `y = g(x, u)`, `x_next = f(x, u)`, and whatever the backward step needs.
-    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]);
-    /// Given the adjoint `lam_next` of `x_{k+1}` and `dy` of `y_k` (`None`
-    /// meaning zero), adds this step's contribution to `grad` and, if `lam` is
-    /// given, overwrites it with the adjoint of `x_k`.
-    fn backward_step(
-        &self,
-        step: StepData<'_>,
-        lam_next: Option<&[f64]>,
-        dy: Option<&[f64]>,
-        lam: Option<&mut [f64]>,
-        grad: &mut [f64],
-        scratch: &mut [f64],
-    );
 }
 
-/// Simulation through the cached step, so families whose `step` and `output`
+/// The data of a loss evaluation, checked against the model.
+#[derive(Debug, Clone, Copy)]
+pub struct Fit<'a> {
+    /// The simulated sequence.
+    pub seq: Checked<'a>,
+    /// Measured outputs, `samples * n_outputs` finite values.
+    pub targets: &'a [f64],
+    /// Leading samples left out of the loss, fewer than `samples`.
+    pub washout: usize,
+}
+
+impl<'a> Fit<'a> {
+    /// Checks a loss evaluation's data, and the length of its gradient,
+    /// against `model`.
+    ///
+    /// # Errors
+    /// [`ModelError`] on wrong lengths, non-finite data, or `washout ≥ T`.
+    pub(crate) fn new<M: RecurrentModel + ?Sized>(
+        model: &M,
+        seq: SequenceData<'a>,
+        washout: usize,
+        grad_len: usize,
+    ) -> Result<Self, ModelError> {
+        check_len("gradient", grad_len, model.n_params())?;
+        let seq_checked = Checked::new(model, seq.x0, seq.inputs)?;
+        validate_targets(model.n_outputs(), seq_checked.samples, seq.targets, washout)?;
+        Ok(Self { seq: seq_checked, targets: seq.targets, washout })
+    }
+}
+
+/// Simulation through the cached step, so families whose step and readout
 /// share work (NNARX) compute it once.
-pub(crate) fn simulate<M: StepAdjoint>(
-    model: &M,
-    x0: &[f64],
-    inputs: &[f64],
-) -> Result<Simulation, ModelError> {
-    let samples = validate_sequence(model, x0, inputs)?;
-    let (nu, ny) = (model.n_inputs(), model.n_outputs());
-    let mut outputs = vec![0.0; samples * ny];
+pub(crate) fn simulate<M: StepAdjoint + ?Sized>(model: &M, seq: Checked<'_>) -> Simulation {
+    let base = model.base();
+    let (nu, ny) = (base.n_inputs, base.n_outputs);
+    let mut outputs = vec![0.0; seq.samples * ny];
     let mut cache = vec![0.0; model.cache_len()];
-    let mut x = x0.to_vec();
+    let mut x = seq.x0.to_vec();
     let mut x_next = vec![0.0; x.len()];
-    for (u, y) in inputs.chunks_exact(nu).zip(outputs.chunks_exact_mut(ny)) {
+    for (u, y) in seq.inputs.chunks_exact(nu).zip(outputs.chunks_exact_mut(ny)) {
         model.forward_cached(&x, u, &mut x_next, y, &mut cache);
         std::mem::swap(&mut x, &mut x_next);
     }
-    Ok(Simulation { outputs, final_state: x })
+    Simulation { outputs, final_state: x }
 }
 
 /// Matrices for families that batch the window Jacobian's reverse sweeps
@@ -115,15 +130,11 @@ pub(crate) fn ensure_shape(m: &mut DMatrix<f64>, rows: usize, cols: usize) {
     }
 }
 
-/// Runs and stores the forward pass in the workspace; returns `T`.
-pub(crate) fn forward_pass<M: StepAdjoint>(
-    model: &M,
-    ws: &mut Workspace,
-    x0: &[f64],
-    inputs: &[f64],
-) -> Result<usize, ModelError> {
-    let samples = validate_sequence(model, x0, inputs)?;
-    let (nx, nu, ny, nc) = (model.n_states(), model.n_inputs(), model.n_outputs(), model.cache_len());
+/// Runs and stores the forward pass of a checked sequence in the workspace.
+pub(crate) fn forward_pass<M: StepAdjoint + ?Sized>(model: &M, ws: &mut Workspace, seq: Checked<'_>) {
+    let base = model.base();
+    let (nx, nu, ny, nc) = (base.n_states, base.n_inputs, base.n_outputs, model.cache_len());
+    let Checked { x0, inputs, samples } = seq;
     ws.states.resize((samples + 1) * nx, 0.0);
     ws.outputs.resize(samples * ny, 0.0);
     ws.cache.resize(samples * nc, 0.0);
@@ -142,7 +153,6 @@ pub(crate) fn forward_pass<M: StepAdjoint>(
             &mut ws.cache[k * nc..(k + 1) * nc],
         );
     }
-    Ok(samples)
 }
 
 fn step_data<'a>(
@@ -160,22 +170,19 @@ fn step_data<'a>(
     }
 }
 
-/// Loss and gradient by backpropagation through time.
-pub(crate) fn loss_and_gradient<M: StepAdjoint>(
+/// Loss and gradient by backpropagation through time, one step at a time.
+pub(crate) fn loss_and_gradient<M: StepAdjoint + ?Sized>(
     model: &M,
     ws: &mut Workspace,
-    x0: &[f64],
-    inputs: &[f64],
-    targets: &[f64],
-    washout: usize,
+    fit: &Fit<'_>,
     grad: &mut [f64],
-) -> Result<f64, ModelError> {
-    let ny = model.n_outputs();
-    super::error::check_len("gradient", grad.len(), model.n_params())?;
-    let samples = validate_sequence(model, x0, inputs)?;
-    validate_targets(ny, samples, targets, washout)?;
-    forward_pass(model, ws, x0, inputs)?;
-    let dims = (model.n_states(), model.n_inputs(), model.cache_len());
+) -> f64 {
+    let Fit { seq, targets, washout } = *fit;
+    let (inputs, samples) = (seq.inputs, seq.samples);
+    let base = model.base();
+    let ny = base.n_outputs;
+    forward_pass(model, ws, seq);
+    let dims = (base.n_states, base.n_inputs, model.cache_len());
     let count = ((samples - washout) * ny) as f64;
     let loss = ws.outputs[washout * ny..]
         .iter()
@@ -200,25 +207,29 @@ pub(crate) fn loss_and_gradient<M: StepAdjoint>(
         } else {
             None
         };
-        let lam_in = if need_lam && k + 1 < samples { Some(&lam_next[..]) } else { None };
-        let lam_out = if need_lam { Some(&mut lam[..]) } else { None };
-        model.backward_step(step_data(states, inputs, cache, k, dims), lam_in, dy_k, lam_out, grad, scratch);
+        let adjoints = Adjoints {
+            lam_next: if need_lam && k + 1 < samples { Some(&lam_next[..]) } else { None },
+            dy: dy_k,
+            lam: if need_lam { Some(&mut lam[..]) } else { None },
+        };
+        model.backward_step(step_data(states, inputs, cache, k, dims), adjoints, grad, scratch);
         std::mem::swap(lam, lam_next);
     }
-    Ok(loss)
+    loss
 }
 
 /// Window outputs and Jacobians, one reverse sweep per output row.
-pub(crate) fn window_jacobian<M: StepAdjoint>(
+pub(crate) fn window_jacobian<M: StepAdjoint + ?Sized>(
     model: &M,
     ws: &mut Workspace,
-    x0: &[f64],
-    inputs: &[f64],
+    seq: Checked<'_>,
     jac: &mut WindowJacobian,
-) -> Result<(), ModelError> {
-    let samples = forward_pass(model, ws, x0, inputs)?;
-    let (nx, ny, np) = (model.n_states(), model.n_outputs(), model.n_params());
-    let dims = (nx, model.n_inputs(), model.cache_len());
+) {
+    forward_pass(model, ws, seq);
+    let (inputs, samples) = (seq.inputs, seq.samples);
+    let base = model.base();
+    let (nx, ny, np) = (base.n_states, base.n_outputs, base.theta.len());
+    let dims = (nx, base.n_inputs, model.cache_len());
     let rows = samples * ny;
     ensure_shape(&mut jac.d_theta, rows, np);
     ensure_shape(&mut jac.d_x0, rows, nx);
@@ -237,25 +248,13 @@ pub(crate) fn window_jacobian<M: StepAdjoint>(
             let r = k * ny + j;
             let grad = &mut theta_rows[r * np..(r + 1) * np];
             dy[j] = 1.0;
-            model.backward_step(
-                step_data(states, inputs, cache, k, dims),
-                None,
-                Some(&dy[..]),
-                Some(&mut lam[..]),
-                grad,
-                scratch,
-            );
+            let first = Adjoints { lam_next: None, dy: Some(&dy[..]), lam: Some(&mut lam[..]) };
+            model.backward_step(step_data(states, inputs, cache, k, dims), first, grad, scratch);
             dy[j] = 0.0;
             for kk in (0..k).rev() {
                 std::mem::swap(lam, lam_next);
-                model.backward_step(
-                    step_data(states, inputs, cache, kk, dims),
-                    Some(&lam_next[..]),
-                    None,
-                    Some(&mut lam[..]),
-                    grad,
-                    scratch,
-                );
+                let earlier = Adjoints { lam_next: Some(&lam_next[..]), dy: None, lam: Some(&mut lam[..]) };
+                model.backward_step(step_data(states, inputs, cache, kk, dims), earlier, grad, scratch);
             }
             for (i, v) in lam.iter().enumerate() {
                 d_x0[i * rows + r] = *v;
@@ -268,5 +267,4 @@ pub(crate) fn window_jacobian<M: StepAdjoint>(
             d_theta[p * rows + r] = *v;
         }
     }
-    Ok(())
 }

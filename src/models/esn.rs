@@ -21,13 +21,13 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use super::backprop::{self, StepAdjoint, StepData};
+use super::base::{ModelBase, SizeConfig};
+use super::equations::{Adjoints, Equations, StepAdjoint, StepData};
 use super::error::{check_finite, check_finite_len, sizes_ok, ModelError};
 use super::init::SplitMix64;
 use super::linalg::{axpy, dot, gemv_acc, spectral_norm, tanh};
 use super::traits::{
-    validate_sequence, validate_targets, Family, RecurrentModel, SequenceData, Simulation, StateJacobians,
-    WindowJacobian, Workspace,
+    validate_sequence, validate_targets, Family, RecurrentModel, SequenceData, StateJacobians,
 };
 
 fn default_units() -> usize {
@@ -197,12 +197,10 @@ impl SparseRows {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Esn {
     config: EsnConfig,
-    n_inputs: usize,
-    n_outputs: usize,
+    base: ModelBase,
     reservoir: Reservoir,
     /// `reservoir.w_x` in sparse form, derived from it.
     sparse: SparseRows,
-    theta: Vec<f64>,
 }
 
 impl Esn {
@@ -217,7 +215,7 @@ impl Esn {
     /// # Errors
     /// [`ModelError::InvalidConfig`] for zero sizes or out-of-range scales.
     pub fn new(config: EsnConfig, n_inputs: usize, n_outputs: usize, seed: u64) -> Result<Self, ModelError> {
-        check_config(&config, n_inputs, n_outputs)?;
+        let base = ModelBase::zeros(&config, n_inputs, n_outputs)?;
         let n = config.units;
         let mut rng = SplitMix64::new(seed);
         let mut w_x = vec![0.0; n * n];
@@ -239,14 +237,7 @@ impl Esn {
         rng.fill_symmetric(&mut w_u, config.input_scale);
         let mut bias = vec![0.0; n];
         rng.fill_symmetric(&mut bias, config.bias_scale);
-        Ok(Self {
-            config,
-            n_inputs,
-            n_outputs,
-            sparse: SparseRows::new(&w_x, n),
-            reservoir: Reservoir { w_x, w_u, bias },
-            theta: vec![0.0; Self::param_count(&config, n_outputs)],
-        })
+        Ok(Self { config, base, sparse: SparseRows::new(&w_x, n), reservoir: Reservoir { w_x, w_u, bias } })
     }
 
     /// An ESN from a given reservoir and readout.
@@ -260,20 +251,13 @@ impl Esn {
         reservoir: Reservoir,
         theta: &[f64],
     ) -> Result<Self, ModelError> {
-        check_config(&config, n_inputs, n_outputs)?;
+        config.check(n_inputs, n_outputs)?;
         let n = config.units;
         check_finite_len("reservoir w_x", &reservoir.w_x, n * n)?;
         check_finite_len("reservoir w_u", &reservoir.w_u, n * n_inputs)?;
         check_finite_len("reservoir bias", &reservoir.bias, n)?;
-        check_finite_len("parameters", theta, Self::param_count(&config, n_outputs))?;
-        Ok(Self {
-            config,
-            n_inputs,
-            n_outputs,
-            sparse: SparseRows::new(&reservoir.w_x, n),
-            reservoir,
-            theta: theta.to_vec(),
-        })
+        let base = ModelBase::with_params(&config, n_inputs, n_outputs, theta)?;
+        Ok(Self { config, base, sparse: SparseRows::new(&reservoir.w_x, n), reservoir })
     }
 
     /// How the reservoir was drawn.
@@ -308,7 +292,7 @@ impl Esn {
         if !(ridge.is_finite() && ridge >= 0.0) {
             return Err(ModelError::InvalidConfig(format!("ridge must be finite and >= 0, got {ridge}")));
         }
-        let (n, nu, ny) = (self.units(), self.n_inputs, self.n_outputs);
+        let (n, nu, ny) = (self.units(), self.base.n_inputs, self.base.n_outputs);
         let mut gram = DMatrix::<f64>::zeros(n + 1, n + 1);
         let mut cross = DMatrix::<f64>::zeros(n + 1, ny);
         for seq in sequences {
@@ -344,7 +328,7 @@ impl Esn {
         // W_out row-major.
         let theta: Vec<f64> = w.as_slice().to_vec();
         check_finite("fitted readout", &theta)?;
-        self.theta = theta;
+        self.base.theta = theta;
         Ok(())
     }
 
@@ -355,7 +339,7 @@ impl Esn {
         let a = &mut a[..n];
         a.copy_from_slice(&r.bias);
         self.sparse.mul_acc(&x[..n], a);
-        gemv_acc(&r.w_u, &u[..self.n_inputs], a);
+        gemv_acc(&r.w_u, &u[..self.base.n_inputs], a);
         for v in a.iter_mut() {
             *v = tanh(*v);
         }
@@ -376,65 +360,46 @@ impl Esn {
         self.activations(x, u, x_next);
         self.leak(&x[..n], &mut x_next[..n]);
     }
+}
 
+impl SizeConfig for EsnConfig {
+    const FAMILY: Family = Family::Esn;
+
+    fn check(&self, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
+        let scales_ok = [self.spectral_norm, self.input_scale, self.bias_scale]
+            .iter()
+            .all(|s| s.is_finite() && *s >= 0.0);
+        let density_ok = self.density > 0.0 && self.density <= 1.0;
+        let leak_ok = self.leak_rate > 0.0 && self.leak_rate <= 1.0;
+        let valid = sizes_ok(&[self.units, n_inputs, n_outputs]) && density_ok && leak_ok && scales_ok;
+        if !valid {
+            return Err(ModelError::InvalidConfig(format!(
+                "esn needs units, n_inputs, n_outputs in 1..=MAX_DIMENSION, density and leak_rate in (0, 1] and finite scales >= 0 (got {self:?}, {n_inputs}, {n_outputs})"
+            )));
+        }
+        Ok(())
+    }
+    fn state_len(&self, _n_inputs: usize, _n_outputs: usize) -> usize {
+        self.units
+    }
+    fn param_len(&self, _n_inputs: usize, n_outputs: usize) -> usize {
+        Esn::param_count(self, n_outputs)
+    }
+}
+
+impl Equations for Esn {
     fn readout(&self, x: &[f64], y: &mut [f64]) {
         let n = self.units();
-        for (row, yj) in self.theta.chunks_exact(n + 1).zip(y.iter_mut()) {
+        for (row, yj) in self.base.theta.chunks_exact(n + 1).zip(y.iter_mut()) {
             *yj = dot(&row[..n], &x[..n]) + row[n];
         }
     }
-}
-
-fn check_config(config: &EsnConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
-    let scales_ok = [config.spectral_norm, config.input_scale, config.bias_scale]
-        .iter()
-        .all(|s| s.is_finite() && *s >= 0.0);
-    let density_ok = config.density > 0.0 && config.density <= 1.0;
-    let leak_ok = config.leak_rate > 0.0 && config.leak_rate <= 1.0;
-    let valid = sizes_ok(&[config.units, n_inputs, n_outputs]) && density_ok && leak_ok && scales_ok;
-    if !valid {
-        return Err(ModelError::InvalidConfig(format!(
-            "esn needs units, n_inputs, n_outputs in 1..=MAX_DIMENSION, density and leak_rate in (0, 1] and finite scales >= 0 (got {config:?}, {n_inputs}, {n_outputs})"
-        )));
-    }
-    Ok(())
-}
-
-impl RecurrentModel for Esn {
-    fn family(&self) -> Family {
-        Family::Esn
-    }
-    fn n_inputs(&self) -> usize {
-        self.n_inputs
-    }
-    fn n_outputs(&self) -> usize {
-        self.n_outputs
-    }
-    fn n_states(&self) -> usize {
-        self.units()
-    }
-    fn params(&self) -> &[f64] {
-        &self.theta
-    }
-    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
-        check_finite_len("parameters", theta, self.theta.len())?;
-        self.theta.copy_from_slice(theta);
-        Ok(())
-    }
-    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+    fn step_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], _cache: &mut [f64]) {
         self.reservoir_step(x, u, x_next);
     }
-    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
-        self.readout(x, y);
-    }
-    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
-        backprop::simulate(self, x0, inputs)
-    }
 
-    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
-        let (n, nu, ny) = (self.units(), self.n_inputs, self.n_outputs);
-        check_finite_len("state", x, n)?;
-        check_finite_len("input", u, nu)?;
+    fn step_jacobians(&self, x: &[f64], u: &[f64]) -> StateJacobians {
+        let (n, nu, ny) = (self.units(), self.base.n_inputs, self.base.n_outputs);
         let alpha = self.config.leak_rate;
         let mut act = vec![0.0; n];
         self.activations(x, u, &mut act);
@@ -446,30 +411,8 @@ impl RecurrentModel for Esn {
             a[(i, i)] += 1.0 - alpha;
         }
         let b = DMatrix::from_diagonal(&d) * DMatrix::from_row_slice(n, nu, &r.w_u);
-        let c = DMatrix::from_fn(ny, n, |j, i| self.theta[j * (n + 1) + i]);
-        Ok(StateJacobians { a, b, c })
-    }
-
-    fn loss_and_gradient_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        targets: &[f64],
-        washout: usize,
-        grad: &mut [f64],
-    ) -> Result<f64, ModelError> {
-        backprop::loss_and_gradient(self, workspace, x0, inputs, targets, washout, grad)
-    }
-
-    fn window_jacobian_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        jacobian: &mut WindowJacobian,
-    ) -> Result<(), ModelError> {
-        backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
+        let c = DMatrix::from_fn(ny, n, |j, i| self.base.theta[j * (n + 1) + i]);
+        StateJacobians { a, b, c }
     }
 
     /// `(1 − α) + α ‖W_x‖₂ − 1 = α (‖W_x‖₂ − 1)`: the echo-state
@@ -478,40 +421,23 @@ impl RecurrentModel for Esn {
     /// linear part. Negative exactly when `‖W_x‖₂ < 1`, for any leak rate;
     /// `α = 1` gives the plain ESN's `‖W_x‖₂ − 1`. Its size is the contraction
     /// margin per step, which a small leak rate makes small (a slow state).
-    fn stability_residual(&self) -> Option<f64> {
+    fn stability(&self) -> Option<f64> {
         let n = self.units();
         let alpha = self.config.leak_rate;
         Some((1.0 - alpha) + alpha * spectral_norm(&self.reservoir.w_x, n, n) - 1.0)
     }
+
+    fn base(&self) -> &ModelBase {
+        &self.base
+    }
+    fn base_mut(&mut self) -> &mut ModelBase {
+        &mut self.base
+    }
 }
 
 impl StepAdjoint for Esn {
-    fn cache_len(&self) -> usize {
-        0
-    }
-
-    fn scratch_len(&self) -> usize {
-        self.units()
-    }
-
-    fn params_affect_dynamics(&self) -> bool {
-        false
-    }
-
-    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], _cache: &mut [f64]) {
-        self.readout(x, y);
-        self.reservoir_step(x, u, x_next);
-    }
-
-    fn backward_step(
-        &self,
-        step: StepData<'_>,
-        lam_next: Option<&[f64]>,
-        dy: Option<&[f64]>,
-        mut lam: Option<&mut [f64]>,
-        grad: &mut [f64],
-        scratch: &mut [f64],
-    ) {
+    fn backward_step(&self, step: StepData<'_>, adj: Adjoints<'_>, grad: &mut [f64], scratch: &mut [f64]) {
+        let Adjoints { lam_next, dy, mut lam } = adj;
         let n = self.units();
         let x = &step.x[..n];
         if let Some(lam) = lam.as_deref_mut() {
@@ -534,7 +460,9 @@ impl StepAdjoint for Esn {
             }
         }
         if let Some(dy) = dy {
-            for ((g, row), &dyj) in grad.chunks_exact_mut(n + 1).zip(self.theta.chunks_exact(n + 1)).zip(dy) {
+            for ((g, row), &dyj) in
+                grad.chunks_exact_mut(n + 1).zip(self.base.theta.chunks_exact(n + 1)).zip(dy)
+            {
                 axpy(dyj, x, &mut g[..n]);
                 g[n] += dyj;
                 if let Some(lam) = lam.as_deref_mut() {
@@ -542,5 +470,13 @@ impl StepAdjoint for Esn {
                 }
             }
         }
+    }
+
+    fn scratch_len(&self) -> usize {
+        self.units()
+    }
+
+    fn params_affect_dynamics(&self) -> bool {
+        false
     }
 }

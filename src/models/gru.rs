@@ -14,19 +14,12 @@
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
-use super::backprop;
-use super::error::{check_finite_len, sizes_ok, ModelError};
-use super::gated::{gated_param_count, GatedLayout};
-use super::init::{fan_in_scale, SplitMix64};
-use super::linalg::{dot, gate_row_bound, inf_norm, sigmoid, tanh, to_matrix, with_scratch};
-use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
-
-/// Index of the update gate `z`.
-pub(crate) const Z: usize = 0;
-/// Index of the reset (forget) gate `f`.
-pub(crate) const FG: usize = 1;
-/// Index of the candidate `r`.
-pub(crate) const R: usize = 2;
+use super::base::ModelBase;
+use super::equations::Equations;
+use super::gated::{draw_gated_weights, gated_param_count, GatedConfig, GatedLayout, GatedShape};
+use super::linalg::{dot, inf_norm, sigmoid, tanh, to_matrix};
+use super::traits::{Family, StateJacobians};
+use super::ModelError;
 
 /// Size of a GRU.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -36,50 +29,47 @@ pub struct GruConfig {
     pub hidden: usize,
 }
 
+impl GatedConfig for GruConfig {
+    const SHAPE: GatedShape = GatedShape { family: Family::Gru, gates: 3, states_per_unit: 1 };
+    fn hidden(&self) -> usize {
+        self.hidden
+    }
+}
+
 impl Default for GruConfig {
     fn default() -> Self {
         Self { hidden: 10 }
     }
 }
 
+/// Index of the update gate `z`.
+pub(crate) const Z: usize = 0;
+/// Index of the reset (forget) gate `f`.
+pub(crate) const FG: usize = 1;
+/// Index of the candidate `r`.
+pub(crate) const R: usize = 2;
+
 /// A GRU plant model; see the module documentation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gru {
-    config: GruConfig,
-    n_inputs: usize,
-    n_outputs: usize,
-    theta: Vec<f64>,
+    pub(super) config: GruConfig,
+    pub(super) base: ModelBase,
 }
 
 impl Gru {
-    /// Number of parameters for the given sizes.
-    pub fn param_count(config: &GruConfig, n_inputs: usize, n_outputs: usize) -> usize {
-        gated_param_count(Self::GATES, [n_inputs, config.hidden, n_outputs])
+    /// The model's size.
+    pub fn config(&self) -> &GruConfig {
+        &self.config
     }
 
-    /// A randomly initialised GRU: weights uniform in `±1/sqrt(fan_in)`,
-    /// biases zero.
-    ///
-    /// # Errors
-    /// [`ModelError::InvalidConfig`] if a size is zero.
-    pub fn new(config: GruConfig, n_inputs: usize, n_outputs: usize, seed: u64) -> Result<Self, ModelError> {
-        check_sizes(&config, n_inputs, n_outputs)?;
-        let mut model = Self {
-            config,
-            n_inputs,
-            n_outputs,
-            theta: vec![0.0; Self::param_count(&config, n_inputs, n_outputs)],
-        };
-        let mut rng = SplitMix64::new(seed);
-        let h = config.hidden;
-        let scale = fan_in_scale(n_inputs + h);
-        for gate in [Z, FG, R] {
-            let (w, b) = (model.w(gate), model.b(gate));
-            rng.fill_symmetric(&mut model.theta[w..b], scale);
-        }
-        let uy = model.uy();
-        rng.fill_symmetric(&mut model.theta[uy..uy + n_outputs * h], fan_in_scale(h));
-        Ok(model)
+    /// Number of units.
+    pub fn hidden(&self) -> usize {
+        self.config.hidden
+    }
+
+    /// Number of parameters for the given sizes.
+    pub fn param_count(config: &GruConfig, n_inputs: usize, n_outputs: usize) -> usize {
+        gated_param_count(GruConfig::SHAPE.gates, [n_inputs, config.hidden, n_outputs])
     }
 
     /// A GRU with the given parameters.
@@ -93,35 +83,34 @@ impl Gru {
         n_outputs: usize,
         theta: &[f64],
     ) -> Result<Self, ModelError> {
-        check_sizes(&config, n_inputs, n_outputs)?;
-        check_finite_len("parameters", theta, Self::param_count(&config, n_inputs, n_outputs))?;
-        Ok(Self { config, n_inputs, n_outputs, theta: theta.to_vec() })
+        Ok(Self { config, base: ModelBase::with_params(&config, n_inputs, n_outputs, theta)? })
     }
 
-    /// The model's size.
-    pub fn config(&self) -> &GruConfig {
-        &self.config
-    }
-
-    /// Number of units.
-    pub fn hidden(&self) -> usize {
-        self.config.hidden
+    /// A randomly initialised GRU: weights uniform in `±1/sqrt(fan_in)`,
+    /// biases zero.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] if a size is zero.
+    pub fn new(config: GruConfig, n_inputs: usize, n_outputs: usize, seed: u64) -> Result<Self, ModelError> {
+        let mut model = Self { config, base: ModelBase::zeros(&config, n_inputs, n_outputs)? };
+        draw_gated_weights(&mut model, seed);
+        Ok(model)
     }
 
     /// Pre-activation of unit `i` of `gate` with recurrent argument `s`.
     #[inline]
     fn pre(&self, gate: usize, i: usize, u: &[f64], s: &[f64]) -> f64 {
-        let (nu, nh) = (self.n_inputs, self.config.hidden);
+        let (nu, nh, t) = (self.base.n_inputs, self.config.hidden, &self.base.theta);
         let w = self.w(gate) + i * nu;
         let r = self.u(gate) + i * nh;
-        self.theta[self.b(gate) + i] + dot(&self.theta[w..w + nu], u) + dot(&self.theta[r..r + nh], s)
+        t[self.b(gate) + i] + dot(&t[w..w + nu], u) + dot(&t[r..r + nh], s)
     }
 
     /// One step; stores `[z, f, r, f∘x]` (4 x hidden) in `cache`.
-    pub(crate) fn forward(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
+    fn forward(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
         let nh = self.config.hidden;
         let x = &x[..nh];
-        let u = &u[..self.n_inputs];
+        let u = &u[..self.base.n_inputs];
         let (zf, rest) = cache[..4 * nh].split_at_mut(2 * nh);
         let (r, fx) = rest.split_at_mut(nh);
         for i in 0..nh {
@@ -136,29 +125,12 @@ impl Gru {
         }
     }
 
-    /// Readout `y = U_y x + b_y`.
-    pub(crate) fn readout(&self, x: &[f64], y: &mut [f64]) {
-        let nh = self.config.hidden;
-        let (uy, by) = (self.uy(), self.by());
-        for (j, yj) in y[..self.n_outputs].iter_mut().enumerate() {
-            *yj = self.theta[by + j] + dot(&self.theta[uy + j * nh..uy + (j + 1) * nh], &x[..nh]);
-        }
-    }
-
     /// δISS residual (Bonassi, Farina, Scattolini 2021), ∞-norms:
     /// `‖U_r‖ (¼‖U_f‖ + σ̄_f) + ¼ (1 + φ̄_r) / (1 − σ̄_z) ‖U_z‖ − 1`.
     fn delta_iss_residual(&self) -> f64 {
-        let (nu, nh) = (self.n_inputs, self.config.hidden);
-        let t = &self.theta;
-        let bound = |g: usize| {
-            gate_row_bound(
-                &t[self.w(g)..self.u(g)],
-                nu,
-                &t[self.u(g)..self.b(g)],
-                nh,
-                &t[self.b(g)..self.b(g) + nh],
-            )
-        };
+        let nh = self.config.hidden;
+        let t = &self.base.theta;
+        let bound = |g: usize| self.gate_bound(t, g);
         let norm_u = |g: usize| inf_norm(&t[self.u(g)..self.b(g)], nh);
         let sz = sigmoid(bound(Z));
         let sf = sigmoid(bound(FG));
@@ -168,62 +140,30 @@ impl Gru {
 }
 
 impl GatedLayout for Gru {
-    const GATES: usize = 3;
+    const GATES: usize = GruConfig::SHAPE.gates;
 
     fn sizes(&self) -> [usize; 3] {
-        [self.n_inputs, self.config.hidden, self.n_outputs]
+        [self.base.n_inputs, self.config.hidden, self.base.n_outputs]
     }
 }
 
-fn check_sizes(config: &GruConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
-    if !sizes_ok(&[config.hidden, n_inputs, n_outputs]) {
-        return Err(ModelError::InvalidConfig(format!(
-            "gru needs hidden, n_inputs and n_outputs in 1..=MAX_DIMENSION (got {}, {n_inputs}, {n_outputs})",
-            config.hidden
-        )));
+impl Equations for Gru {
+    fn readout(&self, x: &[f64], y: &mut [f64]) {
+        self.gated_readout(&self.base.theta, &x[..self.config.hidden], y);
     }
-    Ok(())
-}
-
-impl RecurrentModel for Gru {
-    fn family(&self) -> Family {
-        Family::Gru
+    fn cache_len(&self) -> usize {
+        4 * self.config.hidden
     }
-    fn n_inputs(&self) -> usize {
-        self.n_inputs
-    }
-    fn n_outputs(&self) -> usize {
-        self.n_outputs
-    }
-    fn n_states(&self) -> usize {
-        self.config.hidden
-    }
-    fn params(&self) -> &[f64] {
-        &self.theta
-    }
-    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
-        check_finite_len("parameters", theta, self.theta.len())?;
-        self.theta.copy_from_slice(theta);
-        Ok(())
-    }
-    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        with_scratch(4 * self.config.hidden, |cache| self.forward(x, u, x_next, cache));
-    }
-    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
-        self.readout(x, y);
-    }
-    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
-        backprop::simulate(self, x0, inputs)
+    fn step_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
+        self.forward(x, u, x_next, cache);
     }
 
-    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
-        let (nu, nh, ny) = (self.n_inputs, self.config.hidden, self.n_outputs);
-        check_finite_len("state", x, nh)?;
-        check_finite_len("input", u, nu)?;
+    fn step_jacobians(&self, x: &[f64], u: &[f64]) -> StateJacobians {
+        let (nu, nh, ny) = (self.base.n_inputs, self.config.hidden, self.base.n_outputs);
         let mut cache = vec![0.0; 4 * nh];
         let mut x_next = vec![0.0; nh];
         self.forward(x, u, &mut x_next, &mut cache);
-        let t = &self.theta;
+        let t = &self.base.theta;
         let block = |off: usize, cols: usize| to_matrix(&t[off..off + nh * cols], nh, cols);
         let (z, f, r) = (&cache[..nh], &cache[nh..2 * nh], &cache[2 * nh..3 * nh]);
         // d(f∘x)/dx = diag(f) + diag(x∘f') U_f, d(f∘x)/du = diag(x∘f') W_f.
@@ -250,32 +190,16 @@ impl RecurrentModel for Gru {
             a[(i, i)] += z[i];
         }
         let cm = to_matrix(&t[self.uy()..self.uy() + ny * nh], ny, nh);
-        Ok(StateJacobians { a: a + ra, b: b + rb, c: cm })
+        StateJacobians { a: a + ra, b: b + rb, c: cm }
     }
 
-    fn loss_and_gradient_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        targets: &[f64],
-        washout: usize,
-        grad: &mut [f64],
-    ) -> Result<f64, ModelError> {
-        backprop::loss_and_gradient(self, workspace, x0, inputs, targets, washout, grad)
+    fn base(&self) -> &ModelBase {
+        &self.base
     }
-
-    fn window_jacobian_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        jacobian: &mut WindowJacobian,
-    ) -> Result<(), ModelError> {
-        backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
+    fn base_mut(&mut self) -> &mut ModelBase {
+        &mut self.base
     }
-
-    fn stability_residual(&self) -> Option<f64> {
+    fn stability(&self) -> Option<f64> {
         Some(self.delta_iss_residual())
     }
 }

@@ -4,38 +4,16 @@
 //! Θ-gradient is one rank-one update per gate; the only coupling is through
 //! `U_r (f∘x)`, handled by one transposed product.
 
-use super::backprop::{StepAdjoint, StepData};
+use super::equations::{Adjoints, StepAdjoint, StepData};
 use super::gated::GatedLayout;
 use super::gru::{Gru, FG, R, Z};
-use super::linalg::{axpy, gemv_t_acc, ger_acc};
-use super::traits::RecurrentModel;
+use super::linalg::gemv_t_acc;
 
 impl StepAdjoint for Gru {
-    fn cache_len(&self) -> usize {
-        4 * self.hidden()
-    }
-
-    fn scratch_len(&self) -> usize {
-        4 * self.hidden()
-    }
-
-    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]) {
-        self.readout(x, y);
-        self.forward(x, u, x_next, cache);
-    }
-
-    fn backward_step(
-        &self,
-        step: StepData<'_>,
-        lam_next: Option<&[f64]>,
-        dy: Option<&[f64]>,
-        mut lam: Option<&mut [f64]>,
-        grad: &mut [f64],
-        scratch: &mut [f64],
-    ) {
-        let (nu, nh) = (self.n_inputs(), self.hidden());
-        let theta = self.params();
-        let x = step.x;
+    fn backward_step(&self, step: StepData<'_>, adj: Adjoints<'_>, grad: &mut [f64], scratch: &mut [f64]) {
+        let Adjoints { lam_next, dy, mut lam } = adj;
+        let theta = &self.base.theta;
+        let (x, nh) = (step.x, self.hidden());
         if let Some(lam) = lam.as_deref_mut() {
             lam.fill(0.0);
         }
@@ -64,22 +42,16 @@ impl StepAdjoint for Gru {
                 }
             }
             for gate in [Z, FG, R] {
-                let dag = &da[gate * nh..(gate + 1) * nh];
-                let (w, r, b) = (self.w(gate), self.u(gate), self.b(gate));
                 let state_arg = if gate == R { fx } else { &x[..nh] };
-                ger_acc(&mut grad[w..w + nh * nu], dag, step.u);
-                ger_acc(&mut grad[r..r + nh * nh], dag, state_arg);
-                axpy(1.0, dag, &mut grad[b..b + nh]);
+                self.gate_gradient(gate, &da[gate * nh..(gate + 1) * nh], step.u, state_arg, grad);
             }
         }
         if let Some(dy) = dy {
-            let ny = self.n_outputs();
-            let (uy, by) = (self.uy(), self.by());
-            ger_acc(&mut grad[uy..uy + ny * nh], dy, &x[..nh]);
-            axpy(1.0, dy, &mut grad[by..by + ny]);
-            if let Some(lam) = lam {
-                gemv_t_acc(&theta[uy..uy + ny * nh], dy, lam);
-            }
+            self.readout_adjoint(theta, &x[..nh], dy, grad, lam);
         }
+    }
+
+    fn scratch_len(&self) -> usize {
+        4 * self.config.hidden
     }
 }

@@ -14,12 +14,12 @@
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
-use super::backprop;
-use super::error::{check_finite_len, sizes_ok, ModelError};
-use super::gated::{gated_param_count, GatedLayout};
-use super::init::{fan_in_scale, SplitMix64};
-use super::linalg::{dot, gate_row_bound, gemv_acc, sigmoid, spectral_norm, tanh, with_scratch};
-use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
+use super::base::ModelBase;
+use super::equations::Equations;
+use super::gated::{draw_gated_weights, gated_param_count, GatedConfig, GatedLayout, GatedShape};
+use super::linalg::{gemv_acc, sigmoid, spectral_norm, tanh};
+use super::traits::{Family, StateJacobians};
+use super::ModelError;
 
 /// Index of the forget gate in the parameter layout.
 pub(crate) const F: usize = 0;
@@ -29,6 +29,12 @@ pub(crate) const I: usize = 1;
 pub(crate) const O: usize = 2;
 /// Index of the candidate (cell input).
 pub(crate) const C: usize = 3;
+
+/// What the forward step cached for unit `i`: the gates `f`, `i`, `o`, the
+/// candidate `c̃` and `tanh(c⁺)`.
+pub(crate) fn cached_unit(cache: &[f64], nh: usize, i: usize) -> [f64; 5] {
+    std::array::from_fn(|row| cache[row * nh + i])
+}
 
 /// Size of an LSTM.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -44,20 +50,25 @@ impl Default for LstmConfig {
     }
 }
 
+impl GatedConfig for LstmConfig {
+    const SHAPE: GatedShape = GatedShape { family: Family::Lstm, gates: 4, states_per_unit: 2 };
+    fn hidden(&self) -> usize {
+        self.hidden
+    }
+}
+
 /// An LSTM plant model; see the module documentation for the equations and
 /// the parameter layout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lstm {
     pub(super) config: LstmConfig,
-    pub(super) n_inputs: usize,
-    n_outputs: usize,
-    pub(super) theta: Vec<f64>,
+    pub(super) base: ModelBase,
 }
 
 impl Lstm {
     /// Number of parameters for the given sizes.
     pub fn param_count(config: &LstmConfig, n_inputs: usize, n_outputs: usize) -> usize {
-        gated_param_count(Self::GATES, [n_inputs, config.hidden, n_outputs])
+        gated_param_count(LstmConfig::SHAPE.gates, [n_inputs, config.hidden, n_outputs])
     }
 
     /// A randomly initialised LSTM: weights uniform in `±1/sqrt(fan_in)`,
@@ -67,26 +78,10 @@ impl Lstm {
     /// # Errors
     /// [`ModelError::InvalidConfig`] if a size is zero.
     pub fn new(config: LstmConfig, n_inputs: usize, n_outputs: usize, seed: u64) -> Result<Self, ModelError> {
-        check_sizes(&config, n_inputs, n_outputs)?;
-        let mut model = Self {
-            config,
-            n_inputs,
-            n_outputs,
-            theta: vec![0.0; Self::param_count(&config, n_inputs, n_outputs)],
-        };
-        let mut rng = SplitMix64::new(seed);
-        let h = config.hidden;
-        let gate_scale = fan_in_scale(n_inputs + h);
-        for gate in [F, I, O, C] {
-            let w = model.w(gate);
-            rng.fill_symmetric(&mut model.theta[w..w + h * n_inputs], gate_scale);
-            let u = model.u(gate);
-            rng.fill_symmetric(&mut model.theta[u..u + h * h], gate_scale);
-        }
+        let mut model = Self { config, base: ModelBase::zeros(&config, n_inputs, n_outputs)? };
+        draw_gated_weights(&mut model, seed);
         let bf = model.b(F);
-        model.theta[bf..bf + h].fill(1.0);
-        let uy = model.uy();
-        rng.fill_symmetric(&mut model.theta[uy..uy + n_outputs * h], fan_in_scale(h));
+        model.base.theta[bf..bf + config.hidden].fill(1.0);
         Ok(model)
     }
 
@@ -101,9 +96,7 @@ impl Lstm {
         n_outputs: usize,
         theta: &[f64],
     ) -> Result<Self, ModelError> {
-        check_sizes(&config, n_inputs, n_outputs)?;
-        check_finite_len("parameters", theta, Self::param_count(&config, n_inputs, n_outputs))?;
-        Ok(Self { config, n_inputs, n_outputs, theta: theta.to_vec() })
+        Ok(Self { config, base: ModelBase::with_params(&config, n_inputs, n_outputs, theta)? })
     }
 
     /// The model's size.
@@ -117,11 +110,11 @@ impl Lstm {
     }
 
     /// One step; stores `[f, i, o, c̃, tanh(c⁺)]` (5 x hidden) in `cache`.
-    pub(crate) fn forward(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
+    fn forward(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
         let nh = self.config.hidden;
         let (c, h) = x[..2 * nh].split_at(nh);
-        let u = &u[..self.n_inputs];
-        let t = &self.theta;
+        let u = &u[..self.base.n_inputs];
+        let t = &self.base.theta;
         let cache = &mut cache[..5 * nh];
         for gate in [F, I, O, C] {
             let a = &mut cache[gate * nh..(gate + 1) * nh];
@@ -156,30 +149,12 @@ impl Lstm {
         }
     }
 
-    /// Readout `y = U_y h + b_y`.
-    pub(crate) fn readout(&self, x: &[f64], y: &mut [f64]) {
-        let nh = self.config.hidden;
-        let h = &x[nh..2 * nh];
-        let (uy, by) = (self.uy(), self.by());
-        for (j, yj) in y[..self.n_outputs].iter_mut().enumerate() {
-            *yj = self.theta[by + j] + dot(&self.theta[uy + j * nh..uy + (j + 1) * nh], h);
-        }
-    }
-
     /// δISS residual of Terzi et al. 2021: `ρ(A_δ) < 1` written as
     /// `−1 + σ̄_f + σ̄_o α + ¼ φ̄ ‖U_o‖₂ (1 − σ̄_f)` (negative = holds).
     pub(crate) fn delta_iss_residual(&self) -> f64 {
-        let (nu, nh) = (self.n_inputs, self.config.hidden);
-        let t = &self.theta;
-        let bound = |g: usize| {
-            gate_row_bound(
-                &t[self.w(g)..self.u(g)],
-                nu,
-                &t[self.u(g)..self.b(g)],
-                nh,
-                &t[self.b(g)..self.b(g) + nh],
-            )
-        };
+        let nh = self.config.hidden;
+        let t = &self.base.theta;
+        let bound = |g: usize| self.gate_bound(t, g);
         let norm_u = |g: usize| spectral_norm(&t[self.u(g)..self.b(g)], nh, nh);
         let sf = sigmoid(bound(F));
         let si = sigmoid(bound(I));
@@ -193,68 +168,36 @@ impl Lstm {
 }
 
 impl GatedLayout for Lstm {
-    const GATES: usize = 4;
+    const GATES: usize = LstmConfig::SHAPE.gates;
 
     fn sizes(&self) -> [usize; 3] {
-        [self.n_inputs, self.config.hidden, self.n_outputs]
+        [self.base.n_inputs, self.config.hidden, self.base.n_outputs]
     }
 }
 
-fn check_sizes(config: &LstmConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
-    if !sizes_ok(&[config.hidden, n_inputs, n_outputs]) {
-        return Err(ModelError::InvalidConfig(format!(
-            "lstm needs hidden, n_inputs and n_outputs in 1..=MAX_DIMENSION (got {}, {n_inputs}, {n_outputs})",
-            config.hidden
-        )));
+impl Equations for Lstm {
+    fn step_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
+        self.forward(x, u, x_next, cache);
     }
-    Ok(())
-}
-
-impl RecurrentModel for Lstm {
-    fn family(&self) -> Family {
-        Family::Lstm
+    fn cache_len(&self) -> usize {
+        5 * self.config.hidden
     }
-    fn n_inputs(&self) -> usize {
-        self.n_inputs
-    }
-    fn n_outputs(&self) -> usize {
-        self.n_outputs
-    }
-    fn n_states(&self) -> usize {
-        2 * self.config.hidden
-    }
-    fn params(&self) -> &[f64] {
-        &self.theta
-    }
-    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
-        check_finite_len("parameters", theta, self.theta.len())?;
-        self.theta.copy_from_slice(theta);
-        Ok(())
-    }
-    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        with_scratch(5 * self.config.hidden, |cache| self.forward(x, u, x_next, cache));
-    }
-    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
-        self.readout(x, y);
-    }
-    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
-        backprop::simulate(self, x0, inputs)
+    fn readout(&self, x: &[f64], y: &mut [f64]) {
+        let nh = self.config.hidden;
+        self.gated_readout(&self.base.theta, &x[nh..2 * nh], y);
     }
 
-    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
-        let (nu, nh, ny) = (self.n_inputs, self.config.hidden, self.n_outputs);
-        check_finite_len("state", x, 2 * nh)?;
-        check_finite_len("input", u, nu)?;
+    fn step_jacobians(&self, x: &[f64], u: &[f64]) -> StateJacobians {
+        let (nu, nh, ny) = (self.base.n_inputs, self.config.hidden, self.base.n_outputs);
         let mut cache = vec![0.0; 5 * nh];
         let mut x_next = vec![0.0; 2 * nh];
         self.forward(x, u, &mut x_next, &mut cache);
         let c = &x[..nh];
-        let t = &self.theta;
+        let t = &self.base.theta;
         let mut a = DMatrix::zeros(2 * nh, 2 * nh);
         let mut b = DMatrix::zeros(2 * nh, nu);
         for i in 0..nh {
-            let (f, ig, o) = (cache[i], cache[nh + i], cache[2 * nh + i]);
-            let (ct, tc) = (cache[3 * nh + i], cache[4 * nh + i]);
+            let [f, ig, o, ct, tc] = cached_unit(&cache, nh, i);
             // Sensitivities of c⁺_i to each gate pre-activation.
             let kf = c[i] * f * (1.0 - f);
             let ki = ct * ig * (1.0 - ig);
@@ -281,36 +224,20 @@ impl RecurrentModel for Lstm {
                 cm[(j, nh + i)] = t[self.uy() + j * nh + i];
             }
         }
-        Ok(StateJacobians { a, b, c: cm })
+        StateJacobians { a, b, c: cm }
     }
 
-    fn loss_and_gradient_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        targets: &[f64],
-        washout: usize,
-        grad: &mut [f64],
-    ) -> Result<f64, ModelError> {
-        self.loss_and_gradient_batched(workspace, x0, inputs, targets, washout, grad)
-    }
-
-    fn window_jacobian_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        jacobian: &mut WindowJacobian,
-    ) -> Result<(), ModelError> {
-        self.window_jacobian_batched(workspace, x0, inputs, jacobian)
-    }
-
-    fn stability_residual(&self) -> Option<f64> {
+    fn stability(&self) -> Option<f64> {
         Some(self.delta_iss_residual())
     }
-
-    fn stability_residual_gradient(&self) -> Option<Vec<f64>> {
+    fn stability_gradient(&self) -> Option<Vec<f64>> {
         Some(self.delta_iss_gradient())
+    }
+
+    fn base_mut(&mut self) -> &mut ModelBase {
+        &mut self.base
+    }
+    fn base(&self) -> &ModelBase {
+        &self.base
     }
 }

@@ -9,31 +9,27 @@
 
 use nalgebra::DMatrixView;
 
-use super::backprop::{ensure_shape, BatchBuffers};
-use super::error::check_len;
+use super::backprop::{ensure_shape, BatchBuffers, Checked, Fit};
+use super::equations::Equations;
 use super::gated::GatedLayout;
 use super::linalg::{axpy, dot};
 use super::lstm::{Lstm, C, F, I, O};
-use super::traits::{validate_sequence, validate_targets, RecurrentModel, Workspace};
-use super::ModelError;
+use super::lstm_grad::unit_adjoint;
+use super::traits::Workspace;
 
 impl Lstm {
-    /// Loss and gradient; same result as `backprop::loss_and_gradient`.
+    /// Loss and gradient of a checked sequence, `grad` overwritten; same
+    /// result as `backprop::loss_and_gradient`.
     pub(crate) fn loss_and_gradient_batched(
         &self,
         ws: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        targets: &[f64],
-        washout: usize,
+        fit: &Fit<'_>,
         grad: &mut [f64],
-    ) -> Result<f64, ModelError> {
-        let (nu, nh, ny) = (self.n_inputs(), self.hidden(), self.n_outputs());
-        check_len("gradient", grad.len(), self.n_params())?;
-        let samples = validate_sequence(self, x0, inputs)?;
-        validate_targets(ny, samples, targets, washout)?;
+    ) -> f64 {
+        let Fit { seq: Checked { x0, inputs, samples }, targets, washout } = *fit;
+        let (nu, nh, ny) = (self.base.n_inputs, self.config.hidden, self.base.n_outputs);
         let (g, nx, nc) = (4 * nh, 2 * nh, 5 * nh);
-        let theta = self.params();
+        let theta = &self.base.theta;
         let Workspace { states, outputs, cache, lam, batch, .. } = ws;
         let BatchBuffers { p: da, weights: w_rec, w_in, pre, dy, g_in, g_rec, g_out, .. } = batch;
         states.resize((samples + 1) * nx, 0.0);
@@ -101,17 +97,11 @@ impl Lstm {
             let c = &states[k * nx..k * nx + nh];
             let da_k = &mut da.as_mut_slice()[k * g..(k + 1) * g];
             for i in 0..nh {
-                let f = step_cache[i];
-                let ig = step_cache[nh + i];
-                let og = step_cache[2 * nh + i];
-                let ct = step_cache[3 * nh + i];
-                let tc = step_cache[4 * nh + i];
-                let dcn = lc[i] + lh[i] * og * (1.0 - tc * tc);
-                da_k[O * nh + i] = lh[i] * tc * og * (1.0 - og);
-                da_k[F * nh + i] = dcn * c[i] * f * (1.0 - f);
-                da_k[I * nh + i] = dcn * ct * ig * (1.0 - ig);
-                da_k[C * nh + i] = dcn * ig * (1.0 - ct * ct);
-                lc[i] = dcn * f;
+                let (da_i, lam_c) = unit_adjoint(step_cache, nh, i, c[i], lc[i], lh[i]);
+                for gate in [F, I, O, C] {
+                    da_k[gate * nh + i] = da_i[gate];
+                }
+                lc[i] = lam_c;
             }
             for (l, v) in lh.iter_mut().enumerate() {
                 *v = dot(w_rec.column(l).as_slice(), da_k);
@@ -158,7 +148,7 @@ impl Lstm {
         for j in 0..ny {
             grad[by + j] = dy.row(j).sum();
         }
-        Ok(loss)
+        loss
     }
 }
 
@@ -167,7 +157,7 @@ mod tests {
     use super::super::backprop;
     use super::super::init::SplitMix64;
     use super::super::testing::{random_vec, rel_err};
-    use super::super::LstmConfig;
+    use super::super::{LstmConfig, RecurrentModel, SequenceData};
     use super::*;
 
     #[test]
@@ -183,13 +173,11 @@ mod tests {
             let mut ws = Workspace::new();
             let mut fast = vec![0.0; model.n_params()];
             let mut slow = vec![0.0; model.n_params()];
+            let seq = SequenceData { x0: &x0, inputs: &inputs, targets: &targets };
+            let fit = Fit::new(&model, seq, washout, fast.len()).expect("checked");
             for _ in 0..2 {
-                let lf = model
-                    .loss_and_gradient_batched(&mut ws, &x0, &inputs, &targets, washout, &mut fast)
-                    .expect("batched");
-                let ls =
-                    backprop::loss_and_gradient(&model, &mut ws, &x0, &inputs, &targets, washout, &mut slow)
-                        .expect("sweep");
+                let lf = model.loss_and_gradient_batched(&mut ws, &fit, &mut fast);
+                let ls = backprop::loss_and_gradient(&model, &mut ws, &fit, &mut slow);
                 assert!((lf - ls).abs() <= 1e-13 * ls.abs());
                 assert!(rel_err(&fast, &slow) < 1e-12);
             }

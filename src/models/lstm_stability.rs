@@ -37,8 +37,8 @@ impl Lstm {
     /// Gradient of [`Lstm::delta_iss_residual`] with respect to Θ. Where a maximum is tied or
     /// the top singular value repeated, one subgradient is returned.
     pub(crate) fn delta_iss_gradient(&self) -> Vec<f64> {
-        let (nu, nh) = (self.n_inputs, self.config.hidden);
-        let t = &self.theta;
+        let (nu, nh) = (self.base.n_inputs, self.config.hidden);
+        let t = &self.base.theta;
         let mut s = [0.0; 8];
         let mut grad = vec![0.0; t.len()];
         let gates = [F, I, O, C];

@@ -13,27 +13,26 @@
 //!   multiplying once by the stacked `[u_k; h_k; 1]` gives all of them, laid
 //!   out so that each parameter's column of `∂ŷ/∂Θ` is one contiguous copy.
 
-use super::backprop::{ensure_shape, forward_pass, BatchBuffers};
+use super::backprop::{ensure_shape, forward_pass, BatchBuffers, Checked};
 use super::gated::GatedLayout;
-use super::lstm::{Lstm, C, F, I, O};
-use super::traits::{RecurrentModel, WindowJacobian, Workspace};
-use super::ModelError;
+use super::lstm::{cached_unit, Lstm, C, F, I, O};
+use super::traits::{WindowJacobian, Workspace};
 use nalgebra::DMatrixView;
 
 impl Lstm {
-    /// Batched reverse-mode window Jacobian; same result as the generic
-    /// per-row sweep in `backprop::window_jacobian`.
+    /// Batched reverse-mode window Jacobian of a checked sequence; same
+    /// result as the generic per-row sweep in `backprop::window_jacobian`.
     pub(crate) fn window_jacobian_batched(
         &self,
         ws: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
+        seq: Checked<'_>,
         jac: &mut WindowJacobian,
-    ) -> Result<(), ModelError> {
-        let samples = forward_pass(self, ws, x0, inputs)?;
-        let (nu, nh, ny, np) = (self.n_inputs(), self.hidden(), self.n_outputs(), self.n_params());
-        let (g, nx, nz, rows) = (4 * nh, 2 * nh, nu + nh + 1, samples * ny);
-        let theta = self.params();
+    ) {
+        forward_pass(self, ws, seq);
+        let Checked { inputs, samples, .. } = seq;
+        let (nu, nh, ny) = (self.base.n_inputs, self.config.hidden, self.base.n_outputs);
+        let (np, g, nx, nz, rows) = (self.base.theta.len(), 4 * nh, 2 * nh, nu + nh + 1, samples * ny);
+        let theta = &self.base.theta;
         ensure_shape(&mut jac.d_theta, rows, np);
         ensure_shape(&mut jac.d_x0, rows, nx);
         jac.outputs.clear();
@@ -77,11 +76,7 @@ impl Lstm {
                 let lc_s = lc.as_mut_slice();
                 let lh_s = lh.as_slice();
                 for i in 0..nh {
-                    let f = step_cache[i];
-                    let ig = step_cache[nh + i];
-                    let og = step_cache[2 * nh + i];
-                    let ct = step_cache[3 * nh + i];
-                    let tc = step_cache[4 * nh + i];
+                    let [f, ig, og, ct, tc] = cached_unit(step_cache, nh, i);
                     let kh = og * (1.0 - tc * tc);
                     let ko = tc * og * (1.0 - og);
                     let kf = c[i] * f * (1.0 - f);
@@ -146,7 +141,6 @@ impl Lstm {
                 d[(by + j) * rows + r] = 1.0;
             }
         }
-        Ok(())
     }
 }
 
@@ -155,7 +149,7 @@ mod tests {
     use super::super::backprop;
     use super::super::init::SplitMix64;
     use super::super::testing::random_vec;
-    use super::super::LstmConfig;
+    use super::super::{LstmConfig, RecurrentModel};
     use super::*;
 
     #[test]
@@ -171,9 +165,10 @@ mod tests {
             let mut fast = WindowJacobian::empty();
             let mut slow = WindowJacobian::empty();
             // Twice, so reused buffers are exercised too.
+            let seq = Checked::new(&model, &x0, &inputs).expect("checked");
             for _ in 0..2 {
-                model.window_jacobian_batched(&mut ws, &x0, &inputs, &mut fast).expect("batched");
-                backprop::window_jacobian(&model, &mut ws, &x0, &inputs, &mut slow).expect("per row");
+                model.window_jacobian_batched(&mut ws, seq, &mut fast);
+                backprop::window_jacobian(&model, &mut ws, seq, &mut slow);
                 assert_eq!(fast.outputs, slow.outputs);
                 let dt = (&fast.d_theta - &slow.d_theta).abs().max();
                 let dx = (&fast.d_x0 - &slow.d_x0).abs().max();

@@ -9,12 +9,16 @@
 //!
 //! # Layout
 //! * `any`: [`AnyModel`], [`ModelConfig`] and the serialized form.
-//! * `traits`: the [`RecurrentModel`] trait and its result types.
+//! * `traits`: the [`RecurrentModel`] trait and its result types; every
+//!   method is provided, from a family's equations.
+//! * `equations`: what a family writes, its step, readout and step adjoint.
+//! * `base`: the sizes and Θ every family holds, built and replaced alike.
 //! * `backprop`: reverse-mode sweeps shared by all families.
 //! * `lstm`, `lstm_grad`, `lstm_loss`, `lstm_window`: [`Lstm`], its step
 //!   adjoint, and its batched loss gradient and window Jacobian.
 //! * `esn`: [`Esn`], its reservoir, step adjoint and ridge readout fit.
-//! * `gated`: the parameter layout the LSTM and GRU share.
+//! * `gated`: the parameter layout, readout, initialisation and gate
+//!   gradients the LSTM and GRU share.
 //! * `gru`, `gru_grad`: [`Gru`] and its step adjoint.
 //! * `nnarx`, `nnarx_grad`: [`Nnarx`] and its step adjoint.
 //! * `init`: the seeded generator used for initial weights.
@@ -25,6 +29,8 @@
 
 mod any;
 mod backprop;
+mod base;
+mod equations;
 mod error;
 mod esn;
 mod gated;

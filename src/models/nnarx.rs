@@ -20,11 +20,12 @@
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
-use super::backprop;
-use super::error::{check_finite_len, check_len, sizes_ok, ModelError};
+use super::base::{ModelBase, SizeConfig};
+use super::equations::Equations;
+use super::error::{check_finite_len, sizes_ok, ModelError};
 use super::init::{fan_in_scale, SplitMix64};
 use super::linalg::{gemv_acc, spectral_norm, tanh, to_matrix, with_scratch};
-use super::traits::{Family, RecurrentModel, Simulation, StateJacobians, WindowJacobian, Workspace};
+use super::traits::{Family, StateJacobians};
 
 fn default_lag() -> usize {
     3
@@ -57,6 +58,26 @@ impl Default for NnarxConfig {
     }
 }
 
+impl SizeConfig for NnarxConfig {
+    const FAMILY: Family = Family::Nnarx;
+
+    fn check(&self, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
+        if !sizes_ok(&[self.lag, n_inputs, n_outputs]) || !sizes_ok(&self.hidden) {
+            return Err(ModelError::InvalidConfig(format!(
+                "nnarx needs lag, widths, n_inputs and n_outputs in 1..=MAX_DIMENSION (got lag {}, widths {:?}, {n_inputs}, {n_outputs})",
+                self.lag, self.hidden
+            )));
+        }
+        Ok(())
+    }
+    fn state_len(&self, n_inputs: usize, n_outputs: usize) -> usize {
+        self.lag * (n_inputs + n_outputs)
+    }
+    fn param_len(&self, n_inputs: usize, n_outputs: usize) -> usize {
+        build_layers(self, n_inputs, n_outputs).iter().map(|l| l.rows * l.cols + l.rows).sum()
+    }
+}
+
 /// Offsets and shape of one dense layer in Θ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Layer {
@@ -70,9 +91,7 @@ pub(crate) struct Layer {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Nnarx {
     config: NnarxConfig,
-    n_inputs: usize,
-    n_outputs: usize,
-    theta: Vec<f64>,
+    base: ModelBase,
     /// Hidden layers followed by the linear output layer.
     layers: Vec<Layer>,
 }
@@ -92,7 +111,7 @@ fn build_layers(config: &NnarxConfig, n_inputs: usize, n_outputs: usize) -> Vec<
 impl Nnarx {
     /// Number of parameters for the given sizes.
     pub fn param_count(config: &NnarxConfig, n_inputs: usize, n_outputs: usize) -> usize {
-        build_layers(config, n_inputs, n_outputs).iter().map(|l| l.rows * l.cols + l.rows).sum()
+        config.param_len(n_inputs, n_outputs)
     }
 
     /// A randomly initialised NNARX: weights uniform in `±1/sqrt(fan_in)`,
@@ -106,14 +125,13 @@ impl Nnarx {
         n_outputs: usize,
         seed: u64,
     ) -> Result<Self, ModelError> {
-        check_sizes(&config, n_inputs, n_outputs)?;
-        let layers = build_layers(&config, n_inputs, n_outputs);
-        let mut theta = vec![0.0; Self::param_count(&config, n_inputs, n_outputs)];
+        let base = ModelBase::zeros(&config, n_inputs, n_outputs)?;
+        let mut model = Self::with_base(config, base);
         let mut rng = SplitMix64::new(seed);
-        for l in &layers {
-            rng.fill_symmetric(&mut theta[l.w..l.b], fan_in_scale(l.cols));
+        for l in &model.layers {
+            rng.fill_symmetric(&mut model.base.theta[l.w..l.b], fan_in_scale(l.cols));
         }
-        Ok(Self { config, n_inputs, n_outputs, theta, layers })
+        Ok(model)
     }
 
     /// An NNARX with the given parameters.
@@ -127,10 +145,13 @@ impl Nnarx {
         n_outputs: usize,
         theta: &[f64],
     ) -> Result<Self, ModelError> {
-        check_sizes(&config, n_inputs, n_outputs)?;
-        check_finite_len("parameters", theta, Self::param_count(&config, n_inputs, n_outputs))?;
-        let layers = build_layers(&config, n_inputs, n_outputs);
-        Ok(Self { config, n_inputs, n_outputs, theta: theta.to_vec(), layers })
+        let base = ModelBase::with_params(&config, n_inputs, n_outputs, theta)?;
+        Ok(Self::with_base(config, base))
+    }
+
+    fn with_base(config: NnarxConfig, base: ModelBase) -> Self {
+        let layers = build_layers(&config, base.n_inputs, base.n_outputs);
+        Self { config, base, layers }
     }
 
     /// The model's size.
@@ -149,7 +170,7 @@ impl Nnarx {
         past_outputs: &[f64],
         past_inputs: &[f64],
     ) -> Result<Vec<f64>, ModelError> {
-        let (lag, nu, ny) = (self.config.lag, self.n_inputs, self.n_outputs);
+        let (lag, nu, ny) = (self.config.lag, self.base.n_inputs, self.base.n_outputs);
         check_finite_len("past outputs", past_outputs, lag * ny)?;
         check_finite_len("past inputs", past_inputs, lag * nu)?;
         let mut x = Vec::with_capacity(lag * (ny + nu));
@@ -178,15 +199,15 @@ impl Nnarx {
 
     /// `y = g(x)`, storing the hidden activations in `acts`.
     pub(crate) fn network(&self, x: &[f64], acts: &mut [f64], y: &mut [f64]) {
-        let nx = self.n_states();
+        let nx = self.base.n_states;
         let mut off = 0;
         let (hidden, out) = self.layers.split_at(self.layers.len() - 1);
         for (l, layer) in hidden.iter().enumerate() {
             let (prev, rest) = acts.split_at_mut(off);
             let input: &[f64] = if l == 0 { &x[..nx] } else { &prev[off - layer.cols..] };
             let a = &mut rest[..layer.rows];
-            a.copy_from_slice(&self.theta[layer.b..layer.b + layer.rows]);
-            gemv_acc(&self.theta[layer.w..layer.b], input, a);
+            a.copy_from_slice(&self.base.theta[layer.b..layer.b + layer.rows]);
+            gemv_acc(&self.base.theta[layer.w..layer.b], input, a);
             for v in a.iter_mut() {
                 *v = tanh(*v);
             }
@@ -194,14 +215,14 @@ impl Nnarx {
         }
         let last = &out[0];
         let input: &[f64] = if hidden.is_empty() { &x[..nx] } else { &acts[off - last.cols..off] };
-        let y = &mut y[..self.n_outputs];
-        y.copy_from_slice(&self.theta[last.b..last.b + last.rows]);
-        gemv_acc(&self.theta[last.w..last.b], input, y);
+        let y = &mut y[..self.base.n_outputs];
+        y.copy_from_slice(&self.base.theta[last.b..last.b + last.rows]);
+        gemv_acc(&self.base.theta[last.w..last.b], input, y);
     }
 
     /// Shift register update given the new output `y = g(x)`.
     pub(crate) fn shift(&self, x: &[f64], u: &[f64], y: &[f64], x_next: &mut [f64]) {
-        let (lag, nu, ny) = (self.config.lag, self.n_inputs, self.n_outputs);
+        let (lag, nu, ny) = (self.config.lag, self.base.n_inputs, self.base.n_outputs);
         let yb = lag * ny;
         x_next[..ny].copy_from_slice(&y[..ny]);
         x_next[ny..yb].copy_from_slice(&x[..yb - ny]);
@@ -212,62 +233,32 @@ impl Nnarx {
     /// `∏ ‖W_l‖₂ · ‖U₀‖₂ − 1/√lag` (tanh has Lipschitz constant 1).
     fn delta_iss_residual(&self) -> f64 {
         let product: f64 =
-            self.layers.iter().map(|l| spectral_norm(&self.theta[l.w..l.b], l.rows, l.cols)).product();
+            self.layers.iter().map(|l| spectral_norm(&self.base.theta[l.w..l.b], l.rows, l.cols)).product();
         product - 1.0 / (self.config.lag as f64).sqrt()
     }
 }
 
-fn check_sizes(config: &NnarxConfig, n_inputs: usize, n_outputs: usize) -> Result<(), ModelError> {
-    if !sizes_ok(&[config.lag, n_inputs, n_outputs]) || !sizes_ok(&config.hidden) {
-        return Err(ModelError::InvalidConfig(format!(
-            "nnarx needs lag, widths, n_inputs and n_outputs in 1..=MAX_DIMENSION (got lag {}, widths {:?}, {n_inputs}, {n_outputs})",
-            config.lag, config.hidden
-        )));
+impl Equations for Nnarx {
+    /// The hidden activations, then the output `g(x)` that the step shifts in.
+    fn cache_len(&self) -> usize {
+        self.hidden_total() + self.base.n_outputs
     }
-    Ok(())
-}
-
-impl RecurrentModel for Nnarx {
-    fn family(&self) -> Family {
-        Family::Nnarx
+    fn step_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], cache: &mut [f64]) {
+        let (acts, y) = cache.split_at_mut(self.hidden_total());
+        self.network(x, acts, y);
+        self.shift(x, u, y, x_next);
     }
-    fn n_inputs(&self) -> usize {
-        self.n_inputs
+    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]) {
+        self.network(x, cache, y);
+        self.shift(x, u, y, x_next);
     }
-    fn n_outputs(&self) -> usize {
-        self.n_outputs
-    }
-    fn n_states(&self) -> usize {
-        self.config.lag * (self.n_inputs + self.n_outputs)
-    }
-    fn params(&self) -> &[f64] {
-        &self.theta
-    }
-    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
-        check_finite_len("parameters", theta, self.theta.len())?;
-        self.theta.copy_from_slice(theta);
-        Ok(())
-    }
-    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
-        let (nh, ny) = (self.hidden_total(), self.n_outputs);
-        with_scratch(nh + ny, |buf| {
-            let (acts, y) = buf.split_at_mut(nh);
-            self.network(x, acts, y);
-            self.shift(x, u, y, x_next);
-        });
-    }
-    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
+    fn readout(&self, x: &[f64], y: &mut [f64]) {
         with_scratch(self.hidden_total(), |acts| self.network(x, acts, y));
     }
-    fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
-        backprop::simulate(self, x0, inputs)
-    }
 
-    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
-        let (lag, nu, ny, nx) = (self.config.lag, self.n_inputs, self.n_outputs, self.n_states());
-        check_finite_len("state", x, nx)?;
-        check_finite_len("input", u, nu)?;
-        check_len("input", u.len(), nu)?;
+    fn step_jacobians(&self, x: &[f64], _u: &[f64]) -> StateJacobians {
+        let base = &self.base;
+        let (lag, nu, ny, nx) = (self.config.lag, base.n_inputs, base.n_outputs, base.n_states);
         let mut acts = vec![0.0; self.hidden_total()];
         let mut y = vec![0.0; ny];
         self.network(x, &mut acts, &mut y);
@@ -276,7 +267,7 @@ impl RecurrentModel for Nnarx {
         let mut off = 0;
         let (hidden, out) = self.layers.split_at(self.layers.len() - 1);
         for layer in hidden {
-            let w = to_matrix(&self.theta[layer.w..layer.b], layer.rows, layer.cols);
+            let w = to_matrix(&self.base.theta[layer.w..layer.b], layer.rows, layer.cols);
             jac = w * jac;
             for r in 0..layer.rows {
                 let a = acts[off + r];
@@ -285,7 +276,7 @@ impl RecurrentModel for Nnarx {
             off += layer.rows;
         }
         let last = &out[0];
-        let c = to_matrix(&self.theta[last.w..last.b], last.rows, last.cols) * jac;
+        let c = to_matrix(&self.base.theta[last.w..last.b], last.rows, last.cols) * jac;
         let yb = lag * ny;
         let mut a = DMatrix::zeros(nx, nx);
         a.rows_mut(0, ny).copy_from(&c);
@@ -299,32 +290,16 @@ impl RecurrentModel for Nnarx {
         for j in 0..nu {
             b[(yb + j, j)] = 1.0;
         }
-        Ok(StateJacobians { a, b, c })
+        StateJacobians { a, b, c }
     }
 
-    fn loss_and_gradient_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        targets: &[f64],
-        washout: usize,
-        grad: &mut [f64],
-    ) -> Result<f64, ModelError> {
-        backprop::loss_and_gradient(self, workspace, x0, inputs, targets, washout, grad)
-    }
-
-    fn window_jacobian_in(
-        &self,
-        workspace: &mut Workspace,
-        x0: &[f64],
-        inputs: &[f64],
-        jacobian: &mut WindowJacobian,
-    ) -> Result<(), ModelError> {
-        backprop::window_jacobian(self, workspace, x0, inputs, jacobian)
-    }
-
-    fn stability_residual(&self) -> Option<f64> {
+    fn stability(&self) -> Option<f64> {
         Some(self.delta_iss_residual())
+    }
+    fn base(&self) -> &ModelBase {
+        &self.base
+    }
+    fn base_mut(&mut self) -> &mut ModelBase {
+        &mut self.base
     }
 }

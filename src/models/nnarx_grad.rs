@@ -5,34 +5,18 @@
 //! backward pass through the feed-forward network serves both; the shift
 //! register itself only moves adjoints one slot back.
 
-use super::backprop::{StepAdjoint, StepData};
+use super::equations::{Adjoints, StepAdjoint, StepData};
 use super::linalg::{axpy, gemv_t_acc, ger_acc};
 use super::nnarx::Nnarx;
 use super::traits::RecurrentModel;
 
 impl StepAdjoint for Nnarx {
-    fn cache_len(&self) -> usize {
-        self.hidden_total()
-    }
-
     fn scratch_len(&self) -> usize {
         2 * self.max_width()
     }
 
-    fn forward_cached(&self, x: &[f64], u: &[f64], x_next: &mut [f64], y: &mut [f64], cache: &mut [f64]) {
-        self.network(x, cache, y);
-        self.shift(x, u, y, x_next);
-    }
-
-    fn backward_step(
-        &self,
-        step: StepData<'_>,
-        lam_next: Option<&[f64]>,
-        dy: Option<&[f64]>,
-        mut lam: Option<&mut [f64]>,
-        grad: &mut [f64],
-        scratch: &mut [f64],
-    ) {
+    fn backward_step(&self, step: StepData<'_>, adj: Adjoints<'_>, grad: &mut [f64], scratch: &mut [f64]) {
+        let Adjoints { lam_next, dy, mut lam } = adj;
         let (nu, ny, nx) = (self.n_inputs(), self.n_outputs(), self.n_states());
         let lag = nx / (nu + ny);
         let yb = lag * ny;

@@ -10,7 +10,10 @@
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
+use super::backprop::{self, Checked, Fit};
+use super::equations::StepAdjoint;
 use super::error::{check_finite, check_finite_len, check_len, ModelError};
+use super::linalg::with_scratch;
 
 /// The recurrent model families of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -134,28 +137,52 @@ impl Workspace {
 /// `inputs[k * n_inputs..(k + 1) * n_inputs]`. The output `y_k` is the
 /// measurement taken before `u_k` acts, so every family here reads out from the
 /// state alone; `u` stays in the signatures for generality.
+///
+/// Every method is provided: a family of this crate writes its equations (the
+/// `Equations` and `StepAdjoint` traits of its module) and gets this trait
+/// from them, and [`AnyModel`](super::AnyModel) hands out the family inside.
 pub trait RecurrentModel: Send + Sync {
+    /// The family's equations and their adjoint, which every other method
+    /// is built on.
+    #[doc(hidden)]
+    fn equations(&self) -> &dyn StepAdjoint;
+    /// Mutable form of [`equations`](Self::equations), for replacing Θ.
+    #[doc(hidden)]
+    fn equations_mut(&mut self) -> &mut dyn StepAdjoint;
+
     /// Which family this is.
-    fn family(&self) -> Family;
+    fn family(&self) -> Family {
+        self.equations().base().family
+    }
     /// Number of inputs `n_u`.
-    fn n_inputs(&self) -> usize;
+    fn n_inputs(&self) -> usize {
+        self.equations().base().n_inputs
+    }
     /// Number of outputs `n_y`.
-    fn n_outputs(&self) -> usize;
+    fn n_outputs(&self) -> usize {
+        self.equations().base().n_outputs
+    }
     /// Number of states `n_x`.
-    fn n_states(&self) -> usize;
+    fn n_states(&self) -> usize {
+        self.equations().base().n_states
+    }
     /// Number of trainable parameters, the length of [`params`](Self::params).
     fn n_params(&self) -> usize {
         self.params().len()
     }
     /// The trainable parameters Θ in the family's documented layout.
-    fn params(&self) -> &[f64];
+    fn params(&self) -> &[f64] {
+        &self.equations().base().theta
+    }
     /// Replaces Θ.
     ///
     /// # Errors
     /// [`ModelError::DimensionMismatch`] for a wrong length,
     /// [`ModelError::NonFinite`] for NaN or infinite entries; the model is
     /// left unchanged in both cases.
-    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError>;
+    fn set_params(&mut self, theta: &[f64]) -> Result<(), ModelError> {
+        self.equations_mut().base_mut().set_params(theta)
+    }
     /// Default initial state (zeros for every family here).
     fn initial_state(&self) -> Vec<f64> {
         vec![0.0; self.n_states()]
@@ -165,12 +192,20 @@ pub trait RecurrentModel: Send + Sync {
     /// # Panics
     /// If a slice is shorter than the model's dimensions (this is the hot path,
     /// the sequence-level methods validate their arguments instead).
-    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]);
+    fn step(&self, x: &[f64], u: &[f64], x_next: &mut [f64]) {
+        let equations = self.equations();
+        match equations.cache_len() {
+            0 => equations.step_cached(x, u, x_next, &mut []),
+            n => with_scratch(n, |cache| equations.step_cached(x, u, x_next, cache)),
+        }
+    }
     /// Readout `y = g(x, u)`.
     ///
     /// # Panics
     /// If a slice is shorter than the model's dimensions.
-    fn output(&self, x: &[f64], u: &[f64], y: &mut [f64]);
+    fn output(&self, x: &[f64], _u: &[f64], y: &mut [f64]) {
+        self.equations().readout(x, y);
+    }
 
     /// Open-loop simulation from `x0`: `y_k = g(x_k, u_k)`, then
     /// `x_{k+1} = f(x_k, u_k)`, for `k = 0 … T-1`.
@@ -178,24 +213,19 @@ pub trait RecurrentModel: Send + Sync {
     /// # Errors
     /// [`ModelError`] if `x0` or `inputs` have the wrong length or are not finite.
     fn simulate(&self, x0: &[f64], inputs: &[f64]) -> Result<Simulation, ModelError> {
-        let samples = validate_sequence(self, x0, inputs)?;
-        let (nu, ny) = (self.n_inputs(), self.n_outputs());
-        let mut outputs = vec![0.0; samples * ny];
-        let mut x = x0.to_vec();
-        let mut x_next = vec![0.0; x.len()];
-        for (u, y) in inputs.chunks_exact(nu).zip(outputs.chunks_exact_mut(ny)) {
-            self.output(&x, u, y);
-            self.step(&x, u, &mut x_next);
-            std::mem::swap(&mut x, &mut x_next);
-        }
-        Ok(Simulation { outputs, final_state: x })
+        let seq = Checked::new(self, x0, inputs)?;
+        Ok(backprop::simulate(self.equations(), seq))
     }
 
     /// Step Jacobians `∂f/∂x`, `∂f/∂u`, `∂g/∂x` at `(x, u)`.
     ///
     /// # Errors
     /// [`ModelError`] on wrong lengths or non-finite values.
-    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError>;
+    fn state_jacobians(&self, x: &[f64], u: &[f64]) -> Result<StateJacobians, ModelError> {
+        check_finite_len("state", x, self.n_states())?;
+        check_finite_len("input", u, self.n_inputs())?;
+        Ok(self.equations().step_jacobians(x, u))
+    }
 
     /// Mean squared simulation error over samples `k ≥ washout` and all
     /// outputs, `Σ (ŷ_k − y_k)² / ((T − washout) · n_y)`, and its gradient with
@@ -212,7 +242,10 @@ pub trait RecurrentModel: Send + Sync {
         targets: &[f64],
         washout: usize,
         grad: &mut [f64],
-    ) -> Result<f64, ModelError>;
+    ) -> Result<f64, ModelError> {
+        let fit = Fit::new(self, SequenceData { x0, inputs, targets }, washout, grad.len())?;
+        Ok(self.equations().loss_and_gradient_sweep(workspace, &fit, grad))
+    }
 
     /// Allocating form of [`loss_and_gradient_in`](Self::loss_and_gradient_in).
     ///
@@ -243,7 +276,11 @@ pub trait RecurrentModel: Send + Sync {
         x0: &[f64],
         inputs: &[f64],
         jacobian: &mut WindowJacobian,
-    ) -> Result<(), ModelError>;
+    ) -> Result<(), ModelError> {
+        let seq = Checked::new(self, x0, inputs)?;
+        self.equations().window_jacobian_sweep(workspace, seq, jacobian);
+        Ok(())
+    }
 
     /// Allocating form of [`window_jacobian_in`](Self::window_jacobian_in).
     ///
@@ -257,12 +294,24 @@ pub trait RecurrentModel: Send + Sync {
 
     /// Residual of the family's sufficient δISS (or echo-state) condition:
     /// negative means the condition holds. `None` if the family has none.
-    fn stability_residual(&self) -> Option<f64>;
+    fn stability_residual(&self) -> Option<f64> {
+        self.equations().stability()
+    }
 
     /// Gradient of [`stability_residual`](Self::stability_residual) with respect to Θ, where
     /// the family has it in closed form; `None` otherwise (callers then difference it).
     fn stability_residual_gradient(&self) -> Option<Vec<f64>> {
-        None
+        self.equations().stability_gradient()
+    }
+}
+
+/// A family is its equations: everything else of the interface is shared.
+impl<M: StepAdjoint> RecurrentModel for M {
+    fn equations(&self) -> &dyn StepAdjoint {
+        self
+    }
+    fn equations_mut(&mut self) -> &mut dyn StepAdjoint {
+        self
     }
 }
 
