@@ -139,7 +139,7 @@ impl Workspace {
 /// state alone; `u` stays in the signatures for generality.
 ///
 /// Every method is provided: a family of this crate writes its equations (the
-/// `Equations` and `StepAdjoint` traits of its module) and gets this trait
+/// crate-internal `Equations` and `StepAdjoint` traits) and gets this trait
 /// from them, and [`AnyModel`](super::AnyModel) hands out the family inside.
 pub trait RecurrentModel: Send + Sync {
     /// The family's equations and their adjoint, which every other method
