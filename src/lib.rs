@@ -40,5 +40,6 @@ pub mod schemas;
 pub mod service;
 pub mod signals;
 pub mod stats;
+pub mod supervisor;
 pub mod topics;
 pub mod training;
