@@ -3,13 +3,14 @@
 //! scenario as fast as they take it, fetches the final weights from `weights/latest`, and
 //! prints the drift table of the adapted model; writes the recording and plots.
 
+use crate::bench::procs::{bin_dir, endpoint, free_port, peer_config, spawn_service};
 use crate::error_table::{cells, header, rule};
 use crate::eval::read_model;
 use crate::plants::{check_system, shipped_model};
 use crate::plot::{adaptation_figures, line_chart, Curve, MODEL, TUNED};
 use crate::simulate::read_scenario;
 use crate::zenoh_common as common;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use lifelong::data::{generate_dataset, DatasetConfig, Split};
 use lifelong::evaluation::evaluate;
@@ -18,11 +19,10 @@ use lifelong::models::RecurrentModel;
 use lifelong::plant::System;
 use lifelong::recording::Recording;
 use lifelong::scenario::Scenario;
-use lifelong::stats::percentile;
+use lifelong::stats::median_p99;
 use lifelong::topics::{self, PlantId};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Run simulator, adapter and recorder as separate processes on loopback through a plant's
@@ -67,78 +67,6 @@ pub struct DemoArgs {
     timeout: f64,
 }
 
-/// A service process, killed if still running when dropped.
-struct Service {
-    name: &'static str,
-    child: std::process::Child,
-    log: PathBuf,
-}
-
-impl Service {
-    fn spawn(dir: &Path, work: &Path, name: &'static str, args: &[String]) -> Result<Self> {
-        let exe = dir.join(format!("lifelong-{name}"));
-        if !exe.exists() {
-            bail!("{} not found: build the services first (cargo build --release)", exe.display());
-        }
-        let log = work.join(format!("{name}.log"));
-        let child = Command::new(&exe)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&log)?)
-            .spawn()
-            .with_context(|| format!("cannot start {}", exe.display()))?;
-        Ok(Self { name, child, log })
-    }
-
-    fn fail(&self, what: &str) -> anyhow::Error {
-        let log = std::fs::read_to_string(&self.log).unwrap_or_default();
-        let tail: Vec<&str> = log.lines().rev().take(8).collect();
-        let tail: Vec<&str> = tail.into_iter().rev().collect();
-        anyhow!("lifelong-{} {what}; its log ends:\n{}", self.name, tail.join("\n"))
-    }
-
-    async fn wait(&mut self, timeout: Duration) -> Result<()> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait()? {
-                return if status.success() {
-                    Ok(())
-                } else {
-                    Err(self.fail(&format!("exited with {status}")))
-                };
-            }
-            if Instant::now() >= deadline {
-                return Err(self.fail("did not finish in time"));
-            }
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    }
-
-    /// SIGTERM, then wait for a clean exit.
-    async fn stop(&mut self) -> Result<()> {
-        let _ = Command::new("kill").arg("-TERM").arg(self.child.id().to_string()).status();
-        self.wait(Duration::from_secs(10)).await
-    }
-}
-
-impl Drop for Service {
-    fn drop(&mut self) {
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
-}
-
-fn free_port() -> Result<u16> {
-    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
-}
-
-fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
-}
-
 /// The final weights, after the adapter has taken all `samples`.
 async fn final_weights(
     session: &zenoh::Session,
@@ -176,6 +104,9 @@ async fn final_weights(
     bail!("no answer from {}", topics::weights_latest_key(plant))
 }
 
+/// How long a service may take to finish its files and exit on SIGTERM.
+const STOP_TIMEOUT: Duration = Duration::from_secs(10);
+
 pub fn run(args: DemoArgs) -> Result<()> {
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(demo(args))
@@ -202,8 +133,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         System::Reactor2 => PlantId::default(),
         other => PlantId::new(other.name()).map_err(|e| anyhow!("{e}"))?,
     };
-    let exe = std::env::current_exe()?;
-    let bin_dir = exe.parent().ok_or_else(|| anyhow!("no directory for {}", exe.display()))?.to_path_buf();
+    let bin_dir = bin_dir()?;
     let work = std::env::temp_dir().join(format!("lifelong-demo-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&work);
     std::fs::create_dir_all(work.join("checkpoint"))?;
@@ -213,7 +143,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let (sim_port, adapter_port) = (free_port()?, free_port()?);
     let s = |v: &str| v.to_string();
     // The simulator first: it listens, and the others connect to it at once.
-    let mut sim = Service::spawn(
+    let mut sim = spawn_service(
         &bin_dir,
         &work,
         "sim",
@@ -237,7 +167,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
         ]
         .concat(),
     )?;
-    let mut adapter = Service::spawn(
+    let mut adapter = spawn_service(
         &bin_dir,
         &work,
         "adapter",
@@ -260,7 +190,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
             args.preset.name().to_string(),
         ],
     )?;
-    let mut recorder = Service::spawn(
+    let mut recorder = spawn_service(
         &bin_dir,
         &work,
         "recorder",
@@ -273,25 +203,15 @@ async fn demo(args: DemoArgs) -> Result<()> {
             format!("{},{}", endpoint(sim_port), endpoint(adapter_port)),
         ],
     )?;
-    let config = common::zenoh_config(
-        &common::ZenohArgs {
-            zenoh_config: None,
-            mode: common::Mode::Peer,
-            listen: Some(vec![]),
-            connect: Some(vec![endpoint(adapter_port)]),
-        },
-        &[],
-        &[],
-    )?;
-    let session = common::open(config).await?;
+    let session = common::open(peer_config(adapter_port)?).await?;
     let samples = (duration / file.signals.tau).round() as u64;
     eprintln!("demo: simulator, adapter and recorder running ({samples} samples, speed {})", args.speed);
-    sim.wait(Duration::from_secs_f64(args.timeout)).await?;
+    // Blocking waits, off the runtime's other workers.
+    tokio::task::block_in_place(|| sim.wait_success(Duration::from_secs_f64(args.timeout)))?;
     let simulated = started.elapsed();
     let (latest, metrics) = final_weights(&session, &plant, samples).await?;
     common::close(session).await;
-    adapter.stop().await?;
-    recorder.stop().await?;
+    tokio::task::block_in_place(|| adapter.stop(STOP_TIMEOUT).and_then(|()| recorder.stop(STOP_TIMEOUT)))?;
     let _ = std::fs::remove_dir_all(&work);
     let run_time = started.elapsed();
 
@@ -336,11 +256,10 @@ async fn demo(args: DemoArgs) -> Result<()> {
         .on_topic(&topics::weights_key(&plant))
         .filter_map(|m| decode(&m.data).ok().map(|w| (m.log_time, w)))
         .collect();
-    let mut latency: Vec<f64> = updates
+    let latency: Vec<f64> = updates
         .iter()
         .filter_map(|(t, w)| io_times.get(&w.seq_end).map(|t0| t.saturating_sub(*t0) as f64 * 1e-6))
         .collect();
-    latency.sort_by(f64::total_cmp);
     println!();
     println!(
         "{samples} samples simulated and taken by the adapter in {:.1} s; {} updates (median solve {:.2} ms); services stopped after {:.1} s",
@@ -349,11 +268,8 @@ async fn demo(args: DemoArgs) -> Result<()> {
         metrics.median_solve_ms.unwrap_or(f64::NAN),
         run_time.as_secs_f64() + 0.0,
     );
-    println!(
-        "io sample to weight update (Zenoh timestamps): median {:.2} ms, p99 {:.2} ms",
-        percentile(&latency, 0.5),
-        percentile(&latency, 0.99)
-    );
+    let (median, p99) = median_p99(&latency);
+    println!("io sample to weight update (Zenoh timestamps): median {median:.2} ms, p99 {p99:.2} ms");
     println!(
         "recorded {} ({} messages; {io_recorded} io of {samples} published, {} weight updates)",
         args.out.display(),

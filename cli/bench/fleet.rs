@@ -7,16 +7,17 @@
 //! M that does not. Both processes share this machine's cores, as they would on one box.
 
 use super::latest::{proc_status_field, Latest};
-use super::procs::{Service, SimAndAdapter, WorkDir};
-use super::stats::print_table;
+use super::procs::{SimAndAdapter, WorkDir};
+use super::stats::print_rows;
 use super::Sizes;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, Context, Result};
 use lifelong::adaptation::AdapterConfig;
 use lifelong::messages::FleetStatus;
 use lifelong::model_file::ModelFile;
 use lifelong::plant::reactor2::TAU;
 use lifelong::scenario::Scenario;
 use lifelong::service::{AdapterCore, SimCore};
+use lifelong::supervisor::Supervised;
 use lifelong::topics::{self, PlantId};
 use serde::Serialize;
 use std::path::Path;
@@ -31,6 +32,8 @@ const HORIZON: usize = 10;
 /// The simulator's publishing time over the run's plant time beyond which the plants were not
 /// sampled at 10 Hz (the machine could not run both processes) and the rung fails.
 const MAX_PACE: f64 = 1.05;
+/// How often the adapter's fleet status is looked at while the plants register.
+const STATUS_POLL: Duration = Duration::from_millis(50);
 
 /// One rung of the ladder.
 #[derive(Debug, Clone, Serialize)]
@@ -144,17 +147,19 @@ fn trial(
     )?;
     // The simulator starts publishing once every plant has its adapter state: from then on the
     // run is timed.
-    let cpu_before = wait_for_plants(&latest, plants, &mut adapter, Duration::from_secs(150))?;
+    let counted = |_: &Supervised| latest.get().map(|s| s.plants) == Some(plants);
+    adapter.wait_for(Duration::from_secs(150), STATUS_POLL, &format!("count {plants} plants"), counted)?;
+    let cpu_before = cpu_seconds(adapter.pid())?;
     let started = Instant::now();
     // A simulator that cannot keep pace, or an adapter that falls behind, fails the rung, not
     // the bench: the simulator is stopped and the figures so far are kept.
-    let finished = sim.wait(Duration::from_secs_f64(run_s * 3.0 + 30.0));
+    let finished = sim.wait_success(Duration::from_secs_f64(run_s * 3.0 + 30.0));
     if let Err(e) = &finished {
         eprintln!("fleet: {plants} plants did not finish: {e:#}");
         let _ = sim.stop(Duration::from_secs(10));
     }
     // The simulator's own account of its publishing time, without its start and end waits.
-    let sim_wall = published_seconds(&sim.log_text()).unwrap_or_else(|| started.elapsed().as_secs_f64());
+    let sim_wall = published_seconds(&sim.log()).unwrap_or_else(|| started.elapsed().as_secs_f64());
     // A status after the last window: two metrics periods.
     std::thread::sleep(Duration::from_millis(2500));
     let cpu_after = cpu_seconds(adapter.pid())?;
@@ -189,29 +194,6 @@ fn published_seconds(log: &str) -> Option<f64> {
     line.rsplit_once(" samples in ")?.1.trim().trim_end_matches('s').trim().parse().ok()
 }
 
-/// Waits until the adapter's status counts `plants` plants; returns its CPU time then [s].
-fn wait_for_plants(
-    latest: &Latest<FleetStatus>,
-    plants: u64,
-    adapter: &mut Service,
-    timeout: Duration,
-) -> Result<f64> {
-    let deadline = Instant::now() + timeout;
-    loop {
-        let seen = latest.get().map(|s| s.plants);
-        if seen == Some(plants) {
-            return cpu_seconds(adapter.pid());
-        }
-        if !adapter.running() {
-            return Err(adapter.fail("stopped"));
-        }
-        if Instant::now() >= deadline {
-            bail!("the adapter had {seen:?} of {plants} plants after {timeout:?}");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
 /// User + system CPU time of a process [s], from /proc/PID/stat.
 fn cpu_seconds(pid: u32) -> Result<f64> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat"))?;
@@ -224,24 +206,7 @@ fn cpu_seconds(pid: u32) -> Result<f64> {
 }
 
 fn print(f: &FleetFigures) {
-    let rows: Vec<Vec<String>> = f
-        .trials
-        .iter()
-        .map(|t| {
-            vec![
-                t.plants.to_string(),
-                format!("{} of {}", t.windows_solved, t.windows_expected),
-                format!("{:.1}", t.window_latency_ms_median),
-                format!("{:.1}", t.window_latency_ms_p99),
-                format!("{:.1}", t.window_latency_ms_max),
-                format!("{:.2}", t.cpu_ms_per_plant_s),
-                format!("{:.0}", t.rss_kib_per_plant),
-                format!("{:.2}", t.sim_pace),
-                if t.kept_up { "yes".into() } else { "no".into() },
-            ]
-        })
-        .collect();
-    print_table(
+    print_rows(
         &format!(
             "fleet: one adapter ({} workers), LSTM N = 10, every plant at 10 Hz for {} s; keeps up = every \
              window solved, p99 latency < {:.0} ms and the simulator at pace (sim pace <= 1.05). Most \
@@ -259,7 +224,20 @@ fn print(f: &FleetFigures) {
             "sim pace",
             "keeps up",
         ],
-        &rows,
+        &f.trials,
+        |t| {
+            vec![
+                t.plants.to_string(),
+                format!("{} of {}", t.windows_solved, t.windows_expected),
+                format!("{:.1}", t.window_latency_ms_median),
+                format!("{:.1}", t.window_latency_ms_p99),
+                format!("{:.1}", t.window_latency_ms_max),
+                format!("{:.2}", t.cpu_ms_per_plant_s),
+                format!("{:.0}", t.rss_kib_per_plant),
+                format!("{:.2}", t.sim_pace),
+                if t.kept_up { "yes".into() } else { "no".into() },
+            ]
+        },
     );
 }
 

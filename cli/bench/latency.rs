@@ -2,8 +2,7 @@
 //! receive time less the sample's Zenoh timestamp (both on this machine's clock). The samples
 //! are paced at 100 Hz so that the figure is the transport's latency, not a queue draining.
 
-use super::procs::{endpoint, free_port, Service, WorkDir};
-use super::recorder::peer_config;
+use super::procs::{endpoint, free_port, peer_config, spawn_service, WorkDir};
 use super::stats::{median_p99, print_table};
 use super::Sizes;
 use crate::zenoh_common as common;
@@ -38,7 +37,7 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<LatencyFigures> {
     eprintln!("latency: {published} io samples at {rate_hz} Hz ({:.1} s)", published as f64 / rate_hz);
     let port = free_port()?;
     let s = |v: &str| v.to_string();
-    let mut sim = Service::spawn(
+    let mut sim = spawn_service(
         bin_dir,
         work.path(),
         "sim",
@@ -80,7 +79,7 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<LatencyFigures> {
             .map_err(|e| anyhow!("liveliness token: {e}"))?;
         anyhow::Ok((session, subscriber, token))
     })?;
-    sim.wait(Duration::from_secs_f64(duration_s / SPEED + 40.0))?;
+    sim.wait_success(Duration::from_secs_f64(duration_s / SPEED + 40.0))?;
     drop(token);
     runtime.block_on(async {
         let _ = subscriber.undeclare().await;

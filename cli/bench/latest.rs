@@ -1,7 +1,7 @@
 //! The latest message on one key, kept by a Zenoh session of the bench connected to a service:
 //! how a section follows the adapter it runs (its metrics, its fleet status).
 
-use super::recorder::peer_config;
+use super::procs::peer_config;
 use crate::zenoh_common as common;
 use anyhow::{anyhow, Result};
 use lifelong::messages::{decode, Message};

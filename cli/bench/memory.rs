@@ -6,7 +6,8 @@
 //! The plant run is generated block by block instead of by `SimCore`, which draws the whole
 //! input sequence up front: 48 MB for 10^6 samples, which would sit in the figure measured.
 
-use super::stats::{bar, print_table};
+use super::procs::wait_until;
+use super::stats::{bar, print_rows};
 use super::Sizes;
 use crate::eval::read_model;
 use anyhow::{anyhow, bail, Context, Result};
@@ -256,23 +257,14 @@ fn idle_fleet(
                 bail!("the fleet refused {id}");
             }
         }
-        while fleet.stats().backlog > 0 {
-            if Instant::now() > deadline {
-                bail!("the idle fleet did not take sample {k} of its plants in 900 s");
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        let taken = || Ok(fleet.stats().backlog == 0);
+        let timed_out = || format!("the idle fleet did not take sample {k} of its plants in 900 s");
+        wait_until(deadline, Duration::from_millis(2), timed_out, taken)?;
         progress.set_position(k as u64 + 1);
     }
-    while windows.load(Ordering::Relaxed) < wanted {
-        if Instant::now() > deadline {
-            bail!(
-                "{} of {wanted} windows of the idle fleet solved in 900 s",
-                windows.load(Ordering::Relaxed)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let solved = || windows.load(Ordering::Relaxed);
+    let timed_out = || format!("{} of {wanted} windows of the idle fleet solved in 900 s", solved());
+    wait_until(deadline, Duration::from_millis(20), timed_out, || Ok(solved() >= wanted))?;
     progress.finish_and_clear();
     let stats = fleet.stats();
     if stats.plants != plants || stats.backlog != 0 {
@@ -288,25 +280,21 @@ fn idle_fleet(
 }
 
 fn print(f: &MemoryFigures) {
-    let rows: Vec<Vec<String>> = f
-        .points
-        .iter()
-        .map(|p| {
+    print_rows(
+        &format!(
+            "Adapter resident memory ({} N = {}, in process; {:.1} MiB before it; {:.0} samples/s)",
+            f.family, f.n, f.rss_before_mib, f.samples_per_s
+        ),
+        &["samples", "windows", "RSS MiB", "s"],
+        &f.points,
+        |p| {
             vec![
                 p.samples.to_string(),
                 p.windows.to_string(),
                 format!("{:.1}", p.rss_mib),
                 format!("{:.1}", p.seconds),
             ]
-        })
-        .collect();
-    print_table(
-        &format!(
-            "Adapter resident memory ({} N = {}, in process; {:.1} MiB before it; {:.0} samples/s)",
-            f.family, f.n, f.rss_before_mib, f.samples_per_s
-        ),
-        &["samples", "windows", "RSS MiB", "s"],
-        &rows,
+        },
     );
     println!(
         "\nRSS ratio last / first {:.3} (growth {:+.2} MiB); per plant {:.0} KiB (RSS growth over {} adapters, one window each)",

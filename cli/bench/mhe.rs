@@ -4,7 +4,7 @@
 //! and a general-purpose L-BFGS solve of some of its windows, to show what the
 //! Levenberg-Marquardt solver buys: its time and how far from the tight optimum LM stops.
 
-use super::stats::{bar, median_p99, print_table};
+use super::stats::{bar, median_p99, print_rows};
 use super::Sizes;
 use crate::eval::read_model;
 use anyhow::{anyhow, Context, Result};
@@ -166,11 +166,14 @@ fn compare_window(
 }
 
 fn print(f: &MheFigures) {
-    let rows: Vec<Vec<String>> = f
-        .rows
-        .iter()
-        .map(|r| {
-            vec![
+    print_rows(
+        &format!(
+            "MHE update latency (the paper's μ = {MU} and the default setting, paper drift scenario, updates over [{ADAPT_FROM_S}, {}) s)",
+            f.adapt_until_s
+        ),
+        &["setting", "family", "weights", "N", "solver", "windows", "median ms", "p99 ms"],
+        &f.rows,
+        |r| vec![
                 r.setting.to_string(),
                 r.family.clone(),
                 r.weights.to_string(),
@@ -179,22 +182,13 @@ fn print(f: &MheFigures) {
                 r.windows.to_string(),
                 format!("{:.3}", r.solve_ms_median),
                 format!("{:.3}", r.solve_ms_p99),
-            ]
-        })
-        .collect();
-    print_table(
-        &format!(
-            "MHE update latency (the paper's μ = {MU} and the default setting, paper drift scenario, updates over [{ADAPT_FROM_S}, {}) s)",
-            f.adapt_until_s
-        ),
-        &["setting", "family", "weights", "N", "solver", "windows", "median ms", "p99 ms"],
-        &rows,
+            ],
     );
-    let rows: Vec<Vec<String>> = f
-        .reference
-        .iter()
-        .map(|r| {
-            vec![
+    print_rows(
+        "One window: Levenberg-Marquardt against L-BFGS on the general formulation (gradient tolerance 1e-10)",
+        &["family", "N", "window end s", "LM ms", "L-BFGS ms", "L-BFGS / LM", "cost gap (LM − L-BFGS) / L-BFGS"],
+        &f.reference,
+        |r| vec![
                 r.family.clone(),
                 r.n.to_string(),
                 format!("{:.0}", r.window_end_s),
@@ -202,12 +196,6 @@ fn print(f: &MheFigures) {
                 format!("{:.1} ({} it, {})", r.lbfgs_ms, r.lbfgs_iterations, r.lbfgs_termination),
                 format!("{:.0}×", r.lbfgs_ms / r.lm_ms),
                 format!("{:+.2e}", r.relative_gap),
-            ]
-        })
-        .collect();
-    print_table(
-        "One window: Levenberg-Marquardt against L-BFGS on the general formulation (gradient tolerance 1e-10)",
-        &["family", "N", "window end s", "LM ms", "L-BFGS ms", "L-BFGS / LM", "cost gap (LM − L-BFGS) / L-BFGS"],
-        &rows,
+            ],
     );
 }

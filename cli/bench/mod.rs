@@ -5,7 +5,7 @@
 //! writes one object for comparing machines or builds.
 //!
 //! Each section is one module with one function that measures, prints its table and returns its
-//! figures; a new section is a new module, a field of [`BenchReport`] and a line in [`run`].
+//! figures; a new section is a new module, a field of [`Sections`] and a line in [`run`].
 
 mod fleet;
 mod latency;
@@ -13,7 +13,7 @@ mod latest;
 mod machine;
 mod memory;
 mod mhe;
-mod procs;
+pub mod procs;
 mod recorder;
 mod report;
 mod soak;
@@ -25,7 +25,7 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 
-pub use report::BenchReport;
+pub use report::{BenchReport, Sections};
 
 /// Measure the project's speed on this machine: MHE update latency per model family, MCAP
 /// recorder throughput (in process and through Zenoh), pub/sub sample latency on loopback, the
@@ -100,60 +100,57 @@ pub struct Sizes {
     pub soak_points: &'static [u64],
 }
 
+/// The run sizes: the default, `--quick` and `--smoke`.
+#[derive(Debug, Clone, Copy)]
+enum RunSize {
+    Full,
+    Quick,
+    Smoke,
+}
+
+impl RunSize {
+    /// This size's value in a row of the sizes table, `[full, quick, smoke]`.
+    fn pick<T>(self, row: [T; 3]) -> T {
+        let [full, quick, smoke] = row;
+        match self {
+            RunSize::Full => full,
+            RunSize::Quick => quick,
+            RunSize::Smoke => smoke,
+        }
+    }
+}
+
 impl Sizes {
-    const FULL: Sizes = Sizes {
-        name: "full",
-        mhe_adapt_until_s: 200.0,
-        reference_windows_s: &[120.0, 150.0, 180.0],
-        reference_max_iterations: 20_000,
-        recorder_messages: 1_000_000,
-        zenoh_messages: 200_000,
-        latency_samples: 3_000,
-        memory_checkpoints: &[10_000, 100_000, 1_000_000],
-        memory_cores: 100,
-        idle_fleet_plants: 10_000,
-        fleet_plants: &[250, 500, 750, 1000, 1250, 1500, 1750, 2000, 2500],
-        fleet_run_s: 15.0,
-        soak_points: &[10_000, 100_000, 1_000_000],
-    };
-    const QUICK: Sizes = Sizes {
-        name: "quick",
-        mhe_adapt_until_s: 130.0,
-        reference_windows_s: &[150.0],
-        reference_max_iterations: 5_000,
-        recorder_messages: 100_000,
-        zenoh_messages: 30_000,
-        latency_samples: 500,
-        memory_checkpoints: &[10_000, 100_000],
-        memory_cores: 50,
-        idle_fleet_plants: 10_000,
-        fleet_plants: &[100, 500],
-        fleet_run_s: 8.0,
-        soak_points: &[10_000, 20_000, 100_000],
-    };
-    const SMOKE: Sizes = Sizes {
-        name: "smoke",
-        mhe_adapt_until_s: 104.0,
-        reference_windows_s: &[101.0],
-        reference_max_iterations: 50,
-        recorder_messages: 2_000,
-        zenoh_messages: 500,
-        latency_samples: 30,
-        memory_checkpoints: &[200, 400],
-        memory_cores: 3,
-        idle_fleet_plants: 20,
-        fleet_plants: &[3],
-        fleet_run_s: 3.0,
-        soak_points: &[500, 1_000, 2_000],
-    };
+    /// The sizes of a run, one row a figure: full, quick, smoke.
+    fn of(run: RunSize) -> Sizes {
+        Sizes {
+            name: run.pick(["full", "quick", "smoke"]),
+            mhe_adapt_until_s: run.pick([200.0, 130.0, 104.0]),
+            reference_windows_s: run.pick([&[120.0, 150.0, 180.0], &[150.0], &[101.0]]),
+            reference_max_iterations: run.pick([20_000, 5_000, 50]),
+            recorder_messages: run.pick([1_000_000, 100_000, 2_000]),
+            zenoh_messages: run.pick([200_000, 30_000, 500]),
+            latency_samples: run.pick([3_000, 500, 30]),
+            memory_checkpoints: run.pick([&[10_000, 100_000, 1_000_000], &[10_000, 100_000], &[200, 400]]),
+            memory_cores: run.pick([100, 50, 3]),
+            idle_fleet_plants: run.pick([10_000, 10_000, 20]),
+            fleet_plants: run.pick([&[250, 500, 750, 1000, 1250, 1500, 1750, 2000, 2500], &[100, 500], &[3]]),
+            fleet_run_s: run.pick([15.0, 8.0, 3.0]),
+            soak_points: run.pick([
+                &[10_000, 100_000, 1_000_000],
+                &[10_000, 20_000, 100_000],
+                &[500, 1_000, 2_000],
+            ]),
+        }
+    }
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
-    let sizes = match (args.smoke, args.quick) {
-        (true, _) => Sizes::SMOKE,
-        (false, true) => Sizes::QUICK,
-        (false, false) => Sizes::FULL,
-    };
+    let sizes = Sizes::of(match (args.smoke, args.quick) {
+        (true, _) => RunSize::Smoke,
+        (false, true) => RunSize::Quick,
+        (false, false) => RunSize::Full,
+    });
     let soak = soak::SoakRun::new(&sizes, args.soak_samples, args.soak_plot.clone())?;
     let started = Instant::now();
     let bin_dir = procs::bin_dir()?;
@@ -165,23 +162,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     // Memory first, on a heap that no other section has grown: memory freed by them would be
     // reused by the adapters without showing in the resident size.
-    let memory = memory::run(&sizes).context("memory section")?;
-    let mhe = mhe::run(&sizes).context("MHE section")?;
-    let recorder = recorder::run(&sizes, &bin_dir).context("recorder section")?;
-    let latency = latency::run(&sizes, &bin_dir).context("latency section")?;
-    let fleet = fleet::run(&sizes, &bin_dir).context("fleet section")?;
-    let soak = soak::run(&soak, &bin_dir).context("soak section")?;
-    let report = BenchReport::new(
-        sizes.name,
-        started.elapsed().as_secs_f64(),
-        machine,
-        mhe,
-        recorder,
-        latency,
-        memory,
-        fleet,
-        soak,
-    )?;
+    let sections = Sections {
+        memory: memory::run(&sizes).context("memory section")?,
+        mhe: mhe::run(&sizes).context("MHE section")?,
+        recorder: recorder::run(&sizes, &bin_dir).context("recorder section")?,
+        latency: latency::run(&sizes, &bin_dir).context("latency section")?,
+        fleet: fleet::run(&sizes, &bin_dir).context("fleet section")?,
+        soak: soak::run(&soak, &bin_dir).context("soak section")?,
+    };
+    let report = BenchReport::new(sizes.name, started.elapsed().as_secs_f64(), machine, sections)?;
     eprintln!("bench ({}) finished in {:.1} s", sizes.name, started.elapsed().as_secs_f64());
     if let Some(path) = &args.json {
         let text = report.to_json()?;

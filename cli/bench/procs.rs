@@ -1,26 +1,25 @@
-//! The service processes a section starts: found beside this executable, their stderr kept in
-//! a log for the error message, and killed when dropped so that no run leaves one behind.
+//! The service processes a command starts (the bench's sections, the demo): found beside this
+//! executable and supervised (their stderr in a log that errors quote, killed when dropped or
+//! on Ctrl-C, so that no run leaves one behind); how a session of this process reaches them;
+//! and the bounded waits of the sections.
 
+use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Context, Result};
+use lifelong::supervisor::{self, Logs, Supervised};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// Pids of the services running now, for the Ctrl-C handler: an interrupted process runs no
-/// destructors, and a recorder left behind would record forever.
-static RUNNING: Mutex<Vec<u32>> = Mutex::new(Vec::new());
 /// Scratch directories in use, removed by the Ctrl-C handler too.
 static SCRATCH: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
-/// On Ctrl-C, kills the running services, removes the scratch directories and exits with
+/// On Ctrl-C, kills the running services (an interrupted process runs no destructors, and a
+/// recorder left behind would record forever), removes the scratch directories and exits with
 /// status 130.
 pub fn kill_services_on_interrupt() -> Result<()> {
     ctrlc::set_handler(|| {
-        let pids: Vec<u32> = RUNNING.lock().map(|p| p.clone()).unwrap_or_default();
-        for pid in pids {
-            let _ = Command::new("kill").args(["-KILL", &pid.to_string()]).status();
-        }
+        supervisor::kill_all();
         for dir in SCRATCH.lock().map(|d| d.clone()).unwrap_or_default() {
             let _ = std::fs::remove_dir_all(dir);
         }
@@ -28,12 +27,6 @@ pub fn kill_services_on_interrupt() -> Result<()> {
         std::process::exit(130);
     })
     .context("cannot install the Ctrl-C handler")
-}
-
-fn forget(pid: u32) {
-    if let Ok(mut pids) = RUNNING.lock() {
-        pids.retain(|&p| p != pid);
-    }
 }
 
 /// The directory of the running executable, where cargo puts the service binaries too.
@@ -54,99 +47,48 @@ pub fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
 
-/// A running service, killed if still running when dropped.
-pub struct Service {
-    name: String,
-    child: Child,
-    log: PathBuf,
+/// A peer that connects to the service on `port` and listens nowhere (loopback only, no
+/// scouting, timestamps on: what every service's config has).
+pub fn peer_config(port: u16) -> Result<zenoh::Config> {
+    common::zenoh_config(
+        &common::ZenohArgs {
+            zenoh_config: None,
+            mode: common::Mode::Peer,
+            listen: Some(vec![]),
+            connect: Some(vec![endpoint(port)]),
+        },
+        &[],
+        &[],
+    )
 }
 
-impl Service {
-    /// Starts `lifelong-<name>` from `bin_dir` with `args`, its stderr into `<work>/<name>.log`.
-    pub fn spawn(bin_dir: &Path, work: &Path, name: &str, args: &[String]) -> Result<Self> {
-        let exe = bin_dir.join(format!("lifelong-{name}"));
-        if !exe.exists() {
-            bail!(
-                "{} not found: the bench starts the services from beside it (run cargo build --release)",
-                exe.display()
-            );
-        }
-        let log = work.join(format!("{name}.log"));
-        let stderr =
-            std::fs::File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
-        let child = Command::new(&exe)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(stderr)
-            .spawn()
-            .with_context(|| format!("cannot start {}", exe.display()))?;
-        if let Ok(mut pids) = RUNNING.lock() {
-            pids.push(child.id());
-        }
-        Ok(Self { name: format!("lifelong-{name}"), child, log })
+/// Starts `lifelong-<name>` from `bin_dir` with `args`, its stderr into `<work>/<name>.log`.
+pub fn spawn_service(bin_dir: &Path, work: &Path, name: &str, args: &[String]) -> Result<Supervised> {
+    let exe = bin_dir.join(format!("lifelong-{name}"));
+    if !exe.exists() {
+        bail!(
+            "{} not found: the services are started from beside lifelong (run cargo build --release)",
+            exe.display()
+        );
     }
-
-    /// Its log so far.
-    pub fn log_text(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
-    }
-
-    /// An error naming the service and quoting the end of its log.
-    pub fn fail(&self, what: &str) -> anyhow::Error {
-        let log = std::fs::read_to_string(&self.log).unwrap_or_default();
-        let lines: Vec<&str> = log.lines().collect();
-        let tail = lines[lines.len().saturating_sub(8)..].join("\n");
-        anyhow!("{} {what}; its log ends:\n{tail}", self.name)
-    }
-
-    /// Waits for the process to exit by itself, successfully, within `timeout`.
-    pub fn wait(&mut self, timeout: Duration) -> Result<()> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait()? {
-                forget(self.child.id());
-                return if status.success() {
-                    Ok(())
-                } else {
-                    Err(self.fail(&format!("exited with {status}")))
-                };
-            }
-            if Instant::now() >= deadline {
-                return Err(self.fail(&format!("did not finish within {timeout:?}")));
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    /// The process id.
-    pub fn pid(&self) -> u32 {
-        self.child.id()
-    }
-
-    /// True while the process runs.
-    pub fn running(&mut self) -> bool {
-        matches!(self.child.try_wait(), Ok(None))
-    }
-
-    /// SIGTERM (the services finish their files on it), then a clean exit within `timeout`.
-    pub fn stop(&mut self, timeout: Duration) -> Result<()> {
-        let pid = self.child.id().to_string();
-        let status = Command::new("kill").args(["-TERM", &pid]).status();
-        if !matches!(status, Ok(s) if s.success()) && self.running() {
-            bail!("cannot signal {} (pid {pid})", self.name);
-        }
-        self.wait(timeout)
-    }
+    let mut command = Command::new(&exe);
+    command.args(args);
+    let logs = Logs::stderr(work.join(format!("{name}.log")));
+    Ok(Supervised::spawn(format!("lifelong-{name}"), command, logs)?)
 }
 
-impl Drop for Service {
-    fn drop(&mut self) {
-        if self.running() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-        forget(self.child.id());
+/// Calls `condition` every `every` until it holds; fails with `timed_out()` once `deadline`
+/// has passed, and with the condition's error at once.
+pub fn wait_until(
+    deadline: Instant,
+    every: Duration,
+    timed_out: impl FnOnce() -> String,
+    condition: impl FnMut() -> Result<bool>,
+) -> Result<()> {
+    if supervisor::poll_until(deadline, every, condition)? {
+        Ok(())
+    } else {
+        Err(anyhow!(timed_out()))
     }
 }
 
@@ -198,7 +140,7 @@ impl SimAndAdapter {
     }
 
     /// Starts the adapter with these flags besides its settings and endpoints.
-    pub fn spawn_adapter(&self, bin_dir: &Path, work: &WorkDir, flags: &[&str]) -> Result<Service> {
+    pub fn spawn_adapter(&self, bin_dir: &Path, work: &WorkDir, flags: &[&str]) -> Result<Supervised> {
         let mut args = vec![
             "--config".to_string(),
             self.settings.display().to_string(),
@@ -208,15 +150,15 @@ impl SimAndAdapter {
             endpoint(self.sim_port),
         ];
         args.extend(flags.iter().map(|f| f.to_string()));
-        Service::spawn(bin_dir, work.path(), "adapter", &args)
+        spawn_service(bin_dir, work.path(), "adapter", &args)
     }
 
     /// Starts the simulator with these flags besides its endpoint and its waits.
-    pub fn spawn_sim(&self, bin_dir: &Path, work: &WorkDir, flags: &[&str]) -> Result<Service> {
+    pub fn spawn_sim(&self, bin_dir: &Path, work: &WorkDir, flags: &[&str]) -> Result<Supervised> {
         let mut args = vec!["--listen".to_string(), endpoint(self.sim_port)];
         args.extend(flags.iter().map(|f| f.to_string()));
         // The wait's bound is also that of the adapter taking the last samples.
         args.extend(["--wait-for", "adapter", "--wait-timeout", "60"].map(String::from));
-        Service::spawn(bin_dir, work.path(), "sim", &args)
+        spawn_service(bin_dir, work.path(), "sim", &args)
     }
 }

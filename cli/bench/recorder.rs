@@ -3,7 +3,7 @@
 //! Zenoh into the `lifelong-recorder` process. Both files are read back and must hold every
 //! message: a fast writer that drops messages would be no figure at all.
 
-use super::procs::{endpoint, free_port, Service, WorkDir};
+use super::procs::{endpoint, free_port, peer_config, spawn_service, WorkDir};
 use super::stats::{bar, print_table};
 use super::Sizes;
 use crate::zenoh_common as common;
@@ -182,7 +182,7 @@ fn through_zenoh(
     let port = free_port()?;
     let out: PathBuf = work.join("through-zenoh.mcap");
     let s = |v: &str| v.to_string();
-    let mut recorder = Service::spawn(
+    let mut recorder = spawn_service(
         bin_dir,
         work,
         "recorder",
@@ -218,19 +218,9 @@ fn through_zenoh(
         drop(publisher);
         anyhow::Ok((session, seconds, clock))
     })?;
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let recorded_seconds = loop {
-        if messages_so_far(&out) >= messages {
-            break first_put.elapsed().as_secs_f64();
-        }
-        if !recorder.running() {
-            return Err(recorder.fail("stopped while recording"));
-        }
-        if Instant::now() >= deadline {
-            return Err(recorder.fail(&format!("had not recorded {messages} messages within a minute")));
-        }
-        std::thread::sleep(POLL_EVERY);
-    };
+    let what = format!("record {messages} messages");
+    recorder.wait_for(Duration::from_secs(60), POLL_EVERY, &what, |_| messages_so_far(&out) >= messages)?;
+    let recorded_seconds = first_put.elapsed().as_secs_f64();
     recorder.stop(Duration::from_secs(15))?;
     runtime.block_on(common::close(session));
     let recording = read(&out)?;
@@ -248,21 +238,6 @@ fn through_zenoh(
         recorded_msgs_per_s: messages as f64 / recorded_seconds,
         read_back,
     })
-}
-
-/// A peer that connects to the service on `port` and listens nowhere (loopback only, no
-/// scouting, timestamps on: what every service's config has).
-pub fn peer_config(port: u16) -> Result<zenoh::Config> {
-    common::zenoh_config(
-        &common::ZenohArgs {
-            zenoh_config: None,
-            mode: common::Mode::Peer,
-            listen: Some(vec![]),
-            connect: Some(vec![endpoint(port)]),
-        },
-        &[],
-        &[],
-    )
 }
 
 fn print(f: &RecorderFigures) {

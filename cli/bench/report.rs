@@ -41,27 +41,25 @@ pub struct BenchReport {
     /// The process's RSS holding that fleet (10 000 plants in a full run) [MiB].
     pub idle_fleet_rss_mib: f64,
     pub machine: Machine,
+    /// Each section's figures under the section's name.
+    #[serde(flatten)]
+    pub sections: Sections,
+}
+
+/// The figures of every section, in the order they run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sections {
+    pub memory: MemoryFigures,
     pub mhe: MheFigures,
     pub recorder: RecorderFigures,
     pub latency: LatencyFigures,
-    pub memory: MemoryFigures,
     pub fleet: FleetFigures,
     pub soak: SoakFigures,
 }
 
 impl BenchReport {
-    #[allow(clippy::too_many_arguments)] // one per section, in the order they run
-    pub fn new(
-        run: &'static str,
-        seconds: f64,
-        machine: Machine,
-        mhe: MheFigures,
-        recorder: RecorderFigures,
-        latency: LatencyFigures,
-        memory: MemoryFigures,
-        fleet: FleetFigures,
-        soak: SoakFigures,
-    ) -> Result<Self> {
+    pub fn new(run: &'static str, seconds: f64, machine: Machine, sections: Sections) -> Result<Self> {
+        let Sections { memory, mhe, recorder, latency, fleet, .. } = &sections;
         Ok(Self {
             run,
             seconds,
@@ -79,12 +77,7 @@ impl BenchReport {
             idle_fleet_per_plant_kib: memory.idle_fleet_per_plant_kib,
             idle_fleet_rss_mib: memory.idle_fleet_rss_mib,
             machine,
-            mhe,
-            recorder,
-            latency,
-            memory,
-            fleet,
-            soak,
+            sections,
         })
     }
 

@@ -4,8 +4,8 @@
 //! adapter keeps only its window, so nothing may grow after the warm-up.
 
 use super::latest::{proc_status_field, Latest};
-use super::procs::{SimAndAdapter, WorkDir};
-use super::stats::{bar, percentile, print_table};
+use super::procs::{wait_until, SimAndAdapter, WorkDir};
+use super::stats::{bar, percentile, print_rows};
 use super::Sizes;
 use crate::plot::{line_chart, Curve};
 use anyhow::{anyhow, bail, Result};
@@ -21,6 +21,8 @@ const WARMUP: u64 = 10;
 const HORIZON: u64 = 10;
 /// How long the adapter may take no sample after the simulator finished.
 const STALL: Duration = Duration::from_secs(10);
+/// How often the adapter process is read.
+const READ_EVERY: Duration = Duration::from_millis(100);
 
 /// The adapter process after some samples.
 #[derive(Debug, Clone, Serialize)]
@@ -104,9 +106,13 @@ pub fn run(soak: &SoakRun, bin_dir: &Path) -> Result<SoakFigures> {
     // 15 minutes, or 5000 samples a second for a longer run.
     let deadline = started + Duration::from_secs(900.max(samples / 5000));
     let (mut last_used, mut last_change) = (0, Instant::now());
-    // (samples taken, RSS [KiB]) every 100 ms.
+    // (samples taken, RSS [KiB]) every READ_EVERY.
     let mut readings: Vec<(u64, u64)> = Vec::new();
-    let last = loop {
+    let mut last = None;
+    let used_now = || latest.get().map_or(0, |m| m.samples_used);
+    let timed_out =
+        || format!("the soak took over {:?} ({} of {samples} samples)", deadline - started, used_now());
+    wait_until(deadline, READ_EVERY, timed_out, || {
         let metrics = latest.get();
         let used = metrics.as_ref().map_or(0, |m| m.samples_used);
         progress.set_position(used);
@@ -121,8 +127,9 @@ pub fn run(soak: &SoakRun, bin_dir: &Path) -> Result<SoakFigures> {
             });
             next.next();
         }
-        if let (Some(m), None) = (&metrics, next.peek()) {
-            break m.clone();
+        if let (Some(m), None) = (metrics, next.peek()) {
+            last = Some(m);
+            return Ok(true);
         }
         if used != last_used {
             (last_used, last_change) = (used, Instant::now());
@@ -130,14 +137,12 @@ pub fn run(soak: &SoakRun, bin_dir: &Path) -> Result<SoakFigures> {
         if !sim.running() && last_change.elapsed() > STALL {
             bail!("the simulator finished and the adapter stopped at {used} of {samples} samples");
         }
-        if Instant::now() >= deadline {
-            bail!("the soak took over {:?} ({used} of {samples} samples)", deadline - started);
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
+        Ok(false)
+    })?;
+    let last = last.ok_or_else(|| anyhow!("no metrics from the adapter"))?;
     progress.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
-    sim.wait(Duration::from_secs(60))?;
+    sim.wait_success(Duration::from_secs(60))?;
     let mut adapter = adapter;
     adapter.stop(Duration::from_secs(60))?;
     latest.close();
@@ -211,19 +216,7 @@ fn median_rss_before(readings: &[(u64, u64)], used: u64) -> f64 {
 }
 
 fn print(f: &SoakFigures) {
-    let rows: Vec<Vec<String>> = f
-        .points
-        .iter()
-        .map(|p| {
-            vec![
-                p.samples.to_string(),
-                format!("{:.1}", p.rss_mib),
-                p.open_files.to_string(),
-                p.threads.to_string(),
-            ]
-        })
-        .collect();
-    print_table(
+    print_rows(
         &format!(
             "soak: one lifelong-adapter process, {} samples in {:.0} s; RSS {:+.1} % (peak {:+.1} %), \
              open files {:+}, threads {:+} after the warm-up (the second row); windows {} of {}, gaps {}, \
@@ -242,7 +235,15 @@ fn print(f: &SoakFigures) {
             f.rss_readings
         ),
         &["samples", "RSS MiB", "open files", "threads"],
-        &rows,
+        &f.points,
+        |p| {
+            vec![
+                p.samples.to_string(),
+                format!("{:.1}", p.rss_mib),
+                p.open_files.to_string(),
+                p.threads.to_string(),
+            ]
+        },
     );
 }
 

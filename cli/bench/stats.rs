@@ -14,6 +14,12 @@ pub fn print_table(title: &str, header: &[&str], rows: &[Vec<String>]) {
     }
 }
 
+/// Prints a table of one row per item, `row` giving an item's cells.
+pub fn print_rows<T>(title: &str, header: &[&str], items: &[T], row: impl Fn(&T) -> Vec<String>) {
+    let rows: Vec<Vec<String>> = items.iter().map(row).collect();
+    print_table(title, header, &rows);
+}
+
 /// A progress bar on stderr (hidden when stderr is not a terminal, as indicatif does).
 pub fn bar(len: u64, prefix: &'static str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(len);
