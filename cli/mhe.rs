@@ -10,6 +10,7 @@ use lifelong::adaptation::{
 };
 use lifelong::experiment::{export_window, scenario_samples};
 use lifelong::scenario::Scenario;
+use lifelong::stats::median;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -105,7 +106,6 @@ fn solve(args: &MheArgs, path: &Path) -> Result<()> {
         outcome = Some(o);
     }
     let outcome = outcome.context("no solve ran")?;
-    times.sort_by(f64::total_cmp);
     let reference = if args.reference {
         let r = reference_solve(&mut model, &file.problem, &start, 1e-10, 20_000)?;
         Some(ReferenceReport {
@@ -123,7 +123,7 @@ fn solve(args: &MheArgs, path: &Path) -> Result<()> {
         cost_after: outcome.cost_after,
         iterations: outcome.iterations,
         termination: format!("{:?}", outcome.termination),
-        solve_ms: times[times.len() / 2],
+        solve_ms: median(&times),
         reference,
     };
     if args.json {
