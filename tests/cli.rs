@@ -122,31 +122,17 @@ fn bad_sequence_files_are_refused_with_line_and_column() {
         &[],
         &["bad.csv", "line 3", "missing columns"],
     );
-    assert_refused(
-        &format!("{HEADER}{ROW0}{}", ok1.replace("400\n", "400,1\n")),
-        &[],
-        &["bad.csv", "line 3", "extra columns"],
-    );
-    assert_refused(
-        &format!("{HEADER}{ROW0}{}", ok1.replace(",420,", ",4x0,")),
-        &[],
-        &["bad.csv", "line 3", "column 5 (T1)", "not a number"],
-    );
-    assert_refused(
-        &format!("{HEADER}{ROW0}{}", ok1.replace(",5,", ",inf,")),
-        &[],
-        &["line 3", "column 6 (F20)", "not a finite"],
-    );
-    assert_refused(
-        &format!("{HEADER}{ROW0}{}", ok1.replace(",0.55,", ",NaN,")),
-        &[],
-        &["line 3", "column 9 (xA2)", "not a finite"],
-    );
-    assert_refused(
-        &format!("{HEADER}{ROW0}{}", ok1.replace("0.1,", "0.15,")),
-        &[],
-        &["line 3", "column 1 (t)", "wrong time step"],
-    );
+    // Line 3, a row with one field spoilt: (the text replaced, its replacement, what the error names).
+    let spoilt: [(&str, &str, &[&str]); 5] = [
+        ("400\n", "400,1\n", &["bad.csv", "line 3", "extra columns"]),
+        (",420,", ",4x0,", &["bad.csv", "line 3", "column 5 (T1)", "not a number"]),
+        (",5,", ",inf,", &["line 3", "column 6 (F20)", "not a finite"]),
+        (",0.55,", ",NaN,", &["line 3", "column 9 (xA2)", "not a finite"]),
+        ("0.1,", "0.15,", &["line 3", "column 1 (t)", "wrong time step"]),
+    ];
+    for (field, by, expected) in spoilt {
+        assert_refused(&format!("{HEADER}{ROW0}{}", ok1.replace(field, by)), &[], expected);
+    }
     assert_refused(&HEADER.replace("xB1", "xC1"), &[], &["line 1", "column 4 (xB1)"]);
 }
 

@@ -15,7 +15,7 @@ use lifelong::service::{update_difference, AdapterCore, ServiceCheckpoint, SimCo
 use lifelong::topics::{self, PlantId, Service};
 use std::collections::BTreeMap;
 use std::time::Duration;
-use support::{ep, free_port, shipped, take, wait_token, Proc};
+use support::{ep, free_port, shipped, take, wait_token, Proc, Signal};
 
 const SIM: &str = env!("CARGO_BIN_EXE_lifelong-sim");
 const ADAPTER: &str = env!("CARGO_BIN_EXE_lifelong-adapter");
@@ -77,7 +77,7 @@ async fn an_adapter_killed_22_times_keeps_its_versions_continuous_and_unique() {
         // Alive for 0.4 to 1 s: some kills land mid-solve, some mid-checkpoint.
         tokio::time::sleep(Duration::from_millis(rng.integer_in(400, 1000))).await;
         assert!(sim.running(), "the run ended before the kills did:\n{}", sim.log());
-        adapter.signal("-KILL").await;
+        adapter.signal(Signal::Kill).await;
         drain(&mut received);
         versions_at_kill.push(received.iter().map(|w| w.version).max().unwrap_or(0));
         // Whatever moment the kill hit, the checkpoint on disk is a whole one.

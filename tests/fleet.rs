@@ -42,12 +42,8 @@ async fn two_adapters_share_a_fleet_through_a_router_and_every_plant_gets_its_up
     let recorder_args = ["--mode", "router", "--listen", &router, "--connect", "", "--out", &out];
     let mut recorder = Proc::spawn(RECORDER, &recorder_args, dir.path());
     // A client needs its router at open.
-    let zs = loop {
-        if std::net::TcpStream::connect(router.trim_start_matches("tcp/")).is_ok() {
-            break session("client", &router).await;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
+    recorder.wait_listening(&router, LONG);
+    let zs = session("client", &router).await;
     let weights = zs.declare_subscriber("lifelong/*/weights").await.unwrap();
     let status = zs.declare_subscriber("lifelong/*/fleet").await.unwrap();
     let model = shipped("models/lstm.json").display().to_string();

@@ -10,7 +10,7 @@ use lifelong::messages::{decode, Metrics, Weights};
 use lifelong::topics::{self, PlantId, Service};
 use std::path::Path;
 use std::time::Duration;
-use support::{ep, free_port, shipped, wait_token, Proc};
+use support::{ep, free_port, shipped, wait_token, Proc, Signal};
 use zenoh::handlers::{FifoChannelHandler, RingChannel};
 use zenoh::sample::Sample;
 
@@ -101,9 +101,9 @@ async fn the_adapter_rides_out_router_restarts() {
     let mut sim = Proc::spawn(SIM, &args, dir.path());
 
     let mut last = update_after(&weights, 2).await;
-    for (cut, signal) in ["-TERM", "-KILL"].into_iter().enumerate() {
+    for (cut, signal) in [Signal::Terminate, Signal::Kill].into_iter().enumerate() {
         let status = r.signal(signal).await;
-        assert!(signal == "-KILL" || status.success(), "router: {status}; log:\n{}", r.log());
+        assert!(signal == Signal::Kill || status.success(), "router: {status}; log:\n{}", r.log());
         // The last update that got through before the cut.
         let mut before = last.clone();
         while let Ok(Some(sample)) = weights.try_recv() {
@@ -121,7 +121,7 @@ async fn the_adapter_rides_out_router_restarts() {
         assert!(last.seq_end >= before.seq_end + 111, "{} after {}", last.seq_end, before.seq_end);
         assert!(adapter.running() && sim.running(), "a service stopped at cut {cut}");
         eprintln!(
-            "link cut {signal}: samples back {back:.1?} after the restart, update {} {:.1?} after it",
+            "link cut {signal:?}: samples back {back:.1?} after the restart, update {} {:.1?} after it",
             last.version,
             restarted.elapsed()
         );

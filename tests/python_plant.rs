@@ -8,9 +8,10 @@
 
 mod support;
 
+use lifelong::supervisor::{Logs, Supervised};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, ExitStatus, Output};
+use std::time::Duration;
 use support::{ep, free_port, shipped, Proc};
 
 const ADAPTER: &str = env!("CARGO_BIN_EXE_lifelong-adapter");
@@ -57,64 +58,49 @@ fn path(p: &Path) -> String {
 /// A Python script run as a process, its stdout and stderr in files; killed on drop.
 struct Script {
     name: String,
-    child: Child,
-    out: PathBuf,
-    err: PathBuf,
+    child: Supervised,
 }
+
+/// How often a script's stdout is read while it is waited for.
+const PRINT_POLL: Duration = Duration::from_millis(50);
 
 impl Script {
     fn spawn(python: &Path, name: &str, args: &[&str], dir: &Path) -> Script {
         use std::sync::atomic::{AtomicU64, Ordering};
         static N: AtomicU64 = AtomicU64::new(0);
         let n = N.fetch_add(1, Ordering::Relaxed);
-        let (out, err) = (dir.join(format!("{name}-{n}.out")), dir.join(format!("{name}-{n}.err")));
-        let child = Command::new(python)
+        let logs = Logs::stderr(dir.join(format!("{name}-{n}.err")))
+            .with_stdout(dir.join(format!("{name}-{n}.out")));
+        let mut command = Command::new(python);
+        command
             .arg(script(name))
             .args(args)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .env("PYTHONUNBUFFERED", "1")
-            .stdin(Stdio::null())
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap())
-            .spawn()
-            .unwrap();
-        Script { name: name.to_string(), child, out, err }
+            .env("PYTHONUNBUFFERED", "1");
+        Script { name: name.to_string(), child: Supervised::spawn(name, command, logs).unwrap() }
     }
 
     fn stdout(&self) -> String {
-        std::fs::read_to_string(&self.out).unwrap_or_default()
+        self.child.stdout()
     }
 
     fn logs(&self) -> String {
-        let err = std::fs::read_to_string(&self.err).unwrap_or_default();
+        let err = self.child.log();
         format!("--- {} stdout ---\n{}--- {} stderr ---\n{err}", self.name, self.stdout(), self.name)
     }
 
     /// Waits for the process to exit by itself.
     async fn exit(&mut self, timeout: Duration) -> ExitStatus {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status;
-            }
-            assert!(Instant::now() < deadline, "{} did not exit in {timeout:?}\n{}", self.name, self.logs());
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
+        let exited = tokio::task::block_in_place(|| self.child.wait(timeout));
+        exited.unwrap_or_else(|_| panic!("{} did not exit in {timeout:?}\n{}", self.name, self.logs()))
     }
 
     /// Waits until its stdout holds `text`.
     async fn printed(&mut self, text: &str, timeout: Duration) {
-        let deadline = Instant::now() + timeout;
-        while !self.stdout().contains(text) {
-            let exited = self.child.try_wait().unwrap();
-            assert!(
-                exited.is_none() && Instant::now() < deadline,
-                "{} did not print '{text}' ({exited:?})\n{}",
-                self.name,
-                self.logs()
-            );
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
+        let what = format!("print '{text}'");
+        let printed = |c: &Supervised| c.stdout().contains(text);
+        let waited = tokio::task::block_in_place(|| self.child.wait_for(timeout, PRINT_POLL, &what, printed));
+        waited.unwrap_or_else(|e| panic!("{e}\n{}", self.logs()));
     }
 
     /// Runs to a successful exit and returns its stdout.
@@ -129,10 +115,6 @@ impl Drop for Script {
     fn drop(&mut self) {
         if std::thread::panicking() {
             eprintln!("{}", self.logs());
-        }
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
         }
     }
 }

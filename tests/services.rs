@@ -13,7 +13,7 @@ use lifelong::topics::{self, PlantId, Service};
 use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
-use support::{ep, free_port, latest, session, shipped, take, wait_token, Proc};
+use support::{ep, free_port, latest, session, shipped, take, wait_token, Proc, Signal};
 use zenoh::handlers::RingChannel;
 
 const SIM: &str = env!("CARGO_BIN_EXE_lifelong-sim");
@@ -253,12 +253,8 @@ async fn router_topology_clients_meet_through_the_simulator_in_router_mode() {
     ];
     let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
     // A client needs its router at open.
-    let zs = loop {
-        if std::net::TcpStream::connect(router.trim_start_matches("tcp/")).is_ok() {
-            break session("client", &router).await;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
+    sim.wait_listening(&router, LONG);
+    let zs = session("client", &router).await;
     let weights = zs.declare_subscriber(topics::weights_key(&plant)).await.unwrap();
     let mut adapter =
         Proc::spawn(ADAPTER, &["--mode", "client", "--connect", &router, "--model", &model], dir.path());
@@ -286,7 +282,7 @@ async fn a_killed_recorder_leaves_a_recoverable_file() {
     let mut sim = Proc::spawn(SIM, &sim_args, dir.path());
     let mut recorder = Proc::spawn(RECORDER, &["--out", &out_s, "--connect", &sim_ep], dir.path());
     tokio::time::sleep(Duration::from_secs(4)).await;
-    recorder.signal("-KILL").await;
+    recorder.signal(Signal::Kill).await;
     let recording = Recording::from_bytes(&std::fs::read(&out).unwrap()).unwrap();
     let summary = recording.summary();
     assert!(!summary.finished);

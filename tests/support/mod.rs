@@ -1,13 +1,15 @@
-//! Helpers of the service tests: service processes that are killed when dropped, free
+//! What the service tests share: service processes that are killed when dropped, free
 //! loopback ports, and a Zenoh session configured like the services' (loopback endpoints only,
 //! no multicast scouting, no gossip).
 
 #![allow(dead_code)]
 
 use lifelong::messages::{decode, Message, Weights};
+pub use lifelong::supervisor::Signal;
+use lifelong::supervisor::{Logs, Supervised};
 use lifelong::topics::{self, PlantId};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, ExitStatus};
 use std::time::{Duration, Instant};
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::sample::Sample;
@@ -27,60 +29,62 @@ pub fn ep(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
 
-/// A service process with its log in a file; killed on drop.
+/// How long a signalled service may take to exit.
+const SIGNALLED_EXIT: Duration = Duration::from_secs(15);
+/// How often a port is tried while a service starts to listen.
+const LISTEN_POLL: Duration = Duration::from_millis(50);
+
+/// A service process with its log in a file; killed on drop. Its waits block the test's
+/// worker thread in place, so the runtime's other workers go on serving the test's sessions.
 pub struct Proc {
     pub name: String,
-    child: Child,
-    log: PathBuf,
+    child: Supervised,
 }
 
 impl Proc {
     pub fn spawn(exe: &str, args: &[&str], dir: &Path) -> Proc {
         let name = Path::new(exe).file_name().unwrap().to_string_lossy().into_owned();
         let log = dir.join(format!("{name}-{}.log", next_id()));
-        let child = Command::new(exe)
-            .args(args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .env("RUST_LOG", "info,zenoh=warn")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&log).unwrap())
-            .spawn()
-            .unwrap();
-        Proc { name, child, log }
+        let mut command = Command::new(exe);
+        command.args(args).current_dir(env!("CARGO_MANIFEST_DIR")).env("RUST_LOG", "info,zenoh=warn");
+        let child = Supervised::spawn(name.clone(), command, Logs::stderr(log)).unwrap();
+        Proc { name, child }
     }
 
     pub fn log(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
+        self.child.log()
     }
 
     pub fn running(&mut self) -> bool {
-        self.child.try_wait().unwrap().is_none()
+        self.child.try_exit().unwrap().is_none()
     }
 
     /// Waits for the process to exit by itself.
     pub async fn exit(&mut self, timeout: Duration) -> ExitStatus {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status;
-            }
-            assert!(Instant::now() < deadline, "{} did not exit; log:\n{}", self.name, self.log());
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
+        let exited = tokio::task::block_in_place(|| self.child.wait(timeout));
+        exited.unwrap_or_else(|_| panic!("{} did not exit in {timeout:?}; log:\n{}", self.name, self.log()))
     }
 
     /// Sends a signal and waits for the exit.
-    pub async fn signal(&mut self, signal: &str) -> ExitStatus {
-        let ok = Command::new("kill").arg(signal).arg(self.child.id().to_string()).status().unwrap();
-        assert!(ok.success());
-        self.exit(Duration::from_secs(15)).await
+    pub async fn signal(&mut self, signal: Signal) -> ExitStatus {
+        self.child.signal(signal).unwrap();
+        self.exit(SIGNALLED_EXIT).await
     }
 
     /// SIGTERM, and checks the exit is clean.
     pub async fn stop(&mut self) {
-        let status = self.signal("-TERM").await;
+        let status = self.signal(Signal::Terminate).await;
         assert!(status.success(), "{} exited with {status}; log:\n{}", self.name, self.log());
+    }
+
+    /// Waits until it listens on `endpoint` (`tcp/HOST:PORT`), as a router must be before
+    /// a client session can open.
+    pub fn wait_listening(&mut self, endpoint: &str, timeout: Duration) {
+        let address = endpoint.trim_start_matches("tcp/").to_string();
+        let listening = |_: &Supervised| std::net::TcpStream::connect(&address).is_ok();
+        let what = format!("listen on {endpoint}");
+        tokio::task::block_in_place(|| self.child.wait_for(timeout, LISTEN_POLL, &what, listening))
+            .unwrap_or_else(|e| panic!("{e}"));
     }
 }
 
@@ -88,10 +92,6 @@ impl Drop for Proc {
     fn drop(&mut self) {
         if std::thread::panicking() {
             eprintln!("--- log of {} ---\n{}", self.name, self.log());
-        }
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
         }
     }
 }
