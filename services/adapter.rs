@@ -5,24 +5,25 @@
 //! `lifelong/<plant>/metrics` and its own on `lifelong/<name>/fleet`, and checkpoints each plant
 //! before publishing its update, so a restart (even after SIGKILL) resumes where it stopped.
 
-#[path = "common/mod.rs"]
-mod common;
-
+#[path = "adapter/args.rs"]
+mod args;
 #[path = "adapter/daemon.rs"]
 mod daemon;
 #[path = "adapter/plant_state.rs"]
 mod plant_state;
 
 use anyhow::{anyhow, Context, Result};
-use clap::Parser;
-use common::{Shutdown, ZenohArgs};
+use args::Args;
 use daemon::Daemon;
 use lifelong::model_file::ModelFile;
 use lifelong::models::RecurrentModel;
 use lifelong::service::{AdapterServiceConfig, Fleet, FleetEvent, FleetSettings};
 use lifelong::topics::{self, PlantId, Service, Topic};
 use plant_state::PlantStates;
-use std::path::PathBuf;
+use services_common::files::read_text;
+use services_common::shutdown::Shutdown;
+use services_common::zenoh_config::{connect_count, zenoh_config, ZenohArgs};
+use services_common::{exit, process, readiness, session, settings};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -37,94 +38,10 @@ const CONNECT: &str = "tcp/127.0.0.1:7447";
 /// so a longer queue would only hold memory.
 const UPDATES_QUEUED: usize = 32;
 
-/// Adapt a plant model online from the samples published over Zenoh.
-#[derive(Debug, Parser)]
-#[command(name = "lifelong-adapter", version)]
-struct Args {
-    /// Settings file (TOML, schemas/adapter-service.schema.json); flags override it.
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
-    /// Model file to start from (default: models/lstm.json).
-    #[arg(long, value_name = "FILE")]
-    model: Option<PathBuf>,
-    /// Directory of the checkpoint, written with every update and resumed from at start.
-    #[arg(long, value_name = "DIR")]
-    checkpoint_dir: Option<PathBuf>,
-    /// Plant id in the keys, for one plant.
-    #[arg(long, value_name = "ID", conflicts_with = "plants")]
-    plant: Option<String>,
-    /// Serve every plant matching this pattern, '*' standing for any characters
-    /// (e.g. 'reactor2-*'); several adapters share a fleet by disjoint patterns.
-    #[arg(long, value_name = "PATTERN")]
-    plants: Option<String>,
-    /// Name of this adapter: the key of its fleet status, lifelong/<NAME>/fleet.
-    #[arg(long, value_name = "NAME")]
-    name: Option<String>,
-    /// Worker threads solving windows (default: one per core).
-    #[arg(long, value_name = "W")]
-    workers: Option<usize>,
-    /// Write checkpoints without fsync: they survive the adapter being killed, not a power
-    /// loss (for large fleets).
-    #[arg(long)]
-    no_fsync: bool,
-    /// Named adapter settings to start from, before the flags below: `default` (the setting
-    /// the scenario suite chose: split readout prior, Huber's loss, a prior that follows the
-    /// measurement noise and the validation gate) or `paper` (the paper's μ = 0.1, N = 10).
-    #[arg(long, value_name = "NAME", conflicts_with = "config")]
-    preset: Option<lifelong::adaptation::Preset>,
-    /// N: samples per window.
-    #[arg(long)]
-    horizon: Option<usize>,
-    /// μ: weight of the prior.
-    #[arg(long)]
-    mu: Option<f64>,
-    /// Count the window's residuals by Huber's loss with this threshold K (in units of their
-    /// running median size) instead of squaring them: a model that is already right then stays
-    /// so while the plant does not move (0.1 is a good start).
-    #[arg(long, value_name = "K")]
-    huber: Option<f64>,
-    /// Update only for samples at t in [FROM, UNTIL) seconds (e.g. 100:200, the paper's drift);
-    /// default: always.
-    #[arg(long, value_name = "FROM:UNTIL", value_parser = lifelong::service::parse_seconds_interval)]
-    adapt_between: Option<[f64; 2]>,
-    /// Period of the metrics [s].
-    #[arg(long, value_name = "SECONDS")]
-    metrics_interval: Option<f64>,
-    #[command(flatten)]
-    zenoh: ZenohArgs,
-}
-
-fn settings(args: &Args) -> Result<AdapterServiceConfig> {
-    let mut c = match &args.config {
-        Some(path) => AdapterServiceConfig::from_toml(&common::read_text(path)?)
-            .with_context(|| format!("{}", path.display()))?,
-        None => AdapterServiceConfig::default(),
-    };
-    if let Some(preset) = args.preset {
-        c.adapter = preset.config();
-    }
-    c.model = args.model.clone().unwrap_or(c.model);
-    c.checkpoint_dir = args.checkpoint_dir.clone().or(c.checkpoint_dir);
-    c.plant = args.plant.clone().unwrap_or(c.plant);
-    c.plants = args.plants.clone().or(c.plants);
-    c.name = args.name.clone().unwrap_or(c.name);
-    c.workers = args.workers.unwrap_or(c.workers);
-    c.checkpoint_fsync &= !args.no_fsync;
-    c.adapter.horizon = args.horizon.unwrap_or(c.adapter.horizon);
-    c.adapter.mu = args.mu.unwrap_or(c.adapter.mu);
-    if let Some(k) = args.huber {
-        c.adapter.loss = lifelong::adaptation::WindowLoss::huber(k);
-    }
-    c.adapter.adapt_between_s = args.adapt_between.or(c.adapter.adapt_between_s);
-    c.metrics_interval_s = args.metrics_interval.unwrap_or(c.metrics_interval_s);
-    Ok(c.validate()?)
-}
-
-async fn run(args: Args) -> Result<()> {
-    let config = settings(&args)?;
+async fn run(config: AdapterServiceConfig, zenoh: ZenohArgs) -> Result<()> {
     let pattern = config.pattern()?;
     let name = PlantId::new(&config.name)?;
-    let file = ModelFile::from_json(&common::read_text(&config.model)?)
+    let file = ModelFile::from_json(&read_text(&config.model)?)
         .with_context(|| format!("{}", config.model.display()))?;
     let family = file.model.family();
     let states = PlantStates::new(file, config.clone())?;
@@ -151,7 +68,7 @@ async fn run(args: Args) -> Result<()> {
         fleet.join(&plant).map_err(|e| anyhow!(e))?;
     }
     let mut shutdown = Shutdown::on_signals();
-    let session = common::open(common::zenoh_config(&args.zenoh, &[LISTEN], &[CONNECT])?).await?;
+    let session = session::open(zenoh_config(&zenoh, &[LISTEN], &[CONNECT])?).await?;
     let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
     let samples = {
         let (fleet, pattern) = (Arc::clone(&fleet), pattern.clone());
@@ -197,8 +114,7 @@ async fn run(args: Args) -> Result<()> {
     let model_queries =
         session.declare_queryable(pattern.key_expr(Topic::Model)).await.map_err(zerr("model queryable"))?;
     // Tokens come after: whoever sees one also sees the subscriber.
-    common::wait_connected(&session, common::connect_count(&args.zenoh, &[CONNECT]), Duration::from_secs(3))
-        .await;
+    readiness::wait_connected(&session, connect_count(&zenoh, &[CONNECT]), Duration::from_secs(3)).await;
     let workers = config.worker_count();
     tracing::info!("{pattern}: {family} model, N = {}, {workers} workers", config.adapter.horizon);
     let log_interval_ms = (config.log_interval_s * 1e3) as u64;
@@ -253,11 +169,14 @@ async fn run(args: Args) -> Result<()> {
         daemon.published()
     );
     drop(daemon);
-    common::close(session).await;
+    session::close(session).await;
     Ok(())
 }
 
 fn main() -> ExitCode {
-    common::start();
-    common::serve(run(Args::parse()))
+    process::start();
+    match settings::from_command_line::<Args>() {
+        Ok((args, config)) => process::serve(run(config, args.zenoh)),
+        Err(e) => exit::refused(&e),
+    }
 }

@@ -2,15 +2,17 @@
 //! `jsonschema` channels, log time = Zenoh timestamp), flushed every second, finished on
 //! shutdown, split by size or duration.
 
-#[path = "common/mod.rs"]
-mod common;
+#[path = "recorder/args.rs"]
+mod args;
 
 use anyhow::{anyhow, Context, Result};
-use clap::Parser;
-use common::{Shutdown, ZenohArgs};
+use args::{Args, RecorderSettings};
 use lifelong::messages::{decode, IoSample};
-use lifelong::recording::{split_path, CountingWriter, RecordingWriter, SplitPolicy};
-use lifelong::topics::{self, PlantId, Service, Topic};
+use lifelong::recording::{split_path, CountingWriter, RecordingWriter};
+use lifelong::topics::{self, Service, Topic};
+use services_common::shutdown::Shutdown;
+use services_common::zenoh_config::{connect_count, zenoh_config, ZenohArgs};
+use services_common::{exit, process, readiness, session, settings};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
@@ -24,33 +26,6 @@ use zenoh::handlers::FifoChannel;
 /// Default endpoints: the simulator's and the adapter's.
 const CONNECT: [&str; 2] = ["tcp/127.0.0.1:7447", "tcp/127.0.0.1:7448"];
 const QUEUE: usize = 65_536;
-
-/// Record Zenoh messages into an MCAP file.
-#[derive(Debug, Parser)]
-#[command(name = "lifelong-recorder", version, args_override_self = true)]
-struct Args {
-    /// Settings file (TOML): the flags below by name, e.g. `max_size = 100000000`; flags given
-    /// on the command line win.
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
-    /// Output file (with splitting: <stem>_0.mcap, <stem>_1.mcap, … beside it).
-    #[arg(long, value_name = "FILE.mcap")]
-    out: PathBuf,
-    /// Key expressions to record, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "lifelong/**", value_name = "KEYEXPR,...")]
-    keys: Vec<String>,
-    /// Start a new file when this one reaches this size [bytes].
-    #[arg(long, value_name = "BYTES")]
-    max_size: Option<u64>,
-    /// Start a new file when this one spans this long [s].
-    #[arg(long, value_name = "SECONDS")]
-    max_duration: Option<f64>,
-    /// Plant id of the liveliness token.
-    #[arg(long, value_name = "ID", default_value = topics::DEFAULT_PLANT)]
-    plant: String,
-    #[command(flatten)]
-    zenoh: ZenohArgs,
-}
 
 type Writer = RecordingWriter<CountingWriter<BufWriter<File>>>;
 
@@ -88,16 +63,12 @@ fn finish(out: Output) -> Result<u64> {
     Ok(n)
 }
 
-async fn run(args: Args) -> Result<()> {
-    let plant = PlantId::new(&args.plant)?;
-    let policy = SplitPolicy {
-        max_bytes: args.max_size,
-        max_duration_ns: args.max_duration.map(|s| (s * 1e9) as u64),
-    };
+async fn run(settings: RecorderSettings, zenoh: ZenohArgs) -> Result<()> {
+    let RecorderSettings { out: path, keys, policy, plant } = settings;
     let mut shutdown = Shutdown::on_signals();
-    let session = common::open(common::zenoh_config(&args.zenoh, &[], &CONNECT)?).await?;
+    let session = session::open(zenoh_config(&zenoh, &[], &CONNECT)?).await?;
     let (tx, mut rx) = tokio::sync::mpsc::channel::<zenoh::sample::Sample>(QUEUE);
-    for key in &args.keys {
+    for key in &keys {
         let sub = session
             .declare_subscriber(key.as_str())
             .with(FifoChannel::new(QUEUE))
@@ -114,15 +85,14 @@ async fn run(args: Args) -> Result<()> {
     }
     drop(tx);
     // The token tells a waiting simulator that every publisher named is heard.
-    common::wait_connected(&session, common::connect_count(&args.zenoh, &CONNECT), Duration::from_secs(10))
-        .await;
+    readiness::wait_connected(&session, connect_count(&zenoh, &CONNECT), Duration::from_secs(10)).await;
     let token = session
         .liveliness()
         .declare_token(topics::liveliness_key(&plant, Service::Recorder))
         .await
         .map_err(|e| anyhow!("liveliness token: {e}"))?;
     let mut index = 0;
-    let mut out = create(&split_path(&args.out, index, policy.splits()), &args.keys)?;
+    let mut out = create(&split_path(&path, index, policy.splits()), &keys)?;
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
     let mut last_io_seq: HashMap<String, u64> = HashMap::new();
     let mut missing_io = 0u64;
@@ -130,7 +100,7 @@ async fn run(args: Args) -> Result<()> {
     let mut record = |out: &mut Output, index: &mut usize, sample: zenoh::sample::Sample| -> Result<()> {
         let key = sample.key_expr().as_str().to_string();
         let payload = sample.payload().to_bytes();
-        let log_time = common::log_time_ns(&sample);
+        let log_time = session::log_time_ns(&sample);
         if matches!(Topic::parse(&key), Some((_, Topic::Io))) {
             if let Ok(io) = decode::<IoSample>(&payload) {
                 if let Some(last) = last_io_seq.insert(key.clone(), io.seq) {
@@ -140,7 +110,7 @@ async fn run(args: Args) -> Result<()> {
         }
         if policy.should_split(out.size.load(Ordering::Relaxed), out.writer.first_log_time(), log_time) {
             *index += 1;
-            let next = create(&split_path(&args.out, *index, true), &args.keys)?;
+            let next = create(&split_path(&path, *index, true), &keys)?;
             finish(std::mem::replace(out, next))?;
         }
         out.writer.write(&key, log_time, log_time, &payload)?;
@@ -173,11 +143,14 @@ async fn run(args: Args) -> Result<()> {
         tracing::warn!("{missing_io} io samples missing (gaps in seq)");
     }
     drop(token);
-    common::close(session).await;
+    session::close(session).await;
     Ok(())
 }
 
 fn main() -> ExitCode {
-    common::start();
-    common::serve(run(common::parse_with_config()))
+    process::start();
+    match settings::from_command_line::<Args>() {
+        Ok((args, settings)) => process::serve(run(settings, args.zenoh)),
+        Err(e) => exit::refused(&e),
+    }
 }

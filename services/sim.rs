@@ -3,19 +3,19 @@
 //! `lifelong/<plant>/truth`; with `--plants M`, a fleet of M such plants, each with its own
 //! seed (and drift, with `--drift-spread`), in lockstep.
 
-#[path = "common/mod.rs"]
-mod common;
+#[path = "sim/args.rs"]
+mod args;
 
-use anyhow::{anyhow, Context, Result};
-use clap::Parser;
-use common::{Shutdown, ZenohArgs};
+use anyhow::{anyhow, Result};
+use args::Args;
 use lifelong::messages::{decode, encode, Metrics};
-use lifelong::plant::System;
 use lifelong::scenario::Scenario;
 use lifelong::service::{SimConfig, SimCore};
-use lifelong::topics::{self, PlantId, Service, Topic};
+use lifelong::topics::{self, PlantId, PlantPattern, Service, Topic};
+use services_common::shutdown::Shutdown;
+use services_common::zenoh_config::{zenoh_config, ZenohArgs};
+use services_common::{exit, process, readiness, session, settings};
 use std::collections::{HashMap, HashSet};
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -25,85 +25,6 @@ use zenoh::pubsub::Publisher;
 const LISTEN: &str = "tcp/127.0.0.1:7447";
 /// Groups of a paced fleet, each publishing at its own instant of the sampling period.
 const SLOTS: usize = 10;
-
-/// Simulate a plant (reactor 2 or the quadruple tank) through a drift scenario and publish its
-/// samples over Zenoh.
-#[derive(Debug, Parser)]
-#[command(name = "lifelong-sim", version)]
-struct Args {
-    /// Settings file (TOML, schemas/sim-service.schema.json); flags override it.
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
-    /// Scenario file (default: the benchmark drift of --system: for reactor 2 the paper's).
-    #[arg(long, value_name = "FILE.toml")]
-    scenario: Option<PathBuf>,
-    /// The simulated plant when no scenario file names one: reactor2 or quadtank.
-    #[arg(long, value_name = "SYSTEM")]
-    system: Option<System>,
-    /// Simulated seconds per second: 1 real time, 0 as fast as the subscribers take them.
-    #[arg(long)]
-    speed: Option<f64>,
-    /// Simulated duration [s] (default: the scenario's).
-    #[arg(long, value_name = "SECONDS")]
-    duration: Option<f64>,
-    /// Publish from this plant time on [s] (the run before it is simulated, not sent).
-    #[arg(long, value_name = "SECONDS")]
-    start: Option<f64>,
-    /// Seed of the excitation and noise (default: the scenario's).
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Plant id in the keys; with --plants, the prefix of the fleet's ids.
-    #[arg(long, value_name = "ID")]
-    plant: Option<String>,
-    /// Simulate M plants, <plant>-0000 ... (plant i with seed + i).
-    #[arg(long, value_name = "M")]
-    plants: Option<usize>,
-    /// With --plants: scale each plant's drift by a factor drawn in [1 - SPREAD, 1 + SPREAD].
-    #[arg(long, value_name = "SPREAD")]
-    drift_spread: Option<f64>,
-    /// Publish the truth every this many samples.
-    #[arg(long, value_name = "K")]
-    truth_every: Option<u64>,
-    /// Wait for these services' liveliness tokens before the first sample (adapter,recorder).
-    #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
-    wait_for: Option<Vec<String>>,
-    /// Longest wait for them [s].
-    #[arg(long, value_name = "SECONDS")]
-    wait_timeout: Option<f64>,
-    #[command(flatten)]
-    zenoh: ZenohArgs,
-}
-
-fn settings(args: &Args) -> Result<(SimConfig, Scenario)> {
-    let mut c = match &args.config {
-        Some(path) => {
-            SimConfig::from_toml(&common::read_text(path)?).with_context(|| format!("{}", path.display()))?
-        }
-        None => SimConfig::default(),
-    };
-    c.scenario = args.scenario.clone().or(c.scenario);
-    c.speed = args.speed.unwrap_or(c.speed);
-    c.duration_s = args.duration.or(c.duration_s);
-    c.start_s = args.start.unwrap_or(c.start_s);
-    c.plant = args.plant.clone().unwrap_or(c.plant);
-    c.plants = args.plants.or(c.plants);
-    c.drift_spread = args.drift_spread.unwrap_or(c.drift_spread);
-    c.truth_every = args.truth_every.unwrap_or(c.truth_every);
-    c.wait_for = args.wait_for.clone().unwrap_or(c.wait_for);
-    c.wait_timeout_s = args.wait_timeout.unwrap_or(c.wait_timeout_s);
-    let c = c.validate()?;
-    let mut scenario = match &c.scenario {
-        Some(path) => toml::from_str::<Scenario>(&common::read_text(path)?)
-            .with_context(|| format!("{}", path.display()))?,
-        None => Scenario::benchmark(args.system.unwrap_or_default()),
-    };
-    if let Some(system) = args.system.filter(|&s| s != scenario.system) {
-        anyhow::bail!("--system {system}, but the scenario runs {}", scenario.system);
-    }
-    scenario.duration_s = c.duration_s.unwrap_or(scenario.duration_s);
-    scenario.seed = args.seed.unwrap_or(scenario.seed);
-    Ok((c, scenario.validate()?))
-}
 
 /// One simulated plant: its run and its publishers.
 struct SimulatedPlant<'a> {
@@ -132,7 +53,7 @@ impl TakenSamples {
         let seen: Arc<Mutex<HashMap<PlantId, u64>>> = Arc::default();
         let mut keys = Vec::with_capacity(ids.len());
         for id in ids {
-            keys.push(common::declare_incoming_key(session, topics::metrics_key(id)).await?);
+            keys.push(session::declare_incoming_key(session, topics::metrics_key(id)).await?);
         }
         let keep = Arc::clone(&seen);
         let wanted: HashSet<PlantId> = ids.iter().cloned().collect();
@@ -174,13 +95,12 @@ impl TakenSamples {
     }
 }
 
-async fn run(args: Args) -> Result<()> {
-    let (config, scenario) = settings(&args)?;
+async fn run(config: SimConfig, scenario: Scenario, zenoh: ZenohArgs) -> Result<()> {
     let ids = config.plant_ids()?;
     let mut shutdown = Shutdown::on_signals();
-    let session = common::open(common::zenoh_config(&args.zenoh, &[LISTEN], &[])?).await?;
+    let session = session::open(zenoh_config(&zenoh, &[LISTEN], &[])?).await?;
     // A new id at every start: an adapter that sees seq start again knows the plant restarted.
-    let run_id = common::now_ns();
+    let run_id = session::now_ns();
     let mut plants = Vec::with_capacity(ids.len());
     let mut tokens = Vec::with_capacity(ids.len());
     for (i, id) in ids.iter().enumerate() {
@@ -189,8 +109,8 @@ async fn run(args: Args) -> Result<()> {
         } else {
             scenario.clone()
         };
-        let io = common::declare_blocking_publisher(&session, topics::io_key(id)).await?;
-        let truth = common::declare_blocking_publisher(&session, topics::truth_key(id)).await?;
+        let io = session::declare_blocking_publisher(&session, topics::io_key(id)).await?;
+        let truth = session::declare_blocking_publisher(&session, topics::truth_key(id)).await?;
         let skip_until = config.start_s;
         let mut run = SimCore::new(&member).with_run(run_id).peekable();
         while run.next_if(|(io, _)| io.t < skip_until - 1e-9).is_some() {}
@@ -203,14 +123,14 @@ async fn run(args: Args) -> Result<()> {
             .map_err(|e| anyhow!("liveliness token: {e}"))?;
         tokens.push(token);
     }
-    let waits: Vec<String> = config
-        .wait_for
-        .iter()
-        .filter_map(|s| s.parse::<Service>().ok())
-        .flat_map(|s| ids.iter().map(move |id| topics::liveliness_key(id, s)))
-        .collect();
-    common::wait_for_tokens(&session, &waits, Duration::from_secs_f64(config.wait_timeout_s), &shutdown)
-        .await?;
+    let services: Vec<Service> = config.wait_for.iter().filter_map(|s| s.parse().ok()).collect();
+    let waits: Vec<String> =
+        services.iter().flat_map(|&s| ids.iter().map(move |id| topics::liveliness_key(id, s))).collect();
+    // One query for every plant's token of a service: a fleet waits no longer than one plant.
+    let every_plant = PlantPattern::new("*")?;
+    let queries: Vec<String> = services.iter().map(|&s| every_plant.liveliness_key_expr(s)).collect();
+    let wait = Duration::from_secs_f64(config.wait_timeout_s);
+    readiness::wait_for_tokens(&session, &queries, &waits, wait, &shutdown).await?;
     let samples = SimCore::new(&scenario).len();
     tracing::info!(
         "{} plant(s) from {}: {} samples each of scenario '{}' at speed {}",
@@ -277,11 +197,14 @@ async fn run(args: Args) -> Result<()> {
     tokio::time::sleep(Duration::from_millis(500)).await;
     drop(tokens);
     drop(plants);
-    common::close(session).await;
+    session::close(session).await;
     Ok(())
 }
 
 fn main() -> ExitCode {
-    common::start();
-    common::serve(run(Args::parse()))
+    process::start();
+    match settings::from_command_line::<Args>() {
+        Ok((args, (config, scenario))) => process::serve(run(config, scenario, args.zenoh)),
+        Err(e) => exit::refused(&e),
+    }
 }

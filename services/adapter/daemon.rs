@@ -1,7 +1,6 @@
 //! The adapter daemon's event loop state: each plant's publishers and token, and what to do
 //! with each event of the fleet, each query and each metrics period.
 
-use crate::common;
 use anyhow::{anyhow, Result};
 use lifelong::messages::{
     encode, FleetStatus, MessageError, ModelInForce, RejectReason, Weights, PROTOCOL_VERSION,
@@ -9,6 +8,7 @@ use lifelong::messages::{
 use lifelong::models::RecurrentModel;
 use lifelong::service::{Fleet, FleetEvent, LogLimiter};
 use lifelong::topics::{self, PlantId, PlantPattern, Service};
+use services_common::session;
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -136,8 +136,8 @@ impl Daemon {
             return Ok(());
         }
         let zerr = |what: &'static str| move |e| anyhow!("{what}: {e}");
-        let io_key = common::declare_incoming_key(&self.session, topics::io_key(&plant)).await?;
-        let weights = common::declare_blocking_publisher(&self.session, topics::weights_key(&plant)).await?;
+        let io_key = session::declare_incoming_key(&self.session, topics::io_key(&plant)).await?;
+        let weights = session::declare_blocking_publisher(&self.session, topics::weights_key(&plant)).await?;
         let metrics_key =
             self.session.declare_keyexpr(topics::metrics_key(&plant)).await.map_err(zerr("metrics key"))?;
         let metrics = self.session.declare_publisher(metrics_key).await.map_err(zerr("metrics publisher"))?;

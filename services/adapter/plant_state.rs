@@ -1,11 +1,11 @@
 //! A plant's adapter state on disk: made from the model file, resumed from the plant's
 //! checkpoint, written back after every update (before the update is published) and at exit.
 
-use crate::common;
 use anyhow::{Context, Result};
 use lifelong::model_file::ModelFile;
 use lifelong::service::{AdapterCore, AdapterServiceConfig, ServiceCheckpoint};
 use lifelong::topics::PlantId;
+use services_common::files;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -55,7 +55,7 @@ impl PlantStates {
         let Some(path) = self.path(plant) else { return };
         let written = serde_json::to_vec(&core.checkpoint())
             .map_err(anyhow::Error::from)
-            .and_then(|bytes| common::write_atomic_synced(&path, &bytes, self.config.checkpoint_fsync));
+            .and_then(|bytes| files::write_atomic_synced(&path, &bytes, self.config.checkpoint_fsync));
         if let Err(e) = written {
             tracing::error!("{plant}: checkpoint not written: {e:#}");
         }
@@ -63,7 +63,7 @@ impl PlantStates {
 }
 
 fn resume(core: &mut AdapterCore, path: &Path) -> Result<()> {
-    let checkpoint = ServiceCheckpoint::from_json(&common::read_text(path)?)
+    let checkpoint = ServiceCheckpoint::from_json(&files::read_text(path)?)
         .with_context(|| format!("{} is not a checkpoint", path.display()))?;
     core.restore(&checkpoint).with_context(|| format!("{} (remove it to start afresh)", path.display()))?;
     tracing::info!("resumed from {} at version {}", path.display(), checkpoint.latest.version);

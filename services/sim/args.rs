@@ -1,0 +1,100 @@
+//! `lifelong-sim`'s command line and settings file (`SimConfig`, with the Zenoh keys), and the
+//! settings and scenario they make.
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use lifelong::plant::System;
+use lifelong::scenario::Scenario;
+use lifelong::service::SimConfig;
+use services_common::files::read_text;
+use services_common::settings::ServiceArgs;
+use services_common::zenoh_config::ZenohArgs;
+use std::path::{Path, PathBuf};
+
+/// Simulate a plant (reactor 2 or the quadruple tank) through a drift scenario and publish its
+/// samples over Zenoh.
+#[derive(Debug, Parser)]
+#[command(name = "lifelong-sim", version)]
+pub struct Args {
+    /// Settings file (TOML, schemas/sim-service.schema.json, and the Zenoh flags by name);
+    /// flags override it.
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Scenario file (default: the benchmark drift of --system: for reactor 2 the paper's).
+    #[arg(long, value_name = "FILE.toml")]
+    scenario: Option<PathBuf>,
+    /// The simulated plant when no scenario file names one: reactor2 or quadtank.
+    #[arg(long, value_name = "SYSTEM")]
+    system: Option<System>,
+    /// Simulated seconds per second: 1 real time, 0 as fast as the subscribers take them.
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Simulated duration [s] (default: the scenario's).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Publish from this plant time on [s] (the run before it is simulated, not sent).
+    #[arg(long, value_name = "SECONDS")]
+    start: Option<f64>,
+    /// Seed of the excitation and noise (default: the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Plant id in the keys; with --plants, the prefix of the fleet's ids.
+    #[arg(long, value_name = "ID")]
+    plant: Option<String>,
+    /// Simulate M plants, <plant>-0000 ... (plant i with seed + i).
+    #[arg(long, value_name = "M")]
+    plants: Option<usize>,
+    /// With --plants: scale each plant's drift by a factor drawn in [1 - SPREAD, 1 + SPREAD].
+    #[arg(long, value_name = "SPREAD")]
+    drift_spread: Option<f64>,
+    /// Publish the truth every this many samples.
+    #[arg(long, value_name = "K")]
+    truth_every: Option<u64>,
+    /// Wait for these services' liveliness tokens before the first sample (adapter,recorder).
+    #[arg(long, value_delimiter = ',', value_name = "SERVICE,...")]
+    wait_for: Option<Vec<String>>,
+    /// Longest wait for them [s].
+    #[arg(long, value_name = "SECONDS")]
+    wait_timeout: Option<f64>,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+impl ServiceArgs for Args {
+    type File = SimConfig;
+    type Settings = (SimConfig, Scenario);
+
+    fn settings_file(&self) -> Option<&Path> {
+        self.config.as_deref()
+    }
+
+    fn zenoh_mut(&mut self) -> &mut ZenohArgs {
+        &mut self.zenoh
+    }
+
+    /// The settings, and the scenario they run (its file read, its duration and seed set).
+    fn merge(&self, mut c: SimConfig) -> Result<(SimConfig, Scenario)> {
+        c.scenario = self.scenario.clone().or(c.scenario);
+        c.speed = self.speed.unwrap_or(c.speed);
+        c.duration_s = self.duration.or(c.duration_s);
+        c.start_s = self.start.unwrap_or(c.start_s);
+        c.plant = self.plant.clone().unwrap_or(c.plant);
+        c.plants = self.plants.or(c.plants);
+        c.drift_spread = self.drift_spread.unwrap_or(c.drift_spread);
+        c.truth_every = self.truth_every.unwrap_or(c.truth_every);
+        c.wait_for = self.wait_for.clone().unwrap_or(c.wait_for);
+        c.wait_timeout_s = self.wait_timeout.unwrap_or(c.wait_timeout_s);
+        let c = c.validate()?;
+        let mut scenario = match &c.scenario {
+            Some(path) => toml::from_str::<Scenario>(&read_text(path)?)
+                .with_context(|| format!("{}", path.display()))?,
+            None => Scenario::benchmark(self.system.unwrap_or_default()),
+        };
+        if let Some(system) = self.system.filter(|&s| s != scenario.system) {
+            bail!("--system {system}, but the scenario runs {}", scenario.system);
+        }
+        scenario.duration_s = c.duration_s.unwrap_or(scenario.duration_s);
+        scenario.seed = self.seed.unwrap_or(scenario.seed);
+        Ok((c, scenario.validate()?))
+    }
+}
