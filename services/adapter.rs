@@ -176,7 +176,7 @@ async fn run(config: AdapterServiceConfig, zenoh: ZenohArgs) -> Result<()> {
 fn main() -> ExitCode {
     process::start();
     match settings::from_command_line::<Args>() {
-        Ok((args, config)) => process::serve(run(config, args.zenoh)),
+        Ok((args, config)) => process::serve(run(config, args.common.zenoh)),
         Err(e) => exit::refused(&e),
     }
 }

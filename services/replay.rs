@@ -114,7 +114,7 @@ async fn run(settings: ReplaySettings, zenoh: ZenohArgs) -> Result<()> {
 fn main() -> ExitCode {
     process::start();
     match settings::from_command_line::<Args>() {
-        Ok((args, settings)) => process::serve(run(settings, args.zenoh)),
+        Ok((args, settings)) => process::serve(run(settings, args.common.zenoh)),
         Err(e) => exit::refused(&e),
     }
 }

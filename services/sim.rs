@@ -204,7 +204,7 @@ async fn run(config: SimConfig, scenario: Scenario, zenoh: ZenohArgs) -> Result<
 fn main() -> ExitCode {
     process::start();
     match settings::from_command_line::<Args>() {
-        Ok((args, (config, scenario))) => process::serve(run(config, scenario, args.zenoh)),
+        Ok((args, (config, scenario))) => process::serve(run(config, scenario, args.common.zenoh)),
         Err(e) => exit::refused(&e),
     }
 }

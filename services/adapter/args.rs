@@ -5,18 +5,15 @@ use anyhow::Result;
 use clap::Parser;
 use lifelong::adaptation::{Preset, WindowLoss};
 use lifelong::service::AdapterServiceConfig;
-use services_common::settings::ServiceArgs;
-use services_common::zenoh_config::ZenohArgs;
-use std::path::{Path, PathBuf};
+use services_common::settings::{CommonArgs, ServiceArgs};
+use std::path::PathBuf;
 
 /// Adapt a plant model online from the samples published over Zenoh.
+///
+/// The settings file (--config) holds the keys of schemas/adapter-service.schema.json.
 #[derive(Debug, Parser)]
 #[command(name = "lifelong-adapter", version)]
 pub struct Args {
-    /// Settings file (TOML, schemas/adapter-service.schema.json, and the Zenoh flags by name);
-    /// flags override it.
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
     /// Model file to start from (default: models/lstm.json).
     #[arg(long, value_name = "FILE")]
     model: Option<PathBuf>,
@@ -64,19 +61,15 @@ pub struct Args {
     #[arg(long, value_name = "SECONDS")]
     metrics_interval: Option<f64>,
     #[command(flatten)]
-    pub zenoh: ZenohArgs,
+    pub common: CommonArgs,
 }
 
 impl ServiceArgs for Args {
     type File = AdapterServiceConfig;
     type Settings = AdapterServiceConfig;
 
-    fn settings_file(&self) -> Option<&Path> {
-        self.config.as_deref()
-    }
-
-    fn zenoh_mut(&mut self) -> &mut ZenohArgs {
-        &mut self.zenoh
+    fn common(&mut self) -> &mut CommonArgs {
+        &mut self.common
     }
 
     fn merge(&self, mut c: AdapterServiceConfig) -> Result<AdapterServiceConfig> {

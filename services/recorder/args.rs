@@ -6,18 +6,15 @@ use clap::Parser;
 use lifelong::recording::SplitPolicy;
 use lifelong::topics::{self, PlantId};
 use serde::Deserialize;
-use services_common::settings::{List, ServiceArgs};
-use services_common::zenoh_config::ZenohArgs;
-use std::path::{Path, PathBuf};
+use services_common::settings::{CommonArgs, List, ServiceArgs};
+use std::path::PathBuf;
 
 /// Record Zenoh messages into an MCAP file.
+///
+/// The settings file (--config) holds the flags below by name, e.g. `max_size = 100000000`.
 #[derive(Debug, Parser)]
 #[command(name = "lifelong-recorder", version, args_override_self = true)]
 pub struct Args {
-    /// Settings file (TOML): the flags below by name, e.g. `max_size = 100000000`; flags given
-    /// on the command line win.
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
     /// Output file (with splitting: <stem>_0.mcap, <stem>_1.mcap, … beside it); here or in the
     /// settings file.
     #[arg(long, value_name = "FILE.mcap")]
@@ -35,7 +32,7 @@ pub struct Args {
     #[arg(long, value_name = "ID")]
     plant: Option<String>,
     #[command(flatten)]
-    pub zenoh: ZenohArgs,
+    pub common: CommonArgs,
 }
 
 /// The recorder's settings file: its flags by name.
@@ -83,12 +80,8 @@ impl ServiceArgs for Args {
     type File = RecorderFile;
     type Settings = RecorderSettings;
 
-    fn settings_file(&self) -> Option<&Path> {
-        self.config.as_deref()
-    }
-
-    fn zenoh_mut(&mut self) -> &mut ZenohArgs {
-        &mut self.zenoh
+    fn common(&mut self) -> &mut CommonArgs {
+        &mut self.common
     }
 
     fn merge(&self, file: RecorderFile) -> Result<RecorderSettings> {

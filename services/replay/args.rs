@@ -5,19 +5,17 @@ use anyhow::{anyhow, bail, Result};
 use clap::Parser;
 use lifelong::topics::{self, PlantId, Service};
 use serde::Deserialize;
-use services_common::settings::{List, ServiceArgs};
-use services_common::zenoh_config::ZenohArgs;
-use std::path::{Path, PathBuf};
+use services_common::settings::{CommonArgs, List, ServiceArgs};
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// Republish a recording over Zenoh.
+///
+/// The settings file (--config) holds the flags below by name, e.g. `rate = 0`, and the
+/// `recording`.
 #[derive(Debug, Parser)]
 #[command(name = "lifelong-replay", version, args_override_self = true)]
 pub struct Args {
-    /// Settings file (TOML): the flags below by name, e.g. `rate = 0`; flags given on the
-    /// command line win.
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
     /// The recording; here or as `recording` in the settings file.
     #[arg(value_name = "FILE.mcap")]
     recording: Option<PathBuf>,
@@ -44,7 +42,7 @@ pub struct Args {
     #[arg(long, value_name = "ID")]
     plant: Option<String>,
     #[command(flatten)]
-    pub zenoh: ZenohArgs,
+    pub common: CommonArgs,
 }
 
 /// The replay's settings file: its flags by name, and the recording.
@@ -110,12 +108,8 @@ impl ServiceArgs for Args {
     type File = ReplayFile;
     type Settings = ReplaySettings;
 
-    fn settings_file(&self) -> Option<&Path> {
-        self.config.as_deref()
-    }
-
-    fn zenoh_mut(&mut self) -> &mut ZenohArgs {
-        &mut self.zenoh
+    fn common(&mut self) -> &mut CommonArgs {
+        &mut self.common
     }
 
     fn merge(&self, file: ReplayFile) -> Result<ReplaySettings> {

@@ -7,19 +7,16 @@ use lifelong::plant::System;
 use lifelong::scenario::Scenario;
 use lifelong::service::SimConfig;
 use services_common::files::read_text;
-use services_common::settings::ServiceArgs;
-use services_common::zenoh_config::ZenohArgs;
-use std::path::{Path, PathBuf};
+use services_common::settings::{CommonArgs, ServiceArgs};
+use std::path::PathBuf;
 
 /// Simulate a plant (reactor 2 or the quadruple tank) through a drift scenario and publish its
 /// samples over Zenoh.
+///
+/// The settings file (--config) holds the keys of schemas/sim-service.schema.json.
 #[derive(Debug, Parser)]
 #[command(name = "lifelong-sim", version)]
 pub struct Args {
-    /// Settings file (TOML, schemas/sim-service.schema.json, and the Zenoh flags by name);
-    /// flags override it.
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
     /// Scenario file (default: the benchmark drift of --system: for reactor 2 the paper's).
     #[arg(long, value_name = "FILE.toml")]
     scenario: Option<PathBuf>,
@@ -57,19 +54,15 @@ pub struct Args {
     #[arg(long, value_name = "SECONDS")]
     wait_timeout: Option<f64>,
     #[command(flatten)]
-    pub zenoh: ZenohArgs,
+    pub common: CommonArgs,
 }
 
 impl ServiceArgs for Args {
     type File = SimConfig;
     type Settings = (SimConfig, Scenario);
 
-    fn settings_file(&self) -> Option<&Path> {
-        self.config.as_deref()
-    }
-
-    fn zenoh_mut(&mut self) -> &mut ZenohArgs {
-        &mut self.zenoh
+    fn common(&mut self) -> &mut CommonArgs {
+        &mut self.common
     }
 
     /// The settings, and the scenario they run (its file read, its duration and seed set).

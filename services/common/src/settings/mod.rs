@@ -4,7 +4,8 @@
 //! start. A refusal names the file, the key and what is wrong, and the service exits with status 2
 //! ([`crate::exit::refused`]) before it opens anything.
 //!
-//! A service's `Args` implement [`ServiceArgs`]; its `main` calls [`from_command_line`].
+//! A service's `Args` flatten [`CommonArgs`] and implement [`ServiceArgs`]; its `main` calls
+//! [`from_command_line`].
 
 mod fields;
 mod file;
@@ -18,6 +19,17 @@ use clap::ArgMatches;
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
+/// The flags of every service: its settings file and its Zenoh connection.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CommonArgs {
+    /// Settings file (TOML): the service's settings and the Zenoh flags by name; flags given on
+    /// the command line win.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
 /// A service's command line, which names its settings file and holds the flags that go on top.
 pub trait ServiceArgs: clap::Parser {
     /// The settings file's contents: a serde struct with `deny_unknown_fields`, every field
@@ -26,11 +38,8 @@ pub trait ServiceArgs: clap::Parser {
     /// What the service runs with: the file's settings with the flags on top, checked.
     type Settings;
 
-    /// `--config FILE.toml`, if given.
-    fn settings_file(&self) -> Option<&Path>;
-
-    /// The Zenoh flags, which the file's Zenoh keys complete.
-    fn zenoh_mut(&mut self) -> &mut ZenohArgs;
+    /// The settings file and the Zenoh flags, which the file's Zenoh keys complete.
+    fn common(&mut self) -> &mut CommonArgs;
 
     /// The file's settings (the defaults without a file) with the flags given on top, checked.
     ///
@@ -95,7 +104,7 @@ pub fn from_command_line<A: ServiceArgs>() -> Result<(A, A::Settings), SettingsE
 /// As [`from_command_line`].
 pub fn from_matches<A: ServiceArgs>(matches: &ArgMatches) -> Result<(A, A::Settings), SettingsError> {
     let mut args = A::from_arg_matches(matches).map_err(|e| SettingsError::CommandLine(e.to_string()))?;
-    let path = args.settings_file().map(Path::to_path_buf);
+    let path = args.common().config.clone();
     let file = match &path {
         None => A::File::default(),
         Some(path) => {
@@ -104,7 +113,7 @@ pub fn from_matches<A: ServiceArgs>(matches: &ArgMatches) -> Result<(A, A::Setti
                 .map_err(|source| SettingsError::Read { path: path.clone(), source })?;
             let (file, zenoh) =
                 parse::<A::File>(&text).map_err(|fault| SettingsError::File { path: path.clone(), fault })?;
-            args.zenoh_mut().fill_from(zenoh, matches);
+            args.common().zenoh.fill_from(zenoh, matches);
             file
         }
     };
@@ -128,23 +137,18 @@ mod tests {
     #[derive(Debug, Parser)]
     struct Args {
         #[arg(long)]
-        config: Option<PathBuf>,
-        #[arg(long)]
         rate: Option<f64>,
         #[arg(long, value_delimiter = ',')]
         keys: Option<Vec<String>>,
         #[command(flatten)]
-        zenoh: ZenohArgs,
+        common: CommonArgs,
     }
 
     impl ServiceArgs for Args {
         type File = File;
         type Settings = (f64, Vec<String>);
-        fn settings_file(&self) -> Option<&Path> {
-            self.config.as_deref()
-        }
-        fn zenoh_mut(&mut self) -> &mut ZenohArgs {
-            &mut self.zenoh
+        fn common(&mut self) -> &mut CommonArgs {
+            &mut self.common
         }
         fn merge(&self, file: File) -> anyhow::Result<(f64, Vec<String>)> {
             let rate = self.rate.or(file.rate).unwrap_or(1.0);
@@ -170,11 +174,11 @@ mod tests {
         let file = "rate = 0\nkeys = [\"a\", \"b\"]\nmode = \"router\"\nlisten = \"tcp/127.0.0.1:7001\"\n";
         let (args, (rate, keys)) = resolve(Some(file), &["--keys", "c"]).unwrap();
         assert_eq!((rate, keys), (0.0, vec!["c".to_string()]));
-        assert_eq!(args.zenoh.mode, Mode::Router);
-        assert_eq!(args.zenoh.listen, Some(vec!["tcp/127.0.0.1:7001".to_string()]));
+        assert_eq!(args.common.zenoh.mode, Mode::Router);
+        assert_eq!(args.common.zenoh.listen, Some(vec!["tcp/127.0.0.1:7001".to_string()]));
         let (args, (rate, keys)) = resolve(Some(file), &["--rate", "3", "--mode", "peer"]).unwrap();
         assert_eq!((rate, keys), (3.0, vec!["a".to_string(), "b".to_string()]));
-        assert_eq!(args.zenoh.mode, Mode::Peer);
+        assert_eq!(args.common.zenoh.mode, Mode::Peer);
         let (_, (rate, keys)) = resolve(None, &[]).unwrap();
         assert_eq!((rate, keys), (1.0, vec![]));
     }
