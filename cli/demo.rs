@@ -9,7 +9,6 @@ use crate::eval::read_model;
 use crate::plants::{check_system, shipped_model};
 use crate::plot::{adaptation_figures, line_chart, Curve, MODEL, TUNED};
 use crate::simulate::read_scenario;
-use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use lifelong::data::{generate_dataset, DatasetConfig, Split};
@@ -21,6 +20,7 @@ use lifelong::recording::Recording;
 use lifelong::scenario::Scenario;
 use lifelong::stats::median_p99;
 use lifelong::topics::{self, PlantId};
+use services_common::session::{close, open};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -203,14 +203,14 @@ async fn demo(args: DemoArgs) -> Result<()> {
             format!("{},{}", endpoint(sim_port), endpoint(adapter_port)),
         ],
     )?;
-    let session = common::open(peer_config(adapter_port)?).await?;
+    let session = open(peer_config(adapter_port)?).await?;
     let samples = (duration / file.signals.tau).round() as u64;
     eprintln!("demo: simulator, adapter and recorder running ({samples} samples, speed {})", args.speed);
     // Blocking waits, off the runtime's other workers.
     tokio::task::block_in_place(|| sim.wait_success(Duration::from_secs_f64(args.timeout)))?;
     let simulated = started.elapsed();
     let (latest, metrics) = final_weights(&session, &plant, samples).await?;
-    common::close(session).await;
+    close(session).await;
     tokio::task::block_in_place(|| adapter.stop(STOP_TIMEOUT).and_then(|()| recorder.stop(STOP_TIMEOUT)))?;
     let _ = std::fs::remove_dir_all(&work);
     let run_time = started.elapsed();

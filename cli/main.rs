@@ -24,9 +24,6 @@ mod stationary;
 mod suite;
 mod sweep;
 mod train;
-// The services' Zenoh glue, which the demo uses to fetch the adapted weights.
-#[path = "../services/common/mod.rs"]
-mod zenoh_common;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

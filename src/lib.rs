@@ -19,9 +19,14 @@
 //! * [`topics`]: the Zenoh key expressions of those messages and their schemas.
 //! * [`service`]: the services' logic without the network (adapter daemon, simulator).
 //! * [`recording`]: MCAP recordings of the messages, written and read.
+//! * [`experiment`]: the drift experiments and the scenario suite behind `lifelong sweep`,
+//!   returning typed rows.
+//! * [`supervisor`]: child processes started, signalled, reaped and killed on drop, for the
+//!   demo, the benchmarks and the tests that run the services as processes.
 //!
-//! The library does no I/O: it parses and writes text it is handed (and recordings on any
-//! reader or writer it is handed). Files, processes and networks belong to the binaries.
+//! The library's engine does no I/O: it parses and writes text it is handed (and recordings on
+//! any reader or writer it is handed). Files and networks belong to the binaries; the one
+//! exception is [`supervisor`], which starts the service binaries for the CLI and the tests.
 
 pub mod adaptation;
 pub mod convergence;

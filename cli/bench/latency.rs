@@ -5,10 +5,11 @@
 use super::procs::{endpoint, free_port, peer_config, spawn_service, WorkDir};
 use super::stats::{median_p99, print_table};
 use super::Sizes;
-use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Result};
 use lifelong::topics::{self, PlantId};
 use serde::Serialize;
+use services_common::readiness::wait_connected;
+use services_common::session::{close, now_ns, open};
 use std::path::Path;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -60,18 +61,18 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<LatencyFigures> {
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let (tx, rx) = mpsc::channel::<(u64, Option<u64>)>();
     let (session, subscriber, token) = runtime.block_on(async {
-        let session = common::open(peer_config(port)?).await?;
+        let session = open(peer_config(port)?).await?;
         // The callback stamps the arrival before anything else runs.
         let subscriber = session
             .declare_subscriber(topics::io_key(&plant))
             .callback(move |sample| {
-                let received = common::now_ns();
+                let received = now_ns();
                 let sent = sample.timestamp().map(|t| t.get_time().as_nanos());
                 let _ = tx.send((received, sent));
             })
             .await
             .map_err(|e| anyhow!("subscriber: {e}"))?;
-        common::wait_connected(&session, 1, Duration::from_secs(10)).await;
+        wait_connected(&session, 1, Duration::from_secs(10)).await;
         let token = session
             .liveliness()
             .declare_token(topics::liveliness_key(&plant, topics::Service::Recorder))
@@ -83,7 +84,7 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<LatencyFigures> {
     drop(token);
     runtime.block_on(async {
         let _ = subscriber.undeclare().await;
-        common::close(session).await;
+        close(session).await;
     });
     let stamps: Vec<(u64, Option<u64>)> = rx.try_iter().collect();
     let mut latencies = Vec::with_capacity(stamps.len());

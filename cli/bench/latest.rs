@@ -2,9 +2,9 @@
 //! how a section follows the adapter it runs (its metrics, its fleet status).
 
 use super::procs::peer_config;
-use crate::zenoh_common as common;
 use anyhow::{anyhow, Result};
 use lifelong::messages::{decode, Message};
+use services_common::session::{close, open};
 use std::sync::{Arc, Mutex};
 
 /// A session and its subscriber, with the last message that decoded.
@@ -22,7 +22,7 @@ impl<M: Message + Clone + Send + 'static> Latest<M> {
         let value: Arc<Mutex<Option<M>>> = Arc::default();
         let keep = Arc::clone(&value);
         let (session, subscriber) = runtime.block_on(async {
-            let session = common::open(peer_config(port)?).await?;
+            let session = open(peer_config(port)?).await?;
             let subscriber = session
                 .declare_subscriber(key.clone())
                 .callback(move |sample| {
@@ -47,7 +47,7 @@ impl<M: Message + Clone + Send + 'static> Latest<M> {
         let Self { runtime, session, subscriber, .. } = self;
         runtime.block_on(async {
             let _ = subscriber.undeclare().await;
-            common::close(session).await;
+            close(session).await;
         });
     }
 }

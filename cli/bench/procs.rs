@@ -3,9 +3,9 @@
 //! on Ctrl-C, so that no run leaves one behind); how a session of this process reaches them;
 //! and the bounded waits of the sections.
 
-use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Context, Result};
 use lifelong::supervisor::{self, Logs, Supervised};
+use services_common::zenoh_config::{zenoh_config, Mode, ZenohArgs};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
@@ -50,10 +50,10 @@ pub fn endpoint(port: u16) -> String {
 /// A peer that connects to the service on `port` and listens nowhere (loopback only, no
 /// scouting, timestamps on: what every service's config has).
 pub fn peer_config(port: u16) -> Result<zenoh::Config> {
-    common::zenoh_config(
-        &common::ZenohArgs {
+    zenoh_config(
+        &ZenohArgs {
             zenoh_config: None,
-            mode: common::Mode::Peer,
+            mode: Mode::Peer,
             listen: Some(vec![]),
             connect: Some(vec![endpoint(port)]),
         },

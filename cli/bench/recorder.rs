@@ -6,7 +6,6 @@
 use super::procs::{endpoint, free_port, peer_config, spawn_service, WorkDir};
 use super::stats::{bar, print_table};
 use super::Sizes;
-use crate::zenoh_common as common;
 use anyhow::{anyhow, bail, Context, Result};
 use lifelong::messages::{encode, IoSample};
 use lifelong::recording::{CountingWriter, Recording, RecordingWriter};
@@ -14,6 +13,8 @@ use lifelong::scenario::Scenario;
 use lifelong::service::SimCore;
 use lifelong::topics::{self, PlantId};
 use serde::Serialize;
+use services_common::readiness::wait_for_subscribers;
+use services_common::session::{close, open};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -201,13 +202,13 @@ fn through_zenoh(
     )?;
     let key = topics::io_key(plant);
     let (session, publish_seconds, first_put) = runtime.block_on(async {
-        let session = common::open(peer_config(port)?).await?;
+        let session = open(peer_config(port)?).await?;
         let publisher = session
             .declare_publisher(key.clone())
             .congestion_control(CongestionControl::Block)
             .await
             .map_err(|e| anyhow!("publisher {key}: {e}"))?;
-        common::wait_for_subscribers(&[&publisher], Duration::from_secs(20))
+        wait_for_subscribers(&[&publisher], Duration::from_secs(20))
             .await
             .map_err(|e| e.context("the recorder did not subscribe"))?;
         let clock = Instant::now();
@@ -222,7 +223,7 @@ fn through_zenoh(
     recorder.wait_for(Duration::from_secs(60), POLL_EVERY, &what, |_| messages_so_far(&out) >= messages)?;
     let recorded_seconds = first_put.elapsed().as_secs_f64();
     recorder.stop(Duration::from_secs(15))?;
-    runtime.block_on(common::close(session));
+    runtime.block_on(close(session));
     let recording = read(&out)?;
     let read_back = recording.on_topic(&key).count() as u64;
     if read_back != messages || !recording.summary().finished {
