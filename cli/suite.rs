@@ -10,8 +10,7 @@ use crate::sweep::SweepArgs;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lifelong::adaptation::AdapterConfig;
-use lifelong::data::{generate_dataset, DatasetConfig, Normalisation};
-use lifelong::experiment::{scenario_samples, score_scenario, ScenarioScore, ScenarioValidation};
+use lifelong::experiment::{SuitePlant, SuiteRow, SuiteSetting};
 use lifelong::model_file::ModelFile;
 use lifelong::plant::System;
 use lifelong::scenario::Scenario;
@@ -19,45 +18,10 @@ use serde::Serialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// One scenario and setting.
-#[derive(Debug, Serialize)]
-struct SuiteRow {
-    /// The scenario's file name, without `.toml`.
-    scenario: String,
-    /// The model adapted, when it is not the report's: the shipped model of the scenario's
-    /// plant.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    model: Option<String>,
-    /// The setting's label: `default`, `paper` or a `--setting` file's name.
-    setting: String,
-    #[serde(flatten)]
-    score: ScenarioScore,
-}
-
 #[derive(Debug, Serialize)]
 struct SuiteReport {
     model: String,
     rows: Vec<SuiteRow>,
-}
-
-/// A plant's model and the measure of its dataset, regenerated from the model's data seed.
-struct PlantModel {
-    file: ModelFile,
-    /// Its path, when it is not the report's model.
-    label: Option<String>,
-    data: DatasetConfig,
-    measure: Normalisation,
-    washout: usize,
-}
-
-impl PlantModel {
-    fn new(file: ModelFile, label: Option<String>) -> Self {
-        let system = simulated_system(&file).unwrap_or_default();
-        let data = DatasetConfig::benchmark(system, file.provenance.data_seed);
-        let dataset = generate_dataset(&data);
-        let (measure, washout) = (dataset.manifest.normalisation, dataset.manifest.washout_samples);
-        Self { file, label, data, measure, washout }
-    }
 }
 
 /// The scenario files of `dir`, sorted by name.
@@ -83,16 +47,12 @@ fn stem(path: &Path) -> String {
 }
 
 /// The settings scored: the default, the paper's, then each file asked for.
-fn settings(files: &[PathBuf]) -> Result<Vec<(String, AdapterConfig)>> {
-    let mut settings =
-        vec![("default".to_string(), AdapterConfig::default()), ("paper".into(), AdapterConfig::paper())];
+fn settings(files: &[PathBuf]) -> Result<Vec<SuiteSetting>> {
+    let mut settings = SuiteSetting::standard();
     for path in files {
         let config: AdapterConfig = read_toml(path)?;
-        config
-            .validate()
-            .map_err(anyhow::Error::msg)
-            .with_context(|| format!("{}: invalid settings", path.display()))?;
-        settings.push((stem(path), config));
+        config.validate().with_context(|| format!("{}: invalid settings", path.display()))?;
+        settings.push(SuiteSetting { label: stem(path), config });
     }
     Ok(settings)
 }
@@ -104,16 +64,15 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
         .map(|path| Ok((stem(path), read_scenario(path)?)))
         .collect::<Result<_>>()?;
     let settings = settings(&args.settings)?;
-    let configs: Vec<AdapterConfig> = settings.iter().map(|(_, c)| c.clone()).collect();
     // Each plant's model: the one asked for for its own plant, the shipped LSTM for the others.
     let own = simulated_system(file)?;
-    let mut models: HashMap<System, PlantModel> = HashMap::new();
-    models.insert(own, PlantModel::new(file.clone(), None));
+    let mut models: HashMap<System, SuitePlant> = HashMap::new();
+    models.insert(own, SuitePlant::new(file.clone(), None));
     for system in scenarios.iter().map(|(_, s)| s.system) {
         if let std::collections::hash_map::Entry::Vacant(slot) = models.entry(system) {
             let path = shipped_model(system, "lstm");
             let file = read_model(&path).with_context(|| format!("the {system} scenarios need a model"))?;
-            slot.insert(PlantModel::new(file, Some(path.display().to_string())));
+            slot.insert(SuitePlant::new(file, Some(path.display().to_string())));
         }
     }
     let bar = ProgressBar::new(scenarios.len() as u64);
@@ -126,18 +85,7 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
     for (name, scenario) in &scenarios {
         bar.set_message(name.clone());
         let plant = &models[&scenario.system];
-        let validation = ScenarioValidation::new(scenario, &plant.data, &plant.measure, plant.washout);
-        let samples = scenario_samples(scenario);
-        let scores =
-            score_scenario(&plant.file, &configs, &samples, &validation).with_context(|| name.clone())?;
-        for ((setting, _), (score, _)) in settings.iter().zip(scores) {
-            rows.push(SuiteRow {
-                scenario: name.clone(),
-                model: plant.label.clone(),
-                setting: setting.clone(),
-                score,
-            });
-        }
+        rows.extend(plant.score(name, scenario, &settings).with_context(|| name.clone())?);
         bar.inc(1);
     }
     bar.finish_and_clear();

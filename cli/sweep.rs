@@ -7,21 +7,17 @@ use crate::eval::read_model;
 use crate::plants::{check_system, shipped_model};
 use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
 use crate::simulate::read_scenario;
-use crate::stationary::{stationary_rows, StationaryRow};
 use crate::suite::run_suite;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
-use lifelong::adaptation::{AdapterConfig, PriorWeighting, Sample, WindowLoss};
-use lifelong::data::{generate_dataset, DatasetConfig, OutputErrors, Sequence};
-use lifelong::evaluation::evaluate;
+use lifelong::adaptation::PriorWeighting;
 use lifelong::experiment::{
-    run_adaptation, scenario_samples, track, AdaptationRun, ScenarioValidation, TrackedRun, Tracking,
+    run_sweep, DriftExperiment, RowSettings, SweepOutcome, SweepPlan, SweepReport, TrackedRun, Tracking,
+    PAPER_GRID,
 };
-use lifelong::model_file::ModelFile;
 use lifelong::observer::EstimatorConfig;
 use lifelong::plant::{NamedParameters, System};
 use lifelong::scenario::Scenario;
-use lifelong::stats::percentile;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -145,6 +141,36 @@ impl SweepArgs {
     fn retrained_path(&self, system: System) -> PathBuf {
         self.retrained.clone().unwrap_or_else(|| shipped_model(system, "lstm-retrained"))
     }
+
+    /// The settings every row shares.
+    fn row_settings(&self) -> RowSettings {
+        RowSettings {
+            estimator: self.estimator.clone(),
+            window: self.window,
+            max_iterations: self.max_iterations,
+        }
+    }
+
+    /// The rows to run: the grid, the priors beyond the paper's in a fixed order, Huber's loss.
+    fn plan(&self) -> SweepPlan {
+        let priors = [
+            self.curvature.map(|strength| PriorWeighting::Curvature { strength, decay: self.decay }),
+            self.readout_mu.map(|readout_mu| PriorWeighting::SplitReadout { readout_mu }),
+            self.information.map(|decay| PriorWeighting::Information { decay }),
+            self.arrival.map(|forgetting| PriorWeighting::ArrivalCost {
+                forgetting,
+                process_noise: self.process_noise,
+                relaxation: self.relaxation,
+                readout_scale: self.readout_scale,
+            }),
+        ];
+        SweepPlan {
+            grid: if self.rows.is_empty() { PAPER_GRID.to_vec() } else { self.rows.clone() },
+            priors: priors.into_iter().flatten().collect(),
+            huber: self.huber,
+            stationary: self.stationary,
+        }
+    }
 }
 
 fn parse_estimator(text: &str) -> Result<EstimatorConfig, String> {
@@ -163,153 +189,15 @@ fn parse_pair(text: &str) -> Result<(f64, usize), String> {
     Ok((mu, n))
 }
 
-/// The label of the row of the adapter's default setting, which names its own loss.
-const DEFAULT_LABEL: &str = "default";
-
-/// One adapted configuration.
+/// The sweep's tables, with what they were run on.
 #[derive(Debug, Serialize)]
-pub(crate) struct Row {
-    pub(crate) prior: &'static str,
-    /// The paper's squared residuals, or Huber's loss.
-    pub(crate) loss: WindowLoss,
-    pub(crate) mu: f64,
-    #[serde(rename = "N")]
-    pub(crate) n: usize,
-    pub(crate) solve_ms_median: f64,
-    pub(crate) solve_ms_p99: f64,
-    pub(crate) updates: usize,
-    pub(crate) accepted: usize,
-    pub(crate) guarded: usize,
-    /// After adaptation, on the drift-validation sequences.
-    pub(crate) mse: OutputErrors,
-    /// The settings it ran with.
-    #[serde(skip)]
-    pub(crate) config: AdapterConfig,
-}
-
-impl Row {
-    /// The prior's name, with the loss when it is not the paper's.
-    pub(crate) fn label(&self) -> String {
-        if self.prior == DEFAULT_LABEL {
-            return DEFAULT_LABEL.into();
-        }
-        let prior = if self.mu < 1e-6 { "naive" } else { self.prior };
-        match self.loss {
-            WindowLoss::Huber { .. } => format!("{prior} + Huber"),
-            WindowLoss::Squared => prior.to_string(),
-        }
-    }
-}
-
-#[derive(Debug, Serialize)]
-struct Unadapted {
-    before: OutputErrors,
-    after: OutputErrors,
-}
-
-#[derive(Debug, Serialize)]
-struct Forgetting {
-    mu: f64,
-    #[serde(rename = "N")]
-    n: usize,
-    /// Fed the full-range excitation.
-    mse_full_range_data: OutputErrors,
-    /// Fed only inputs within 20 % of their range around the midpoint.
-    mse_narrow_data: OutputErrors,
-}
-
-#[derive(Debug, Serialize)]
-struct Report {
+struct Report<'a> {
     model: String,
     /// The scenario's name, when it is not the paper's.
     #[serde(skip_serializing_if = "Option::is_none")]
     scenario: Option<String>,
-    unadapted: Unadapted,
-    rows: Vec<Row>,
-    naive: Row,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    retrained: Option<OutputErrors>,
-    forgetting: Vec<Forgetting>,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    stationary: Vec<StationaryRow>,
-}
-
-struct Experiment<'a> {
-    file: &'a ModelFile,
-    drift: &'a [Sequence],
-    measure: &'a lifelong::data::Normalisation,
-    washout: usize,
-    /// Updates run for t in this interval [s].
-    adapt_between_s: [f64; 2],
-    args: &'a SweepArgs,
-}
-
-impl Experiment<'_> {
-    fn config(&self, mu: f64, n: usize, prior: PriorWeighting, loss: WindowLoss) -> AdapterConfig {
-        let mut config = AdapterConfig {
-            horizon: n,
-            mu,
-            prior,
-            loss,
-            estimator: self.args.estimator.clone(),
-            window: self.args.window.map(|w| w.max(n)),
-            ..AdapterConfig::paper()
-        };
-        if let Some(m) = self.args.max_iterations {
-            config.solver.max_iterations = m;
-        }
-        config
-    }
-
-    fn adapt(&self, samples: &[Sample], config: &AdapterConfig) -> Result<AdaptationRun> {
-        let [from, until] = self.adapt_between_s;
-        run_adaptation(self.file, config, samples, from, until).map_err(anyhow::Error::msg)
-    }
-
-    fn row(
-        &self,
-        samples: &[Sample],
-        mu: f64,
-        n: usize,
-        prior: PriorWeighting,
-        loss: WindowLoss,
-    ) -> Result<(Row, AdaptationRun)> {
-        let label = match prior {
-            PriorWeighting::Scalar => "scalar",
-            PriorWeighting::SplitReadout { .. } => "split readout",
-            PriorWeighting::Curvature { .. } => "curvature",
-            PriorWeighting::Information { .. } => "information",
-            PriorWeighting::ArrivalCost { .. } => "arrival cost",
-        };
-        self.scored(samples, label, self.config(mu, n, prior, loss))
-    }
-
-    /// The row of `config` run on `samples`, labelled `label`.
-    fn scored(
-        &self,
-        samples: &[Sample],
-        label: &'static str,
-        config: AdapterConfig,
-    ) -> Result<(Row, AdaptationRun)> {
-        let (mu, n, loss) = (config.mu, config.horizon, config.loss);
-        let run = self.adapt(samples, &config)?;
-        let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
-        times.sort_by(f64::total_cmp);
-        let row = Row {
-            prior: label,
-            loss,
-            mu,
-            n,
-            solve_ms_median: percentile(&times, 0.5),
-            solve_ms_p99: percentile(&times, 0.99),
-            updates: run.updates.len(),
-            accepted: run.updates.iter().filter(|u| u.accepted).count(),
-            guarded: run.updates.iter().filter(|u| u.guarded).count(),
-            mse: evaluate(&run.adapted, self.drift, self.measure, self.washout)?,
-            config,
-        };
-        Ok((row, run))
-    }
+    #[serde(flatten)]
+    tables: &'a SweepReport,
 }
 
 pub fn run(args: SweepArgs) -> Result<()> {
@@ -318,160 +206,26 @@ pub fn run(args: SweepArgs) -> Result<()> {
     if let Some(dir) = &args.suite {
         return run_suite(&args, &file, dir);
     }
-    let data = DatasetConfig::benchmark(system, file.provenance.data_seed);
-    let dataset = generate_dataset(&data);
-    let measure = &dataset.manifest.normalisation;
-    let washout = dataset.manifest.washout_samples;
     let scenario = match &args.scenario {
         Some(path) => read_scenario(path)?,
         None => Scenario::benchmark(system),
     };
-    if scenario.system != system {
-        bail!("the scenario runs {}, the model is of {system}", scenario.system);
-    }
-    if args.stationary && system != System::Reactor2 {
-        bail!("--stationary holds reactor 2's kA; it has no {system} version yet");
-    }
-    // For the paper's scenario these are the dataset's test and drift splits.
-    let validation = ScenarioValidation::new(&scenario, &data, measure, washout);
-    let (test, drift) = (&validation.before[..], &validation.after[..]);
-    let [before, after] = validation.errors(&file)?;
-    let unadapted = Unadapted { before, after };
-    let [from, until] = validation.adapt_between_s;
-    let adapt_between_s = [from, args.adapt_until.unwrap_or(until)];
-    let experiment = Experiment { file: &file, drift, measure, washout, adapt_between_s, args: &args };
-    let samples = scenario_samples(&scenario);
-
-    let grid = if args.rows.is_empty() {
-        vec![(0.05, 10), (0.1, 5), (0.1, 10), (0.1, 20), (0.5, 10)]
-    } else {
-        args.rows.clone()
-    };
-    let mut rows = Vec::new();
-    let mut tuned = None;
-    // The row with the lowest error after the drift and its run, for the tracking figure;
-    // `None` while that is the tuned run, which the figure draws anyway.
-    let mut best: Option<(String, AdaptationRun)> = None;
-    let mut best_avg = f64::INFINITY;
-    let mut keep_best = |row: &Row, run: &AdaptationRun, is_tuned: bool| {
-        if row.mse.avg < best_avg {
-            best_avg = row.mse.avg;
-            let label = format!("{}, μ = {}, N = {}", row.label(), row.mu, row.n);
-            best = (!is_tuned).then(|| (label, run.clone()));
-        }
-    };
-    for &(mu, n) in &grid {
-        let (row, run) = experiment.row(&samples, mu, n, PriorWeighting::Scalar, WindowLoss::Squared)?;
-        let is_tuned = (mu, n) == (0.1, 10);
-        keep_best(&row, &run, is_tuned);
-        if is_tuned {
-            tuned = Some(run);
-        }
-        rows.push(row);
-    }
-    // The priors beyond the paper's asked for, each over the whole grid, in this order.
-    let priors = [
-        args.curvature.map(|strength| PriorWeighting::Curvature { strength, decay: args.decay }),
-        args.readout_mu.map(|readout_mu| PriorWeighting::SplitReadout { readout_mu }),
-        args.information.map(|decay| PriorWeighting::Information { decay }),
-        args.arrival.map(|forgetting| PriorWeighting::ArrivalCost {
-            forgetting,
-            process_noise: args.process_noise,
-            relaxation: args.relaxation,
-            readout_scale: args.readout_scale,
-        }),
-    ];
-    let priors: Vec<PriorWeighting> = priors.into_iter().flatten().collect();
-    for prior in &priors {
-        for &(mu, n) in &grid {
-            let (row, run) = experiment.row(&samples, mu, n, prior.clone(), WindowLoss::Squared)?;
-            keep_best(&row, &run, false);
-            rows.push(row);
-        }
-    }
-    if let Some(k) = args.huber {
-        for prior in [PriorWeighting::Scalar].iter().chain(&priors) {
-            for &(mu, n) in &grid {
-                let (row, run) = experiment.row(&samples, mu, n, prior.clone(), WindowLoss::huber(k))?;
-                keep_best(&row, &run, false);
-                rows.push(row);
-            }
-        }
-    }
-    // The service's default beside the paper's settings.
-    let (row, run) = experiment.scored(&samples, DEFAULT_LABEL, AdapterConfig::default())?;
-    keep_best(&row, &run, false);
-    rows.push(row);
-    let naive = experiment.row(&samples, 1e-8, 10, PriorWeighting::Scalar, WindowLoss::Squared)?.0;
+    let experiment = DriftExperiment::new(&file, system, scenario, args.adapt_until, args.row_settings())?;
     let retrained_path = args.retrained_path(system);
     let retrained = if retrained_path.exists() {
-        Some(evaluate(&read_model(&retrained_path)?, drift, measure, washout)?)
+        Some(read_model(&retrained_path)?)
     } else {
         eprintln!("note: {} not found, no retrained baseline", retrained_path.display());
         None
     };
-
-    let narrow = Scenario { excitation: Some(scenario.excitation().narrowed(0.2)), ..scenario.clone() };
-    let narrow_samples = scenario_samples(&narrow);
-    let mut forgetting = Vec::new();
-    for mu in [0.01, 0.1, 1.0, 10.0] {
-        let config = experiment.config(mu, 10, PriorWeighting::Scalar, WindowLoss::Squared);
-        forgetting.push(Forgetting {
-            mu,
-            n: 10,
-            mse_full_range_data: evaluate(
-                &experiment.adapt(&samples, &config)?.adapted,
-                drift,
-                measure,
-                washout,
-            )?,
-            mse_narrow_data: evaluate(
-                &experiment.adapt(&narrow_samples, &config)?.adapted,
-                drift,
-                measure,
-                washout,
-            )?,
-        });
-    }
-
+    let outcome = run_sweep(&experiment, &args.plan(), retrained.as_ref())?;
     if let Some(dir) = &args.figures {
-        if let Some(tuned) = &tuned {
-            write_figures(dir, &file, &tuned.adapted, &drift[0], &scenario)?;
-        } else {
-            eprintln!("note: (μ, N) = (0.1, 10) is not among the rows, so Figures 5 and 6 are not drawn");
-        }
-        let mut followed = Vec::new();
-        if let Some(tuned) = &tuned {
-            followed.push(TrackedRun { label: "tuned (μ = 0.1, N = 10)".into(), updates: &tuned.updates });
-        }
-        if let Some((label, run)) = &best {
-            followed.push(TrackedRun { label: format!("best: {label}"), updates: &run.updates });
-        }
-        let tracking = track(
-            &file,
-            &followed,
-            &scenario.plant(),
-            &data,
-            measure,
-            washout,
-            [90.0, scenario.duration_s, 2.5],
-        )?;
-        write_tracking(dir, &tracking, &followed)?;
+        write_figures(dir, &experiment, &outcome)?;
     }
-    let stationary = if args.stationary {
-        stationary_rows(&file, &rows, [test, drift], measure, washout, adapt_between_s)?
-    } else {
-        Vec::new()
-    };
     let report = Report {
         model: args.model_path().display().to_string(),
-        scenario: args.scenario.is_some().then(|| scenario.name.clone()),
-        unadapted,
-        rows,
-        naive,
-        retrained,
-        forgetting,
-        stationary,
+        scenario: args.scenario.is_some().then(|| experiment.scenario().name.clone()),
+        tables: &outcome.report,
     };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
@@ -481,8 +235,9 @@ pub fn run(args: SweepArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_tables(r: &Report) {
-    println!("Table II: unadapted ({})", r.model);
+fn print_tables(report: &Report) {
+    let r = report.tables;
+    println!("Table II: unadapted ({})", report.model);
     let e = &r.unadapted.before;
     println!("| scenario | {} |\n| --- | {} |", header(e), rule(e));
     println!("| before drift | {} |", cells(&r.unadapted.before));
@@ -520,28 +275,36 @@ fn print_tables(r: &Report) {
     }
 }
 
-fn write_figures(
-    dir: &Path,
-    unadapted: &ModelFile,
-    tuned: &ModelFile,
-    sequence: &Sequence,
-    scenario: &Scenario,
-) -> Result<()> {
-    for path in
-        adaptation_figures(dir, "adapted_drift_000", unadapted, tuned, "tuned (μ = 0.1, N = 10)", sequence)?
-    {
+/// Figures 5 and 6 of the tuned run, the drift of kA and the tracking figure, into `dir`.
+fn write_figures(dir: &Path, experiment: &DriftExperiment, outcome: &SweepOutcome) -> Result<()> {
+    let tuned_label = "tuned (μ = 0.1, N = 10)";
+    if let Some(tuned) = &outcome.tuned {
+        let (unadapted, sequence) = (experiment.file(), &experiment.drift_sequences()[0]);
+        for path in
+            adaptation_figures(dir, "adapted_drift_000", unadapted, &tuned.adapted, tuned_label, sequence)?
+        {
+            eprintln!("wrote {}", path.display());
+        }
+        let plant = experiment.scenario().plant();
+        let ka: Vec<(f64, f64)> = (0..=3000)
+            .map(|k| plant.sample_time(k))
+            .map(|t| (t, plant.parameters_at(t).get_named("kA").unwrap_or(f64::NAN)))
+            .collect();
+        let path = dir.join("ka_drift.png");
+        let curve = [Curve { label: "kA".into(), color: MODEL, dashed: false, points: ka }];
+        line_chart(&path, "Drift of kA", "t [s]", "kA [1/s]", &curve)?;
         eprintln!("wrote {}", path.display());
+    } else {
+        eprintln!("note: (μ, N) = (0.1, 10) is not among the rows, so Figures 5 and 6 are not drawn");
     }
-    let plant = scenario.plant();
-    let ka: Vec<(f64, f64)> = (0..=3000)
-        .map(|k| plant.sample_time(k))
-        .map(|t| (t, plant.parameters_at(t).get_named("kA").unwrap_or(f64::NAN)))
-        .collect();
-    let path = dir.join("ka_drift.png");
-    let curve = [Curve { label: "kA".into(), color: MODEL, dashed: false, points: ka }];
-    line_chart(&path, "Drift of kA", "t [s]", "kA [1/s]", &curve)?;
-    eprintln!("wrote {}", path.display());
-    Ok(())
+    let mut followed = Vec::new();
+    if let Some(tuned) = &outcome.tuned {
+        followed.push(TrackedRun { label: tuned_label.into(), updates: &tuned.updates });
+    }
+    if let Some((label, run)) = &outcome.best {
+        followed.push(TrackedRun { label: format!("best: {label}"), updates: &run.updates });
+    }
+    write_tracking(dir, &experiment.tracking(&followed)?, &followed)
 }
 
 /// The tracking figure: each model's error against the plant as it is at each time, and the

@@ -1,114 +1,49 @@
 //! The paper's drift experiment (Section III-D) and any other scenario's: a plant run excited
 //! by the data protocol while its parameters drift, the adapter updating during the drift; the
-//! plant samples it is fed, and how the adapted model is scored.
+//! plant samples it is fed, and how the adapted model is scored. Everything here returns data;
+//! what a table or a figure shows of it is the caller's.
 //!
 //! # Layout
+//! * `samples`: [`scenario_samples`], what a scenario's simulator publishes.
+//! * `run`: [`run_adaptation`], an adapter fed those samples, updating over an interval.
+//! * `window`: [`export_window`], one window problem of such a run.
 //! * `tracking`: [`track`], the error of the weights in force at each time against the plant
 //!   as it is then.
 //! * `scoring`: [`ScenarioValidation`] and [`score_scenario`], a scenario's before / after
 //!   errors, its reduction and its harm ratio.
+//! * `suite`: [`SuitePlant`], a directory's scenarios scored with several settings.
+//! * `settings`: [`RowSettings`], the adapter settings of the sweep's rows.
+//! * `row`: [`SweepRow`], one row of Table III.
+//! * `drift`: [`DriftExperiment`], a model and a scenario set up for the sweep's runs.
+//! * `forgetting`: [`forgetting_rows`], the adapter fed a narrow band of inputs.
+//! * `stationary`: [`stationary_rows`], the rows again on plants that do not drift.
+//! * `sweep`: [`run_sweep`], all of the sweep's tables.
+//! * `error`: [`SweepError`], why the sweep could not be run.
 
+mod drift;
+mod error;
+mod forgetting;
+mod row;
+mod run;
+mod samples;
 mod scoring;
+mod settings;
+mod stationary;
+mod suite;
+mod sweep;
 mod tracking;
+mod window;
 
+pub use drift::{DriftExperiment, Unadapted};
+pub use error::SweepError;
+pub use forgetting::{forgetting_rows, Forgetting, FORGETTING_MU};
+pub use row::{prior_label, SweepRow, DEFAULT_LABEL};
+pub use run::{run_adaptation, AdaptationRun};
+pub use samples::scenario_samples;
 pub use scoring::{score_scenario, ScenarioScore, ScenarioValidation, ScoringError, TRACKING_EVERY_S};
+pub use settings::{RowSettings, PAPER_GRID, TUNED};
+pub use stationary::{stationary_rows, StationaryRow};
+pub use suite::{SuitePlant, SuiteRow, SuiteSetting};
+pub use sweep::{run_sweep, SweepOutcome, SweepPlan, SweepReport};
 pub use tracking::{track, weights_in_force, TrackedRun, Tracking};
-
-use crate::adaptation::{Adapter, AdapterConfig, Sample, Update, WindowProblemFile, PROBLEM_FORMAT_VERSION};
-use crate::data::add_measurement_noise;
-use crate::model_file::ModelFile;
-use crate::models::RecurrentModel;
-
-use crate::rng::Rng;
-use crate::scenario::Scenario;
-
-/// The samples of a scenario's run, as its simulator publishes them: excitation drawn from its
-/// seed (stream 0), outputs of its plant plus its measurement noise (stream 1).
-pub fn scenario_samples(scenario: &Scenario) -> Vec<Sample> {
-    let mut rng = Rng::for_stream(scenario.seed, &[0]);
-    let inputs = scenario.excitation().generate(&mut rng, scenario.samples());
-    let plant = scenario.plant();
-    let mut outputs = plant.simulate(&scenario.initial_state(), &inputs);
-    if !scenario.is_noise_free() {
-        add_measurement_noise(
-            &mut outputs,
-            &scenario.noise_sigma(),
-            &mut Rng::for_stream(scenario.seed, &[1]),
-        );
-    }
-    inputs
-        .into_iter()
-        .zip(outputs)
-        .enumerate()
-        .map(|(k, (u, y))| Sample { seq: k as u64, t: plant.sample_time(k), u, y })
-        .collect()
-}
-
-/// What one adaptation run produced.
-#[derive(Debug, Clone)]
-pub struct AdaptationRun {
-    /// Every update, in order.
-    pub updates: Vec<Update>,
-    /// The model file with the final weights.
-    pub adapted: ModelFile,
-}
-
-/// Feeds `samples` to an adapter started from `file`'s model, with updates enabled for samples
-/// whose time is in `[t_start, t_end)` (the config's `adapt_between_s` is replaced).
-///
-/// # Errors
-/// A message if the adapter settings are invalid.
-pub fn run_adaptation(
-    file: &ModelFile,
-    config: &AdapterConfig,
-    samples: &[Sample],
-    t_start: f64,
-    t_end: f64,
-) -> Result<AdaptationRun, String> {
-    let config = AdapterConfig { adapt_between_s: Some([t_start, t_end]), ..config.clone() };
-    let mut adapter = Adapter::for_model_file(file, config).map_err(|e| e.to_string())?;
-    let mut updates = Vec::new();
-    for sample in samples {
-        if let Ok(Some(update)) = adapter.push(sample) {
-            updates.push(update);
-        }
-    }
-    let mut adapted = file.clone();
-    adapted.model = adapter.model().clone();
-    Ok(AdaptationRun { updates, adapted })
-}
-
-/// The window problem that the adapter solves at the first window ending at or after `t_at`
-/// (updates running from `t_start`), with the model at its prior weights.
-///
-/// # Errors
-/// A message if the settings are invalid or no window ends by the last sample.
-pub fn export_window(
-    file: &ModelFile,
-    config: &AdapterConfig,
-    samples: &[Sample],
-    t_start: f64,
-    t_at: f64,
-) -> Result<WindowProblemFile, String> {
-    let mut adapter = Adapter::for_model_file(file, config.clone()).map_err(|e| e.to_string())?;
-    for sample in samples {
-        let t = sample.t;
-        adapter.set_updating(t >= t_start);
-        if let Ok(Some(update)) = adapter.push(sample) {
-            if t >= t_at {
-                let problem = adapter.last_problem().cloned().ok_or("no window problem kept")?;
-                let mut model = file.clone();
-                model.model.set_params(&problem.prior).map_err(|e| e.to_string())?;
-                return Ok(WindowProblemFile {
-                    format_version: PROBLEM_FORMAT_VERSION,
-                    model,
-                    horizon: config.horizon,
-                    mu: config.mu,
-                    seq_end: update.seq_end,
-                    problem,
-                });
-            }
-        }
-    }
-    Err(format!("no window ends at or after t = {t_at} s"))
-}
+pub use window::{export_window, WindowExportError};

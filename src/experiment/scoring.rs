@@ -7,9 +7,9 @@
 //! since what a user wants of the model is the plant, not the noise of one measurement. The
 //! adapter itself is fed the scenario's samples, noise included, as its simulator publishes them.
 
+use super::run::{run_adaptation, AdaptationRun};
 use super::tracking::{track, TrackedRun};
-use super::{run_adaptation, AdaptationRun};
-use crate::adaptation::{AdapterConfig, Sample};
+use crate::adaptation::{AdapterConfig, Sample, SettingsError};
 use crate::data::{generate_dataset, DatasetConfig, Normalisation, OutputErrors, Sequence, Split};
 use crate::evaluation::evaluate;
 use crate::model_file::ModelFile;
@@ -28,7 +28,7 @@ pub const TRACKING_EVERY_S: f64 = 5.0;
 pub enum ScoringError {
     /// The adapter refused its settings.
     #[error("adapter settings: {0}")]
-    Settings(String),
+    Settings(#[from] SettingsError),
     /// The model refused its weights or the data.
     #[error(transparent)]
     Model(#[from] ModelError),
@@ -132,7 +132,7 @@ pub fn score_scenario(
     let [from, until] = validation.adapt_between_s;
     let runs = configs
         .iter()
-        .map(|config| run_adaptation(file, config, samples, from, until).map_err(ScoringError::Settings))
+        .map(|config| run_adaptation(file, config, samples, from, until))
         .collect::<Result<Vec<_>, _>>()?;
     let [before, after] = validation.errors(file)?;
     let followed: Vec<TrackedRun> =
