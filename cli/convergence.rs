@@ -45,10 +45,7 @@ pub fn run(args: ConvergenceArgs) -> Result<()> {
     let mut reports = Vec::new();
     for &mu in &args.mu {
         let config = AdapterConfig { mu, horizon: args.horizon, ..AdapterConfig::paper() };
-        reports.push(
-            convergence_run(&file.model, &config, args.perturbation, args.samples, args.seed)
-                .map_err(anyhow::Error::msg)?,
-        );
+        reports.push(convergence_run(&file.model, &config, args.perturbation, args.samples, args.seed)?);
     }
     if args.json {
         println!("{}", serde_json::to_string(&reports)?);

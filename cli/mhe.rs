@@ -79,7 +79,7 @@ fn export(args: &MheArgs, path: &Path) -> Result<()> {
     let file = read_model(&args.model)?;
     let config = AdapterConfig { horizon: args.horizon, mu: args.mu, ..AdapterConfig::paper() };
     let samples = scenario_samples(&Scenario::paper());
-    let problem = export_window(&file, &config, &samples, 100.0, args.at).map_err(anyhow::Error::msg)?;
+    let problem = export_window(&file, &config, &samples, 100.0, args.at)?;
     write_atomic(path, problem.to_json().as_bytes())?;
     eprintln!(
         "wrote {} (window ending at seq {}, N = {}, μ = {})",

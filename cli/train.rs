@@ -168,7 +168,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         config.washout = dataset.manifest.washout_samples;
         config.subsequence_washout = config.subsequence_washout.min(config.washout);
     }
-    config.validate().map_err(anyhow::Error::msg).context("invalid training settings")?;
+    config.validate().context("invalid training settings")?;
 
     let normalisation = dataset.manifest.normalisation.clone();
     let sequences = dataset.sequences(Split::Train)?;

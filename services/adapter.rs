@@ -136,7 +136,9 @@ async fn run(args: Args) -> Result<()> {
         let (open, save) = (states.clone(), states.clone());
         Arc::new(Fleet::new(
             FleetSettings { workers: config.worker_count(), backlog: config.backlog },
-            Box::new(move |plant| open.open(plant).map_err(|e| format!("{e:#}"))),
+            Box::new(move |plant| {
+                open.open(plant).map_err(|e| lifelong::service::CoreRefusal::new(format!("{e:#}")))
+            }),
             Box::new(move |plant, core| save.save(plant, core)),
             Box::new(move |event| {
                 let _ = match event {

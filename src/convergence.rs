@@ -7,11 +7,23 @@
 //! "effective" δ: in the worst direction it is zero whenever a window has fewer residuals than
 //! the network has weights, as a 44-residual window of a 724-weight LSTM does).
 
-use crate::adaptation::{Adapter, AdapterConfig, Sample};
+use crate::adaptation::{Adapter, AdapterConfig, Sample, SettingsError};
 use crate::data::{Excitation, Normalisation};
-use crate::models::{AnyModel, RecurrentModel};
+use crate::models::{AnyModel, ModelError, RecurrentModel};
 use crate::rng::Rng;
 use serde::Serialize;
+
+/// Why the experiment could not be run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConvergenceError {
+    /// The adapter refused its settings.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+    /// The network refused the excitation or the perturbed weights.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
 
 /// One window of the run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -48,14 +60,14 @@ pub struct ConvergenceReport {
 /// excitation protocol (in the model's normalised units, noise-free).
 ///
 /// # Errors
-/// A message if the settings are invalid.
+/// [`ConvergenceError`] if the settings are invalid or the network cannot run.
 pub fn convergence_run(
     plant: &AnyModel,
     config: &AdapterConfig,
     perturbation: f64,
     samples: usize,
     seed: u64,
-) -> Result<ConvergenceReport, String> {
+) -> Result<ConvergenceReport, ConvergenceError> {
     let identity = Normalisation {
         input_min: vec![-1.0; plant.n_inputs()],
         input_max: vec![1.0; plant.n_inputs()],
@@ -70,15 +82,15 @@ pub fn convergence_run(
     let mut rng = Rng::for_stream(seed, &[7]);
     let inputs = excitation.generate(&mut rng, samples);
     let flat: Vec<f64> = inputs.iter().flatten().copied().collect();
-    let outputs = plant.simulate(&plant.initial_state(), &flat).map_err(|e| e.to_string())?.outputs;
+    let outputs = plant.simulate(&plant.initial_state(), &flat)?.outputs;
     let truth = plant.params().to_vec();
     let mut student = plant.clone();
     let start: Vec<f64> =
         truth.iter().map(|t| t + perturbation * t.abs().max(0.1) * rng.uniform_in(-1.0, 1.0)).collect();
-    student.set_params(&start).map_err(|e| e.to_string())?;
+    student.set_params(&start)?;
     let error = |theta: &[f64]| theta.iter().zip(&truth).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
     let epsilon_0 = error(&start);
-    let mut adapter = Adapter::new(student, identity, config.clone()).map_err(|e| e.to_string())?;
+    let mut adapter = Adapter::new(student, identity, config.clone())?;
     let mut points = Vec::new();
     for (k, u) in inputs.iter().enumerate() {
         let n_y = plant.n_outputs();

@@ -17,6 +17,14 @@ pub enum ConfigError {
     /// A value out of its domain.
     #[error("{0}")]
     Invalid(String),
+    /// A `FROM:UNTIL` interval of seconds with a part that is not what it must be.
+    #[error("'{part}' is not {expected}")]
+    Interval {
+        /// The part at fault: the whole text, or the side that is not a number.
+        part: String,
+        /// What the part must be: `FROM:UNTIL` or `a number`.
+        expected: &'static str,
+    },
 }
 
 /// `lifelong-adapter`'s file (schema: `schemas/adapter-service.schema.json`).
@@ -259,9 +267,25 @@ fn positive(field: &str, value: f64) -> Result<(), ConfigError> {
 /// `--adapt-between` flag.
 ///
 /// # Errors
-/// A message naming the part that is not a number.
-pub fn parse_seconds_interval(text: &str) -> Result<[f64; 2], String> {
-    let (a, b) = text.split_once(':').ok_or_else(|| format!("'{text}' is not FROM:UNTIL"))?;
-    let parse = |v: &str| v.trim().parse::<f64>().map_err(|_| format!("'{v}' is not a number"));
+/// [`ConfigError::Interval`] naming the part that is not a number, or the whole text if it
+/// has no `:`.
+pub fn parse_seconds_interval(text: &str) -> Result<[f64; 2], ConfigError> {
+    let refused = |part: &str, expected| ConfigError::Interval { part: part.to_string(), expected };
+    let (a, b) = text.split_once(':').ok_or_else(|| refused(text, "FROM:UNTIL"))?;
+    let parse = |v: &str| v.trim().parse::<f64>().map_err(|_| refused(v, "a number"));
     Ok([parse(a)?, parse(b)?])
+}
+
+#[cfg(test)]
+mod interval_tests {
+    use super::*;
+
+    #[test]
+    fn an_interval_is_two_numbers_and_a_refusal_names_the_part_at_fault() {
+        assert_eq!(parse_seconds_interval("100:inf"), Ok([100.0, f64::INFINITY]));
+        let refused = |text| parse_seconds_interval(text).unwrap_err();
+        assert_eq!(refused("100").to_string(), "'100' is not FROM:UNTIL");
+        assert_eq!(refused("100:x"), ConfigError::Interval { part: "x".into(), expected: "a number" });
+        assert_eq!(refused("100:x").to_string(), "'x' is not a number");
+    }
 }

@@ -9,7 +9,7 @@
 //! samples; past it [`Fleet::submit`] waits (in the daemon Zenoh then holds back the
 //! publisher), so nothing is dropped and memory stays bounded however far a plant falls behind.
 
-use super::adapter::{AdapterCore, Rejected};
+use super::adapter::{AdapterCore, CoreError, Rejected};
 use crate::messages::{encode, MessageError, Weights};
 use crate::topics::PlantId;
 use std::collections::{HashMap, VecDeque};
@@ -40,7 +40,7 @@ pub enum FleetEvent {
         /// The plant.
         plant: PlantId,
         /// Why.
-        reason: String,
+        reason: CoreRefusal,
     },
     /// A window closed; the update is already in the plant's checkpoint.
     Update {
@@ -62,8 +62,58 @@ pub enum FleetEvent {
     },
 }
 
-/// Makes a plant's core: from the model file, resumed from the plant's checkpoint if any.
-pub type CoreFactory = Box<dyn Fn(&PlantId) -> Result<AdapterCore, String> + Send + Sync>;
+/// Why a [`CoreFactory`] could not make a plant's core (its checkpoint does not fit or cannot
+/// be read, say), in the words the daemon logs. The factory reads files the library does not
+/// know of, so the reason is its own sentence.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{reason}")]
+pub struct CoreRefusal {
+    /// What is wrong with the plant's state.
+    pub reason: String,
+}
+
+impl CoreRefusal {
+    /// A refusal for `reason`.
+    pub fn new(reason: impl Into<String>) -> Self {
+        Self { reason: reason.into() }
+    }
+}
+
+impl From<CoreError> for CoreRefusal {
+    fn from(e: CoreError) -> Self {
+        Self::new(e.to_string())
+    }
+}
+
+impl From<String> for CoreRefusal {
+    fn from(reason: String) -> Self {
+        Self::new(reason)
+    }
+}
+
+/// Why a plant has no adapter state.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum JoinError {
+    /// The factory refused the plant just now.
+    #[error("{refusal}")]
+    Refused {
+        /// The plant.
+        plant: PlantId,
+        /// The factory's reason.
+        refusal: CoreRefusal,
+    },
+    /// The plant was refused before; it stays refused until the daemon restarts.
+    #[error("{plant} was refused before")]
+    RefusedBefore {
+        /// The plant.
+        plant: PlantId,
+    },
+}
+
+/// Makes a plant's core: from the model file, resumed from the plant's checkpoint if any. Its
+/// error is a [`CoreRefusal`] or anything one is made from (a [`CoreError`], a sentence).
+pub type CoreFactory<E = CoreRefusal> = Box<dyn Fn(&PlantId) -> Result<AdapterCore, E> + Send + Sync>;
 /// Called by a worker after each update and before the update is handed out: where the daemon
 /// writes the checkpoint, so that every version published is in a checkpoint first.
 pub type Persist = Box<dyn Fn(&PlantId, &AdapterCore) + Send + Sync>;
@@ -155,7 +205,11 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 
 impl Fleet {
     /// Starts the workers.
-    pub fn new(settings: FleetSettings, factory: CoreFactory, persist: Persist, sink: EventSink) -> Self {
+    pub fn new<E>(settings: FleetSettings, factory: CoreFactory<E>, persist: Persist, sink: EventSink) -> Self
+    where
+        E: Into<CoreRefusal> + 'static,
+    {
+        let factory: CoreFactory = Box::new(move |plant| factory(plant).map_err(Into::into));
         let shared = Arc::new(Shared {
             plants: RwLock::new(HashMap::new()),
             ready: Mutex::new(Ready { queue: VecDeque::new(), stopping: false }),
@@ -186,10 +240,10 @@ impl Fleet {
     /// named on its command line, so that a checkpoint that does not fit fails the start).
     ///
     /// # Errors
-    /// The factory's reason; the plant is then refused.
-    pub fn join(&self, plant: &PlantId) -> Result<u64, String> {
-        let slot =
-            self.slot(plant).map_err(|r| r.unwrap_or_else(|| format!("{plant} was refused before")))?;
+    /// [`JoinError::Refused`] with the factory's reason, the plant then refused;
+    /// [`JoinError::RefusedBefore`] for a plant refused earlier.
+    pub fn join(&self, plant: &PlantId) -> Result<u64, JoinError> {
+        let slot = self.slot(plant)?;
         let version = lock(&slot.core).latest().version;
         Ok(version)
     }
@@ -225,14 +279,13 @@ impl Fleet {
         true
     }
 
-    /// The plant's slot, made if new; `Err(Some(reason))` if the factory refused it just now,
-    /// `Err(None)` if it was refused before.
-    fn slot(&self, plant: &PlantId) -> Result<Arc<Slot>, Option<String>> {
+    /// The plant's slot, made if new.
+    fn slot(&self, plant: &PlantId) -> Result<Arc<Slot>, JoinError> {
         let plants = self.shared.plants.read().unwrap_or_else(std::sync::PoisonError::into_inner);
         if let Some(entry) = plants.get(plant) {
             return match entry {
                 Entry::Served(slot) => Ok(Arc::clone(slot)),
-                Entry::Refused => Err(None),
+                Entry::Refused => Err(JoinError::RefusedBefore { plant: plant.clone() }),
             };
         }
         drop(plants);
@@ -240,7 +293,7 @@ impl Fleet {
         if let Some(entry) = plants.get(plant) {
             return match entry {
                 Entry::Served(slot) => Ok(Arc::clone(slot)),
-                Entry::Refused => Err(None),
+                Entry::Refused => Err(JoinError::RefusedBefore { plant: plant.clone() }),
             };
         }
         match (self.shared.factory)(plant) {
@@ -257,11 +310,11 @@ impl Fleet {
                 (self.shared.sink)(FleetEvent::Joined { plant: plant.clone(), version });
                 Ok(slot)
             }
-            Err(reason) => {
+            Err(refusal) => {
                 plants.insert(plant.clone(), Entry::Refused);
                 drop(plants);
-                (self.shared.sink)(FleetEvent::Refused { plant: plant.clone(), reason: reason.clone() });
-                Err(Some(reason))
+                (self.shared.sink)(FleetEvent::Refused { plant: plant.clone(), reason: refusal.clone() });
+                Err(JoinError::Refused { plant: plant.clone(), refusal })
             }
         }
     }

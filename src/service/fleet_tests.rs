@@ -43,9 +43,9 @@ fn fleet(
         FleetSettings { workers, backlog },
         Box::new(move |p| {
             if p.as_str() == refuse {
-                Err("refused for the test".into())
+                Err(CoreRefusal::new("refused for the test"))
             } else {
-                AdapterCore::new(&file, config()).map_err(|e| e.to_string())
+                Ok(AdapterCore::new(&file, config())?)
             }
         }),
         Box::new(move |p, core| lock(&log).push((p.clone(), core.latest().version))),
@@ -115,7 +115,9 @@ fn every_plant_gets_the_updates_of_its_own_adapter_whatever_the_interleaving() {
 fn a_refused_plant_is_reported_once_and_the_others_go_on() {
     let (fleet, events, _) = fleet(2, 4, "p1");
     let (good, bad) = (payloads(0, 4.0), payloads(1, 4.0));
-    assert_eq!(fleet.join(&plant(1)), Err("refused for the test".into()));
+    let refusal = CoreRefusal::new("refused for the test");
+    assert_eq!(fleet.join(&plant(1)), Err(JoinError::Refused { plant: plant(1), refusal }));
+    assert_eq!(fleet.join(&plant(1)).unwrap_err().to_string(), "p1 was refused before");
     for (g, b) in good.iter().zip(&bad) {
         assert!(fleet.submit(&plant(0), g.clone(), Instant::now()));
         assert!(!fleet.submit(&plant(1), b.clone(), Instant::now()));

@@ -22,7 +22,9 @@ mod sim;
 pub use adapter::{adapter_sample, wire_termination, AdapterCore, CoreCounters, CoreError, Rejected};
 pub use checkpoint::{model_fingerprint, ServiceCheckpoint, CHECKPOINT_FORMAT_VERSION};
 pub use config::{parse_seconds_interval, AdapterServiceConfig, ConfigError, SimConfig};
-pub use fleet::{CoreFactory, EventSink, Fleet, FleetEvent, FleetSettings, FleetStats, Persist};
+pub use fleet::{
+    CoreFactory, CoreRefusal, EventSink, Fleet, FleetEvent, FleetSettings, FleetStats, JoinError, Persist,
+};
 pub use log_limit::LogLimiter;
 pub use offline::{adapt_recording, update_difference, OfflineReport};
 pub use sim::SimCore;

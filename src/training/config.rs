@@ -3,6 +3,21 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+/// Why training settings were refused: the setting at fault, by its name in a settings file
+/// (`learning_rate`, `batch_size`, ...), and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{reason}")]
+pub struct TrainingSettingsError {
+    /// The setting at fault.
+    pub setting: &'static str,
+    /// What is wrong, in a sentence that names the setting.
+    pub reason: String,
+}
+
+fn invalid(setting: &'static str, reason: impl Into<String>) -> TrainingSettingsError {
+    TrainingSettingsError { setting, reason: reason.into() }
+}
+
 /// How a model is fitted to sequences. Every field has a default; files and flags override some.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
@@ -67,26 +82,34 @@ impl Default for TrainingConfig {
 
 impl TrainingConfig {
     /// Checks the settings against each other.
-    pub fn validate(&self) -> Result<(), String> {
+    ///
+    /// # Errors
+    /// [`TrainingSettingsError`] naming the first setting out of range.
+    pub fn validate(&self) -> Result<(), TrainingSettingsError> {
         let positive = [
             ("learning_rate", self.learning_rate),
             ("final_learning_rate", self.final_learning_rate),
             ("clip_norm", self.clip_norm),
         ];
         if let Some((name, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            return Err(format!("{name} must be positive, got {v}"));
+            return Err(invalid(name, format!("{name} must be positive, got {v}")));
         }
         if self.batch_size == 0 || self.polish_memory == 0 {
-            return Err("batch_size and polish_memory must be at least 1".into());
+            let setting = if self.batch_size == 0 { "batch_size" } else { "polish_memory" };
+            return Err(invalid(setting, "batch_size and polish_memory must be at least 1"));
         }
         if self.subsequence_washout >= self.subsequence_len {
-            return Err("subsequence_washout must be shorter than subsequence_len".into());
+            return Err(invalid(
+                "subsequence_washout",
+                "subsequence_washout must be shorter than subsequence_len",
+            ));
         }
         if !(0.0..1.0).contains(&self.validation_fraction) {
-            return Err("validation_fraction must be in [0, 1)".into());
+            return Err(invalid("validation_fraction", "validation_fraction must be in [0, 1)"));
         }
         if !(self.stability_penalty >= 0.0 && self.max_seconds >= 0.0) {
-            return Err("stability_penalty and max_seconds must be >= 0".into());
+            let setting = if self.stability_penalty >= 0.0 { "max_seconds" } else { "stability_penalty" };
+            return Err(invalid(setting, "stability_penalty and max_seconds must be >= 0"));
         }
         Ok(())
     }

@@ -14,7 +14,7 @@ mod optimisers;
 mod readout;
 mod trainer;
 
-pub use config::TrainingConfig;
+pub use config::{TrainingConfig, TrainingSettingsError};
 pub use objective::{loss_and_gradient, simulation_loss, whole, Series, Window};
 pub use optimisers::{wolfe_line_search, Adam, Lbfgs, LineSearchStep};
 pub use readout::{fit_esn_readout, RIDGE_GRID};

@@ -116,7 +116,7 @@ fn bad_settings_and_empty_data_are_refused() {
     let bad = TrainingConfig { subsequence_washout: 100, subsequence_len: 50, ..TrainingConfig::default() };
     assert!(matches!(
         train(&mut model, &teacher_data(2, 60), &[], &bad, &mut Silent),
-        Err(TrainingError::Config(_))
+        Err(TrainingError::Config(e)) if e.setting == "subsequence_washout"
     ));
     let ok = small_config();
     assert!(matches!(train(&mut model, &[], &[], &ok, &mut Silent), Err(TrainingError::NoData(_))));

@@ -5,7 +5,7 @@
 
 use super::objective::{loss_and_gradient, simulation_loss, whole, Series, Window};
 use super::optimisers::{axpy, dot, wolfe_line_search, Adam, Lbfgs};
-use super::TrainingConfig;
+use super::{TrainingConfig, TrainingSettingsError};
 use crate::models::{ModelError, RecurrentModel};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -74,7 +74,7 @@ pub use crate::model_file::{StopReason, TrainingOutcome};
 pub enum TrainingError {
     /// A setting is out of range.
     #[error("invalid training settings: {0}")]
-    Config(String),
+    Config(#[from] TrainingSettingsError),
     /// There is nothing to train on or validate with.
     #[error("no {0} sequences")]
     NoData(&'static str),
