@@ -63,7 +63,7 @@ async fn run(settings: ReplaySettings, zenoh: ZenohArgs) -> Result<()> {
         .map_err(|e| anyhow!("liveliness token: {e}"))?;
     let waits: Vec<String> = settings.wait_for.iter().map(|&s| topics::liveliness_key(plant, s)).collect();
     let wait = settings.wait_timeout;
-    // Each awaited token is a key expression of its own, and its own query.
+    // Each awaited token is a key expression of its own, and its own subscription.
     readiness::wait_for_tokens(&session, &waits, &waits, wait, &shutdown).await?;
     if !waits.is_empty() {
         let all: Vec<_> = publishers.values().collect();

@@ -126,7 +126,7 @@ async fn run(config: SimConfig, scenario: Scenario, zenoh: ZenohArgs) -> Result<
     let services: Vec<Service> = config.wait_for.iter().filter_map(|s| s.parse().ok()).collect();
     let waits: Vec<String> =
         services.iter().flat_map(|&s| ids.iter().map(move |id| topics::liveliness_key(id, s))).collect();
-    // One query for every plant's token of a service: a fleet waits no longer than one plant.
+    // One subscription for every plant's token of a service: a fleet waits no longer than one plant.
     let every_plant = PlantPattern::new("*")?;
     let queries: Vec<String> = services.iter().map(|&s| every_plant.liveliness_key_expr(s)).collect();
     let wait = Duration::from_secs_f64(config.wait_timeout_s);

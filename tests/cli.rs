@@ -220,6 +220,7 @@ fn bench_writes_every_figure_finite() {
         "io sample latency",
         "Adapter resident memory",
         "fleet:",
+        "A fleet registered over Zenoh",
     ];
     for table in tables {
         assert!(stdout.contains(table), "no {table} table in:\n{stdout}");
@@ -239,6 +240,8 @@ fn bench_writes_every_figure_finite() {
         "recorder_zenoh_msgs_per_s",
         "adapter_rss_ratio",
         "adapter_per_plant_kib",
+        "registry_per_plant_kib",
+        "registry_rss_mib",
     ] {
         let v = report[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", report[key]));
         assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
@@ -256,6 +259,12 @@ fn bench_writes_every_figure_finite() {
     assert_eq!(recorder["zenoh"]["read_back"], recorder["zenoh"]["messages"]);
     assert!(report["latency"]["received"].as_u64().unwrap() > 0);
     assert!(report["memory"]["points"].as_array().unwrap().len() >= 2);
+    // Twenty plants registered over Zenoh: every one of them, every window solved.
+    let registry = &report["registry"];
+    assert_eq!(registry["plants"], 20);
+    let windows = registry["windows_each"].as_u64().unwrap();
+    assert!(windows >= 11, "the gate's 10 windows and one more, not {windows}");
+    assert_eq!(registry["windows_solved"].as_u64().unwrap(), 20 * windows);
 }
 
 #[test]

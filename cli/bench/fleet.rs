@@ -90,12 +90,12 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<FleetFigures> {
 
 /// The bench's adapter settings: the default setting (N = 10) with a short warm-up and updates
 /// all along, as in the settings file the adapter process is started with.
-fn adapter_config() -> AdapterConfig {
+pub(super) fn adapter_config() -> AdapterConfig {
     AdapterConfig { warmup: WARMUP, adapt_between_s: Some([0.0, f64::INFINITY]), ..AdapterConfig::default() }
 }
 
 /// Windows one plant closes in a run of `run_s`: the adapter itself counts them on the run.
-fn windows_per_plant(run_s: f64) -> Result<u64> {
+pub(super) fn windows_per_plant(run_s: f64) -> Result<u64> {
     let file = ModelFile::from_json(
         &std::fs::read_to_string("models/lstm.json")
             .context("cannot read models/lstm.json (run the bench from the repository's root)")?,

@@ -1,7 +1,8 @@
 //! `lifelong bench`: every speed figure of the project in one run, with the machine it ran on:
 //! the moving-horizon update per model family, the recorder's throughput, the sample latency on
-//! loopback, the adapter's memory, the largest fleet one adapter process keeps up with, and a
-//! soak of one adapter process over 10^6 samples. Tables go to stdout, progress to stderr, and `--json`
+//! loopback, the adapter's memory, the largest fleet one adapter process keeps up with, what a
+//! fleet of 10 000 idle plants registered over Zenoh costs that process, and a soak of one
+//! adapter process over 10^6 samples. Tables go to stdout, progress to stderr, and `--json`
 //! writes one object for comparing machines or builds.
 //!
 //! Each section is one module with one function that measures, prints its table and returns its
@@ -15,6 +16,7 @@ mod memory;
 mod mhe;
 pub mod procs;
 mod recorder;
+mod registry;
 mod report;
 mod soak;
 mod stats;
@@ -29,8 +31,8 @@ pub use report::{BenchReport, Sections};
 
 /// Measure the project's speed on this machine: MHE update latency per model family, MCAP
 /// recorder throughput (in process and through Zenoh), pub/sub sample latency on loopback, the
-/// adapter's resident memory, the largest fleet one adapter process keeps up with, and a soak
-/// of 10^6 samples. The service binaries must sit beside this one.
+/// adapter's resident memory, the largest fleet one adapter process keeps up with, a fleet of
+/// 10 000 idle plants registered with one adapter process over Zenoh, and a soak of 10^6 samples. The service binaries must sit beside this one.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Fewer windows and smaller counts: about two minutes instead of 6 to 8.
@@ -64,6 +66,7 @@ pub enum Section {
     Recorder,
     Latency,
     Fleet,
+    Registry,
     Soak,
 }
 
@@ -95,6 +98,9 @@ pub struct Sizes {
     pub fleet_plants: &'static [u64],
     /// Plant time of each fleet run [s] (it runs in real time).
     pub fleet_run_s: f64,
+    /// Plants registered with one adapter process over Zenoh, each fed until its validation
+    /// gate is full, then idle.
+    pub registry_plants: u64,
     /// Samples of the soak at which the adapter process is read; the second ends the warm-up,
     /// the last is the run.
     pub soak_points: &'static [u64],
@@ -136,6 +142,7 @@ impl Sizes {
             idle_fleet_plants: run.pick([10_000, 10_000, 20]),
             fleet_plants: run.pick([&[250, 500, 750, 1000, 1250, 1500, 1750, 2000, 2500], &[100, 500], &[3]]),
             fleet_run_s: run.pick([15.0, 8.0, 3.0]),
+            registry_plants: run.pick([10_000, 2_000, 20]),
             soak_points: run.pick([
                 &[10_000, 100_000, 1_000_000],
                 &[10_000, 20_000, 100_000],
@@ -168,6 +175,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         recorder: recorder::run(&sizes, &bin_dir).context("recorder section")?,
         latency: latency::run(&sizes, &bin_dir).context("latency section")?,
         fleet: fleet::run(&sizes, &bin_dir).context("fleet section")?,
+        registry: registry::run(&sizes, &bin_dir).context("registry section")?,
         soak: soak::run(&soak, &bin_dir).context("soak section")?,
     };
     let report = BenchReport::new(sizes.name, started.elapsed().as_secs_f64(), machine, sections)?;
@@ -188,9 +196,15 @@ fn run_sections(
     only: &[Section],
     started: Instant,
 ) -> Result<()> {
-    for section in
-        [Section::Memory, Section::Mhe, Section::Recorder, Section::Latency, Section::Fleet, Section::Soak]
-    {
+    for section in [
+        Section::Memory,
+        Section::Mhe,
+        Section::Recorder,
+        Section::Latency,
+        Section::Fleet,
+        Section::Registry,
+        Section::Soak,
+    ] {
         if !only.contains(&section) {
             continue;
         }
@@ -209,6 +223,9 @@ fn run_sections(
             }
             Section::Fleet => {
                 fleet::run(sizes, bin_dir).context("fleet section")?;
+            }
+            Section::Registry => {
+                registry::run(sizes, bin_dir).context("registry section")?;
             }
             Section::Soak => {
                 soak::run(soak, bin_dir).context("soak section")?;

@@ -155,10 +155,22 @@ impl SimAndAdapter {
 
     /// Starts the simulator with these flags besides its endpoint and its waits.
     pub fn spawn_sim(&self, bin_dir: &Path, work: &WorkDir, flags: &[&str]) -> Result<Supervised> {
+        self.spawn_sim_waiting(bin_dir, work, flags, Duration::from_secs(60))
+    }
+
+    /// The same, waiting at most `wait` for the adapter's tokens and for it to take the last
+    /// samples.
+    pub fn spawn_sim_waiting(
+        &self,
+        bin_dir: &Path,
+        work: &WorkDir,
+        flags: &[&str],
+        wait: Duration,
+    ) -> Result<Supervised> {
         let mut args = vec!["--listen".to_string(), endpoint(self.sim_port)];
         args.extend(flags.iter().map(|f| f.to_string()));
-        // The wait's bound is also that of the adapter taking the last samples.
-        args.extend(["--wait-for", "adapter", "--wait-timeout", "60"].map(String::from));
+        let wait = wait.as_secs_f64().to_string();
+        args.extend(["--wait-for", "adapter", "--wait-timeout", &wait].map(String::from));
         spawn_service(bin_dir, work.path(), "sim", &args)
     }
 }

@@ -8,6 +8,7 @@ use super::machine::Machine;
 use super::memory::MemoryFigures;
 use super::mhe::MheFigures;
 use super::recorder::RecorderFigures;
+use super::registry::RegistryFigures;
 use super::soak::SoakFigures;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -40,6 +41,11 @@ pub struct BenchReport {
     pub idle_fleet_per_plant_kib: f64,
     /// The process's RSS holding that fleet (10 000 plants in a full run) [MiB].
     pub idle_fleet_rss_mib: f64,
+    /// RSS growth per plant of one `lifelong-adapter` process holding a fleet of idle plants
+    /// registered over Zenoh (10 000 in a full run), its declarations included [KiB].
+    pub registry_per_plant_kib: f64,
+    /// That process's RSS [MiB].
+    pub registry_rss_mib: f64,
     pub machine: Machine,
     /// Each section's figures under the section's name.
     #[serde(flatten)]
@@ -54,12 +60,13 @@ pub struct Sections {
     pub recorder: RecorderFigures,
     pub latency: LatencyFigures,
     pub fleet: FleetFigures,
+    pub registry: RegistryFigures,
     pub soak: SoakFigures,
 }
 
 impl BenchReport {
     pub fn new(run: &'static str, seconds: f64, machine: Machine, sections: Sections) -> Result<Self> {
-        let Sections { memory, mhe, recorder, latency, fleet, .. } = &sections;
+        let Sections { memory, mhe, recorder, latency, fleet, registry, .. } = &sections;
         Ok(Self {
             run,
             seconds,
@@ -76,6 +83,8 @@ impl BenchReport {
             adapter_per_plant_kib: memory.per_plant_kib,
             idle_fleet_per_plant_kib: memory.idle_fleet_per_plant_kib,
             idle_fleet_rss_mib: memory.idle_fleet_rss_mib,
+            registry_per_plant_kib: registry.per_plant_kib,
+            registry_rss_mib: registry.rss_mib,
             machine,
             sections,
         })

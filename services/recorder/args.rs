@@ -1,12 +1,12 @@
 //! `lifelong-recorder`'s command line and settings file (its flags by name, with the Zenoh
 //! keys), and the settings they make.
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Parser;
 use lifelong::recording::SplitPolicy;
 use lifelong::topics::{self, PlantId};
 use serde::Deserialize;
-use services_common::settings::{CommonArgs, List, ServiceArgs};
+use services_common::settings::{positive, required, CommonArgs, List, ServiceArgs};
 use std::path::PathBuf;
 
 /// Record Zenoh messages into an MCAP file.
@@ -85,13 +85,10 @@ impl ServiceArgs for Args {
     }
 
     fn merge(&self, file: RecorderFile) -> Result<RecorderSettings> {
-        let Some(out) = self.out.clone().or(file.out) else {
-            bail!("no output file: give --out FILE.mcap (or `out` in the settings file)");
-        };
-        let max_duration = self.max_duration.or(file.max_duration);
-        if let Some(s) = max_duration.filter(|s| !(s.is_finite() && *s > 0.0)) {
-            bail!("max_duration must be finite and > 0, got {s}");
-        }
+        let missing = "no output file: give --out FILE.mcap (or `out` in the settings file)";
+        let out = required(self.out.clone(), file.out, missing)?;
+        let max_duration =
+            self.max_duration.or(file.max_duration).map(|s| positive("max_duration", s)).transpose()?;
         Ok(RecorderSettings {
             out,
             keys: self.keys.clone().unwrap_or(file.keys.into_vec()),

@@ -1,11 +1,11 @@
 //! `lifelong-replay`'s command line and settings file (its flags by name, with the Zenoh keys),
 //! and the settings they make.
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Result};
 use clap::Parser;
 use lifelong::topics::{self, PlantId, Service};
 use serde::Deserialize;
-use services_common::settings::{CommonArgs, List, ServiceArgs};
+use services_common::settings::{non_negative, positive, required, CommonArgs, List, ServiceArgs};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -113,23 +113,15 @@ impl ServiceArgs for Args {
     }
 
     fn merge(&self, file: ReplayFile) -> Result<ReplaySettings> {
-        let Some(recording) = self.recording.clone().or(file.recording) else {
-            bail!("no recording: give FILE.mcap (or `recording` in the settings file)");
-        };
-        let at_least_zero = |name: &str, v: f64| match v.is_finite() && v >= 0.0 {
-            true => Ok(v),
-            false => Err(anyhow!("{name} must be finite and >= 0, got {v}")),
-        };
-        let wait_timeout = self.wait_timeout.unwrap_or(file.wait_timeout);
-        if !(wait_timeout.is_finite() && wait_timeout > 0.0) {
-            bail!("wait_timeout must be finite and > 0, got {wait_timeout}");
-        }
+        let missing = "no recording: give FILE.mcap (or `recording` in the settings file)";
+        let recording = required(self.recording.clone(), file.recording, missing)?;
+        let wait_timeout = positive("wait_timeout", self.wait_timeout.unwrap_or(file.wait_timeout))?;
         let wait_for = self.wait_for.clone().unwrap_or(file.wait_for.into_vec());
         Ok(ReplaySettings {
             recording,
-            rate: at_least_zero("rate", self.rate.unwrap_or(file.rate))?,
+            rate: non_negative("rate", self.rate.unwrap_or(file.rate))?,
             repeat: self.repeat || file.repeat,
-            start_offset_s: at_least_zero("start_offset", self.start_offset.unwrap_or(file.start_offset))?,
+            start_offset_s: non_negative("start_offset", self.start_offset.unwrap_or(file.start_offset))?,
             topics: self.topics.clone().unwrap_or(file.topics.into_vec()),
             wait_for: wait_for
                 .iter()

@@ -22,6 +22,11 @@ use std::time::{Duration, Instant};
 const LATENCIES_KEPT: usize = 10_000;
 /// Samples a worker takes from one plant at a time before it serves the next plant.
 const BATCH: usize = 64;
+/// What an emptied inbox keeps of its capacity: enough for a plant sampled in real time, whose
+/// samples arrive one by one. A burst (a replay, a simulator at full speed, a backlog after a
+/// pause) grows an inbox to its bound, 256 samples or about 10 KiB of entries, which 10 000 idle
+/// plants would otherwise keep.
+const IDLE_INBOX_CAPACITY: usize = 4;
 
 /// What the fleet tells the daemon, from the thread that did the work.
 #[derive(Debug)]
@@ -445,6 +450,7 @@ fn work(shared: &Shared) {
         }
         let mut inbox = lock(&slot.inbox);
         if inbox.items.is_empty() {
+            inbox.items.shrink_to(IDLE_INBOX_CAPACITY);
             inbox.scheduled = false;
         } else {
             // More are waiting: to the back of the queue, behind the plants already waiting.

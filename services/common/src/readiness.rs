@@ -8,9 +8,11 @@ use std::collections::BTreeSet;
 use std::time::Duration;
 
 /// Waits until a liveliness token is seen on each of `keys`, for at most `timeout`; stops early
-/// (Ok) on shutdown. Every 100 ms it sends each of `queries`, key expressions that together
-/// cover the keys (one for every plant of a service, say), so a fleet of thousands waits no
-/// longer than one plant.
+/// (Ok) on shutdown. It subscribes to each of `queries`, key expressions that together cover the
+/// keys (one for every plant of a service, say), with history: the tokens already there arrive
+/// at once and later ones as they are declared. A liveliness *query* instead, repeated until
+/// every token answers, costs the router a match against every token it knows per query, which
+/// at 10 000 plants took minutes; the subscriber costs one pass.
 pub async fn wait_for_tokens(
     session: &zenoh::Session,
     queries: &[String],
@@ -20,39 +22,44 @@ pub async fn wait_for_tokens(
 ) -> Result<()> {
     let deadline = tokio::time::Instant::now() + timeout;
     let mut missing: BTreeSet<&str> = keys.iter().map(String::as_str).collect();
+    // The callbacks send into an unbounded channel: the local tokens arrive while the
+    // subscriber is being declared, and a bounded one full of them would block it.
+    let (tx, mut seen) = tokio::sync::mpsc::unbounded_channel::<String>();
+    let mut subscribers = Vec::with_capacity(queries.len());
+    for query in queries {
+        let tx = tx.clone();
+        let subscriber = session
+            .liveliness()
+            .declare_subscriber(query.as_str())
+            .history(true)
+            .callback(move |sample| {
+                if sample.kind() == zenoh::sample::SampleKind::Put {
+                    let _ = tx.send(sample.key_expr().as_str().to_owned());
+                }
+            })
+            .await
+            .map_err(|e| anyhow!("liveliness subscriber {query}: {e}"))?;
+        subscribers.push(subscriber);
+    }
+    drop(tx);
     while !missing.is_empty() {
         if shutdown.requested() {
             return Ok(());
         }
-        for query in queries {
-            // Replies go into an unbounded channel: the local tokens answer while the query is
-            // being sent, and a bounded handler full of them would block the query forever.
-            let (tx, mut replies) = tokio::sync::mpsc::unbounded_channel();
-            session
-                .liveliness()
-                .get(query.as_str())
-                .callback(move |reply| {
-                    let _ = tx.send(reply);
-                })
-                .timeout(Duration::from_millis(300))
-                .await
-                .map_err(|e| anyhow!("liveliness query {query}: {e}"))?;
-            while let Some(reply) = replies.recv().await {
-                if let Ok(sample) = reply.result() {
-                    if missing.remove(sample.key_expr().as_str()) && keys.len() <= 4 {
-                        tracing::info!("{} is alive", sample.key_expr());
-                    }
-                }
-            }
+        let now = tokio::time::Instant::now();
+        if now >= deadline {
+            let some: Vec<&&str> = missing.iter().take(5).collect();
+            bail!("gave up after {timeout:?} waiting for {} token(s): {some:?}...", missing.len());
         }
-        if !missing.is_empty() {
-            if tokio::time::Instant::now() >= deadline {
-                let some: Vec<&&str> = missing.iter().take(5).collect();
-                bail!("gave up after {timeout:?} waiting for {} token(s): {some:?}...", missing.len());
+        // Woken at least every 100 ms to look at the shutdown and the deadline.
+        let wake = deadline.min(now + Duration::from_millis(100));
+        if let Ok(Some(key)) = tokio::time::timeout_at(wake, seen.recv()).await {
+            if missing.remove(key.as_str()) && keys.len() <= 4 {
+                tracing::info!("{key} is alive");
             }
-            tokio::time::sleep(Duration::from_millis(100)).await;
         }
     }
+    drop(subscribers);
     if keys.len() > 4 {
         tracing::info!("all {} awaited tokens are alive", keys.len());
     }

@@ -7,10 +7,12 @@
 //! A service's `Args` flatten [`CommonArgs`] and implement [`ServiceArgs`]; its `main` calls
 //! [`from_command_line`].
 
+mod checks;
 mod fields;
 mod file;
 mod list;
 
+pub use checks::{non_negative, positive, required};
 pub use file::{parse, FileFault, UnknownKey};
 pub use list::List;
 
