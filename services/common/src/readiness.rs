@@ -11,8 +11,8 @@ use std::time::Duration;
 /// (Ok) on shutdown. It subscribes to each of `queries`, key expressions that together cover the
 /// keys (one for every plant of a service, say), with history: the tokens already there arrive
 /// at once and later ones as they are declared. A liveliness *query* instead, repeated until
-/// every token answers, costs the router a match against every token it knows per query, which
-/// at 10 000 plants took minutes; the subscriber costs one pass.
+/// every token answers, costs Zenoh's routing a match against every token it knows per query,
+/// which at 10 000 plants took minutes; the subscriber costs one pass.
 pub async fn wait_for_tokens(
     session: &zenoh::Session,
     queries: &[String],
