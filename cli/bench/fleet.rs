@@ -118,14 +118,7 @@ fn trial(
 ) -> Result<FleetTrial> {
     let work = WorkDir::new("fleet")?;
     let pair = SimAndAdapter::new(&work, WARMUP as u64)?;
-    let pattern = format!("{PREFIX}-*");
-    let mut adapter = pair.spawn_adapter(
-        bin_dir,
-        &work,
-        &["--plants", &pattern, "--name", PREFIX, "--metrics-interval", "1"],
-    )?;
-    let latest: Latest<FleetStatus> =
-        Latest::subscribe(pair.adapter_port, topics::fleet_key(&PlantId::new(PREFIX)?))?;
+    let (mut adapter, latest) = spawn_fleet_adapter(&pair, bin_dir, &work, PREFIX)?;
     let (plants_s, run_s_s) = (plants.to_string(), run_s.to_string());
     let mut sim = pair.spawn_sim(
         bin_dir,
@@ -186,6 +179,21 @@ fn trial(
             && status.windows_solved == windows_needed
             && p99 < window_ms,
     })
+}
+
+/// Starts the adapter of every plant `<prefix>-*`, named `prefix`, with its fleet status every
+/// second, and follows that status.
+pub(super) fn spawn_fleet_adapter(
+    pair: &SimAndAdapter,
+    bin_dir: &Path,
+    work: &WorkDir,
+    prefix: &str,
+) -> Result<(Supervised, Latest<FleetStatus>)> {
+    let pattern = format!("{prefix}-*");
+    let flags = ["--plants", &pattern, "--name", prefix, "--metrics-interval", "1"];
+    let adapter = pair.spawn_adapter(bin_dir, work, &flags)?;
+    let latest = Latest::subscribe(pair.adapter_port, topics::fleet_key(&PlantId::new(prefix)?))?;
+    Ok((adapter, latest))
 }
 
 /// The seconds of `published N samples in X s` in the simulator's log.

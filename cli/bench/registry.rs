@@ -6,16 +6,14 @@
 //! what 10 000 plants cost in the daemon, its Zenoh declarations included (the in-process
 //! `Fleet` of the memory section leaves those out).
 
-use super::fleet::{adapter_config, windows_per_plant};
-use super::latest::{proc_status_field, Latest};
+use super::fleet::{adapter_config, spawn_fleet_adapter, windows_per_plant};
+use super::latest::proc_status_field;
 use super::procs::{SimAndAdapter, WorkDir};
 use super::stats::print_rows;
 use super::Sizes;
 use anyhow::{anyhow, bail, Context, Result};
-use lifelong::messages::FleetStatus;
 use lifelong::plant::reactor2::TAU;
 use lifelong::supervisor::Supervised;
-use lifelong::topics::{self, PlantId};
 use serde::Serialize;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -53,22 +51,25 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<RegistryFigures> {
     eprintln!("registry: {plants} plants over Zenoh, {windows_each} windows each, then idle");
     let work = WorkDir::new("registry")?;
     let pair = SimAndAdapter::new(&work, config.warmup as u64)?;
-    let pattern = format!("{PREFIX}-*");
-    let mut adapter = pair.spawn_adapter(
-        bin_dir,
-        &work,
-        &["--plants", &pattern, "--name", PREFIX, "--metrics-interval", "1"],
-    )?;
-    let latest: Latest<FleetStatus> =
-        Latest::subscribe(pair.adapter_port, topics::fleet_key(&PlantId::new(PREFIX)?))?;
+    let (mut adapter, latest) = spawn_fleet_adapter(&pair, bin_dir, &work, PREFIX)?;
     let status = |_: &Supervised| latest.get().is_some();
     adapter.wait_for(Duration::from_secs(60), STATUS_POLL, "publish its fleet status", status)?;
     let rss_empty_kib = proc_status_field(adapter.pid(), "VmRSS:")?;
     let started = Instant::now();
     let (plants_s, duration) = (plants.to_string(), duration_s.to_string());
-    let args = ["--plant", PREFIX, "--plants", &plants_s, "--speed", "0", "--duration", &duration];
+    let flags = [
+        "--plant",
+        PREFIX,
+        "--plants",
+        &plants_s,
+        "--speed",
+        "0",
+        "--duration",
+        &duration,
+        "--truth-every",
+        "1000",
+    ];
     let bound = Duration::from_secs(900);
-    let flags = [&args[..], &["--truth-every", "1000"]].concat();
     let mut sim = pair.spawn_sim_waiting(bin_dir, &work, &flags, bound)?;
     let counted = |_: &Supervised| latest.get().map(|s| s.plants) == Some(plants);
     adapter.wait_for(bound, STATUS_POLL, &format!("count {plants} plants"), counted)?;

@@ -189,8 +189,7 @@ impl Adapter {
         if config.gate.is_some() && estimator.is_some() {
             return Err(invalid("gate", "the validation gate needs the open-loop state estimate"));
         }
-        let lag = model.as_nnarx().map_or(0, |m| m.config().lag);
-        let gate = config.gate.map(|g| ValidationGate::new(g, config.horizon, lag));
+        let gate = config.gate.map(|g| ValidationGate::new(g, config.horizon, &model));
         Ok(Self {
             prior,
             residual_scale: None,

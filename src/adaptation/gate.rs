@@ -39,6 +39,13 @@ pub struct GateStretch {
     pub samples: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
+impl GateStretch {
+    /// The samples as (inputs, outputs).
+    fn pairs(&self) -> impl ExactSizeIterator<Item = (&[f64], &[f64])> + Clone {
+        self.samples.iter().map(|(u, y)| (u.as_slice(), y.as_slice()))
+    }
+}
+
 /// What the gate holds, as a checkpoint carries it.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -95,8 +102,13 @@ pub(super) struct ValidationGate {
     /// λ: the change of the predictions on the older stretches' inputs an update may make, per
     /// value, in units of its gain per value on the recent windows; 0 for no such check.
     change_ratio: f64,
-    /// The recent samples, oldest first.
-    recent: VecDeque<(Vec<f64>, Vec<f64>)>,
+    /// The recent samples, oldest first, flat: each sample's inputs, then its outputs. A
+    /// sample costs its values and no allocation of its own: the default's 100 samples of the
+    /// LSTM's 2 inputs and 4 outputs hold 5 KiB, where a pair of vectors a sample held 17.
+    recent: Vec<f64>,
+    /// Inputs and outputs of a sample.
+    n_u: usize,
+    n_y: usize,
     /// State estimate at `recent[0]`, under the weights in force when it was reached.
     recent_start: Vec<f64>,
     /// The older stretches, oldest first.
@@ -108,9 +120,11 @@ pub(super) struct ValidationGate {
 }
 
 impl ValidationGate {
-    /// A gate of `settings` over windows of `horizon` samples, for a model of NNARX lag `lag`
-    /// (0 for the other families).
-    pub(super) fn new(settings: GateSettings, horizon: usize, lag: usize) -> Self {
+    /// A gate of `settings` over windows of `horizon` samples of `model`'s inputs and outputs.
+    pub(super) fn new(settings: GateSettings, horizon: usize, model: &AnyModel) -> Self {
+        // The NNARX reads its first state from its first `lag` samples; the others start from
+        // their estimate.
+        let lag = model.as_nnarx().map_or(0, |m| m.config().lag);
         Self {
             capacity: settings.windows * horizon + lag,
             lag,
@@ -119,7 +133,9 @@ impl ValidationGate {
             stretches: settings.archive,
             give_back: settings.archive_give_back,
             change_ratio: settings.change_ratio,
-            recent: VecDeque::new(),
+            recent: Vec::new(),
+            n_u: model.n_inputs(),
+            n_y: model.n_outputs(),
             recent_start: Vec::new(),
             archive: VecDeque::new(),
             filling: None,
@@ -137,7 +153,7 @@ impl ValidationGate {
         GateState {
             recent: GateStretch {
                 start: self.recent_start.clone(),
-                samples: self.recent.iter().cloned().collect(),
+                samples: self.recent_samples().map(|(u, y)| (u.to_vec(), y.to_vec())).collect(),
             },
             archive: self.archive.iter().cloned().collect(),
             filling: self.filling.clone(),
@@ -146,7 +162,7 @@ impl ValidationGate {
     }
 
     fn restore_unchecked(&mut self, state: &GateState) {
-        self.recent = state.recent.samples.iter().cloned().collect();
+        self.recent = state.recent.samples.iter().flat_map(|(u, y)| u.iter().chain(y)).copied().collect();
         self.recent_start = state.recent.start.clone();
         self.archive = state.archive.iter().cloned().collect();
         self.filling = state.filling.clone();
@@ -193,27 +209,53 @@ impl ValidationGate {
         if self.recent.is_empty() {
             self.recent_start = state.to_vec();
         }
-        self.recent.extend(left.iter().cloned());
+        let stride = self.stride();
+        // Grown to what it holds and no further (at most the capacity and one window beyond
+        // it): a vector left to grow doubles, and the buffer of every plant of a fleet would
+        // be up to twice its size.
+        self.recent.reserve_exact(left.len() * stride);
+        for (u, y) in left {
+            self.recent.extend_from_slice(u);
+            self.recent.extend_from_slice(y);
+        }
+        let leaving = self.recent_len().saturating_sub(self.capacity);
         let mut next = vec![0.0; self.recent_start.len()];
-        while self.recent.len() > self.capacity {
-            let Some(sample) = self.recent.pop_front() else { break };
+        for k in 0..leaving {
+            let (u, y) = self.recent[k * stride..(k + 1) * stride].split_at(self.n_u);
             if self.lag == 0 {
-                model.step(&self.recent_start, &sample.0, &mut next);
+                model.step(&self.recent_start, u, &mut next);
             }
             // The stretch starts at the estimate before this sample, so it is kept first.
-            self.keep_older(sample);
+            if self.stretch_len > 0 {
+                let sample = (u.to_vec(), y.to_vec());
+                self.keep_older(sample);
+            }
             if self.lag == 0 {
                 std::mem::swap(&mut self.recent_start, &mut next);
             }
         }
+        self.recent.drain(..leaving * stride);
+    }
+
+    /// Values a recent sample takes.
+    fn stride(&self) -> usize {
+        (self.n_u + self.n_y).max(1)
+    }
+
+    /// Recent samples held.
+    fn recent_len(&self) -> usize {
+        self.recent.len() / self.stride()
+    }
+
+    /// The recent samples, oldest first, as (inputs, outputs).
+    fn recent_samples(&self) -> impl ExactSizeIterator<Item = (&[f64], &[f64])> + Clone + '_ {
+        let n_u = self.n_u;
+        self.recent.chunks_exact(self.stride()).map(move |sample| sample.split_at(n_u))
     }
 
     /// A sample leaving the recent windows, whose state estimate is the recent start: it
     /// starts an older stretch every `stretch_every` samples, or goes into the one filling.
     fn keep_older(&mut self, sample: (Vec<f64>, Vec<f64>)) {
-        if self.stretch_len == 0 {
-            return;
-        }
         if self.filling.is_none() && self.since_stretch >= self.stretch_every {
             self.filling = Some(GateStretch { start: self.recent_start.clone(), samples: Vec::new() });
             self.since_stretch = 0;
@@ -249,12 +291,12 @@ impl ValidationGate {
             model.set_params(theta)?;
             let mut older = 0.0;
             for stretch in &self.archive {
-                older += self.cost(model, &stretch.start, stretch.samples.iter())?.unwrap_or(0.0);
+                older += self.cost(model, &stretch.start, stretch.pairs())?.unwrap_or(0.0);
             }
-            Ok((self.cost(model, &self.recent_start, self.recent.iter())?, older))
+            Ok((self.cost(model, &self.recent_start, self.recent_samples())?, older))
         };
         let (recent_in_force, older_in_force) = costs(model, in_force)?;
-        let scored = self.recent.len().saturating_sub(self.lag) * model.n_outputs();
+        let scored = self.recent_len().saturating_sub(self.lag) * model.n_outputs();
         if let (Some(zone), Some(f)) = (dead_zone, recent_in_force) {
             if f <= zone.limit(scored) * scored as f64 {
                 return Ok(false);
@@ -285,7 +327,7 @@ impl ValidationGate {
         &self,
         model: &AnyModel,
         start: &[f64],
-        samples: impl ExactSizeIterator<Item = &'a (Vec<f64>, Vec<f64>)> + Clone,
+        samples: impl ExactSizeIterator<Item = (&'a [f64], &'a [f64])> + Clone,
     ) -> Result<Option<f64>, ModelError> {
         if samples.len() <= self.lag {
             return Ok(None);
@@ -307,9 +349,9 @@ impl ValidationGate {
         let (mut change, mut values) = (0.0, 0);
         for stretch in &self.archive {
             model.set_params(in_force)?;
-            let before = self.predictions(model, &stretch.start, stretch.samples.iter())?;
+            let before = self.predictions(model, &stretch.start, stretch.pairs())?;
             model.set_params(candidate)?;
-            let after = self.predictions(model, &stretch.start, stretch.samples.iter())?;
+            let after = self.predictions(model, &stretch.start, stretch.pairs())?;
             change += before.iter().zip(&after).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
             values += before.len();
         }
@@ -322,7 +364,7 @@ impl ValidationGate {
         &self,
         model: &AnyModel,
         start: &[f64],
-        samples: impl ExactSizeIterator<Item = &'a (Vec<f64>, Vec<f64>)> + Clone,
+        samples: impl ExactSizeIterator<Item = (&'a [f64], &'a [f64])> + Clone,
     ) -> Result<Vec<f64>, ModelError> {
         if samples.len() <= self.lag {
             return Ok(Vec::new());
@@ -369,7 +411,7 @@ mod tests {
         let mut rng = Rng::new(4);
         let mut sample = || ((0..6).map(|_| rng.normal()).collect(), vec![0.0; 4]);
         let left: Vec<(Vec<f64>, Vec<f64>)> = (0..40).map(|_| sample()).collect();
-        let mut gate = ValidationGate::new(settings(0.0), 5, 0);
+        let mut gate = ValidationGate::new(settings(0.0), 5, &model);
         for window in left.chunks(5) {
             gate.record(window, &model.initial_state(), &model);
         }
@@ -378,9 +420,10 @@ mod tests {
         // the candidate's readout bias b_y (the last weights) takes up exactly: its gain per
         // value is offset², and every prediction elsewhere moves by the offset too, ratio 1.
         let offset = 0.3;
-        let predicted = gate.predictions(&model, &gate.recent_start, gate.recent.iter()).unwrap();
-        for (sample, p) in gate.recent.iter_mut().zip(predicted.chunks(4)) {
-            sample.1 = p.iter().map(|p| p + offset).collect();
+        let predicted = gate.predictions(&model, &gate.recent_start, gate.recent_samples()).unwrap();
+        let stride = gate.stride();
+        for (sample, p) in gate.recent.chunks_exact_mut(stride).zip(predicted.chunks(4)) {
+            sample[6..].iter_mut().zip(p).for_each(|(y, p)| *y = p + offset);
         }
         let mut candidate = in_force.clone();
         let n = candidate.len();
@@ -408,7 +451,7 @@ mod tests {
             dead_zone: 0.0,
             change_ratio: 0.0,
         };
-        let mut gate = ValidationGate::new(settings, 5, 0);
+        let mut gate = ValidationGate::new(settings, 5, &model);
         // Sample k carries k in its first output, so the stretches show where they came from.
         let sample = |k: usize| (vec![0.0; 6], vec![k as f64, 0.0, 0.0, 0.0]);
         for window in 0..12 {
@@ -426,7 +469,7 @@ mod tests {
         assert!(snapshot.archive.iter().all(|s| s.samples.len() == 5));
         assert_eq!(snapshot.filling, None);
         // A snapshot restores to the same gate; one that does not fit is refused.
-        let mut copy = ValidationGate::new(settings, 5, 0);
+        let mut copy = ValidationGate::new(settings, 5, &model);
         copy.restore(&snapshot, &model).unwrap();
         assert_eq!(copy, gate);
         let mut long = snapshot.clone();

@@ -179,7 +179,7 @@ pub struct Metrics {
     pub weights_published: u64,
     /// Solve time of the last window [ms]; null before the first.
     pub last_solve_ms: Option<f64>,
-    /// Median solve time over the last windows (at most 1000) [ms]; null before the first.
+    /// Median solve time over the last windows (at most 100) [ms]; null before the first.
     pub median_solve_ms: Option<f64>,
     /// Version of the weights in force.
     pub version: u64,

@@ -15,8 +15,10 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
-/// Solve times kept for the median in the metrics.
-const SOLVE_TIMES_KEPT: usize = 1000;
+/// Solve times kept for the median in the metrics: the last 100 windows (100 s at N = 10 and
+/// 10 Hz). Every plant of a fleet keeps its own, for as long as it runs: 1000 were 8 KiB a plant,
+/// more than its window and weights.
+const SOLVE_TIMES_KEPT: usize = 100;
 
 /// What the daemon has seen since its first start (kept in the checkpoint).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
