@@ -4,12 +4,17 @@
 /// The `p` quantile (0..=1) of `values` by the nearest rank, the sorted value at (n − 1) p
 /// rounded; NaN for no values.
 pub fn percentile(values: &[f64], p: f64) -> f64 {
+    percentiles(values, [p])[0]
+}
+
+/// Several quantiles of `values` by the nearest rank, as [`percentile`] gives each, sorting once.
+pub fn percentiles<const K: usize>(values: &[f64], ps: [f64; K]) -> [f64; K] {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
-    match sorted.len() {
+    ps.map(|p| match sorted.len() {
         0 => f64::NAN,
         n => sorted[((n - 1) as f64 * p).round() as usize],
-    }
+    })
 }
 
 /// The median by the nearest rank (of an even count, the upper of the two middle values).
@@ -34,5 +39,6 @@ mod tests {
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
         assert_eq!(percentile(&[5.0], 0.99), 5.0);
         assert!(percentile(&[], 0.5).is_nan());
+        assert_eq!(percentiles(&v, [0.5, 0.99, 1.0]), [51.0, 100.0, 101.0]);
     }
 }

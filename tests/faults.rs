@@ -28,7 +28,7 @@ fn checkpoint_of(model_name: &str, config: AdapterConfig) -> Vec<u8> {
     for (io, _) in SimCore::new(&scenario) {
         core.handle_sample(&io).unwrap();
     }
-    assert!(core.latest().version > 0);
+    assert!(core.version() > 0);
     serde_json::to_vec(&core.checkpoint()).unwrap()
 }
 

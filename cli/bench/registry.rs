@@ -79,8 +79,9 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<RegistryFigures> {
     let solved = |_: &Supervised| latest.get().is_some_and(|s| s.windows_solved >= wanted && s.backlog == 0);
     adapter.wait_for(bound, STATUS_POLL, &format!("solve {wanted} windows"), solved)?;
     let feed_s = started.elapsed().as_secs_f64() - register_s;
-    // Idle: the last updates published and their buffers returned.
-    std::thread::sleep(Duration::from_secs(2));
+    // Idle: the last updates published, their buffers returned, and the allocator's free pages
+    // given back (at the adapter's first metrics period, 1 s, after one without a window).
+    std::thread::sleep(Duration::from_secs(4));
     let rss_kib = proc_status_field(adapter.pid(), "VmRSS:")?;
     let status = latest.get().ok_or_else(|| anyhow!("no fleet status from the adapter"))?;
     adapter.stop(Duration::from_secs(60))?;

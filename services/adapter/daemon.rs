@@ -8,6 +8,7 @@ use lifelong::messages::{
 use lifelong::models::RecurrentModel;
 use lifelong::service::{Fleet, FleetEvent, LogLimiter};
 use lifelong::topics::{self, PlantId, PlantPattern, Service};
+use services_common::process::FreePageRelease;
 use services_common::session;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -49,6 +50,7 @@ pub struct Daemon {
     started: Instant,
     published: u64,
     limiter: LogLimiter<RejectReason>,
+    free_pages: FreePageRelease,
 }
 
 impl Daemon {
@@ -73,6 +75,7 @@ impl Daemon {
             started: Instant::now(),
             published: 0,
             limiter: LogLimiter::new(log_interval_ms),
+            free_pages: FreePageRelease::new(),
         }
     }
 
@@ -150,7 +153,7 @@ impl Daemon {
             .await
             .map_err(zerr("liveliness token"))?;
         if version > 0 {
-            if let Some(Ok(bytes)) = self.fleet.with_core(&plant, |core| encode(core.latest())) {
+            if let Some(Ok(bytes)) = self.fleet.with_core(&plant, |core| encode(&core.latest())) {
                 tokio::spawn(publish_again(self.session.clone(), plant.clone(), bytes));
             }
         }
@@ -176,9 +179,9 @@ impl Daemon {
     pub async fn answer(&self, query: zenoh::query::Query) {
         for (plant, outlet) in &self.outlets {
             let (key, bytes) = if query.key_expr().intersects(&outlet.latest_key) {
-                (&outlet.latest_key, self.fleet.with_core(plant, |core| encode(core.latest())))
+                (&outlet.latest_key, self.fleet.with_core(plant, |core| encode(&core.latest())))
             } else if query.key_expr().intersects(&outlet.model_key) {
-                let in_force = self.fleet.with_core(plant, |core| self.model_in_force(core.latest()));
+                let in_force = self.fleet.with_core(plant, |core| self.model_in_force(&core.latest()));
                 (&outlet.model_key, in_force.map(|m| m.and_then(|m| encode(&m))))
             } else {
                 continue;
@@ -204,8 +207,9 @@ impl Daemon {
         Ok(ModelInForce { version: latest.version, seq_end: latest.seq_end, t: latest.t, file })
     }
 
-    /// Every plant's metrics, and the fleet status.
-    pub async fn publish_metrics(&self) {
+    /// Every plant's metrics, and the fleet status; then, if no window was solved in the last
+    /// period after some were, the allocator's free pages go back to the system.
+    pub async fn publish_metrics(&mut self) {
         let uptime = self.started.elapsed().as_secs_f64();
         for (plant, outlet) in &self.outlets {
             if let Some(Ok(bytes)) =
@@ -239,6 +243,7 @@ impl Daemon {
                 tracing::warn!("fleet status not sent: {e}");
             }
         }
+        self.free_pages.after_period(stats.windows, stats.backlog);
     }
 }
 

@@ -109,6 +109,12 @@ pub struct GateSettings {
     /// check.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub change_ratio: f64,
+    /// z >= 0: the update's gain on the recent windows must exceed z standard errors of its
+    /// per-window gains, not only be positive; 0 for any gain. Measurement noise and a
+    /// transient the model never got right leave gains that differ from window to window and
+    /// average near zero; a drift's gain is there in every window.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub significance: f64,
 }
 
 fn is_zero(value: &f64) -> bool {
@@ -126,6 +132,7 @@ impl GateSettings {
             archive_give_back: 0.0,
             dead_zone: 0.0,
             change_ratio: 0.0,
+            significance: 0.0,
         }
     }
 
@@ -150,6 +157,12 @@ impl GateSettings {
             return Err(invalid(
                 "gate.change_ratio",
                 format!("the gate's change_ratio must be finite and >= 0, got {}", self.change_ratio),
+            ));
+        }
+        if !(self.significance.is_finite() && self.significance >= 0.0) {
+            return Err(invalid(
+                "gate.significance",
+                format!("the gate's significance must be finite and >= 0, got {}", self.significance),
             ));
         }
         if self.change_ratio > 0.0 && self.archive == 0 {

@@ -21,7 +21,9 @@
 //! leaves it off. Two more options, also off by default: a dead zone, within which the weights
 //! in force need no update (a multiple of the model's own error, plus the noise), and a change
 //! ratio, which bounds how far an update moves the predictions on the older stretches' inputs
-//! (not their outputs, which a drift makes stale) by what it gains on the recent windows.
+//! (not their outputs, which a drift makes stale) by what it gains on the recent windows; and a
+//! significance, which asks the gain on the recent windows to stand out of its own spread from
+//! window to window (a drift's gain is there in each window, a transient's in a few).
 
 use super::config::GateSettings;
 use crate::models::{AnyModel, ModelError, RecurrentModel};
@@ -102,6 +104,11 @@ pub(super) struct ValidationGate {
     /// λ: the change of the predictions on the older stretches' inputs an update may make, per
     /// value, in units of its gain per value on the recent windows; 0 for no such check.
     change_ratio: f64,
+    /// z: the standard errors of its per-window gains an update's mean gain must exceed; 0
+    /// for any gain.
+    significance: f64,
+    /// Samples of one window.
+    horizon: usize,
     /// The recent samples, oldest first, flat: each sample's inputs, then its outputs. A
     /// sample costs its values and no allocation of its own: the default's 100 samples of the
     /// LSTM's 2 inputs and 4 outputs hold 5 KiB, where a pair of vectors a sample held 17.
@@ -133,6 +140,8 @@ impl ValidationGate {
             stretches: settings.archive,
             give_back: settings.archive_give_back,
             change_ratio: settings.change_ratio,
+            significance: settings.significance,
+            horizon,
             recent: Vec::new(),
             n_u: model.n_inputs(),
             n_y: model.n_outputs(),
@@ -273,8 +282,9 @@ impl ValidationGate {
     }
 
     /// The verdict on `candidate` against `in_force`: true when it predicts the recent
-    /// windows at least as well, and loses on the older stretches at most κ times what it
-    /// gains on the recent ones; false while there is no recent window to score (nothing then
+    /// windows at least as well (with a significance z, by a mean gain per window above z
+    /// standard errors), and loses on the older stretches at most κ times what it gains on the
+    /// recent ones; false while there is no recent window to score (nothing then
     /// shows the update does no harm), and false while `in_force` explains the recent windows
     /// within the dead zone (it needs no update). The model's weights are left at `in_force`.
     ///
@@ -287,22 +297,30 @@ impl ValidationGate {
         in_force: &[f64],
         dead_zone: Option<DeadZone>,
     ) -> Result<bool, ModelError> {
-        let costs = |model: &mut AnyModel, theta: &[f64]| -> Result<(Option<f64>, f64), ModelError> {
+        type Costs = (Option<Vec<f64>>, f64);
+        let costs = |model: &mut AnyModel, theta: &[f64]| -> Result<Costs, ModelError> {
             model.set_params(theta)?;
             let mut older = 0.0;
             for stretch in &self.archive {
                 older += self.cost(model, &stretch.start, stretch.pairs())?.unwrap_or(0.0);
             }
-            Ok((self.cost(model, &self.recent_start, self.recent_samples())?, older))
+            Ok((self.sample_costs(model, &self.recent_start, self.recent_samples())?, older))
         };
-        let (recent_in_force, older_in_force) = costs(model, in_force)?;
+        let (recent_in_force_each, older_in_force) = costs(model, in_force)?;
+        let recent_in_force = recent_in_force_each.as_deref().map(|costs| costs.iter().sum::<f64>());
         let scored = self.recent_len().saturating_sub(self.lag) * model.n_outputs();
         if let (Some(zone), Some(f)) = (dead_zone, recent_in_force) {
             if f <= zone.limit(scored) * scored as f64 {
                 return Ok(false);
             }
         }
-        let (recent_candidate, older_candidate) = costs(model, candidate)?;
+        let (recent_candidate_each, older_candidate) = costs(model, candidate)?;
+        let recent_candidate = recent_candidate_each.as_deref().map(|costs| costs.iter().sum::<f64>());
+        let significant = match (&recent_candidate_each, &recent_in_force_each) {
+            _ if self.significance == 0.0 => true,
+            (Some(c), Some(f)) => self.significant_gain(c, f),
+            _ => false,
+        };
         let change = if self.change_ratio > 0.0 {
             Some(self.change_elsewhere(model, candidate, in_force)?)
         } else {
@@ -315,10 +333,31 @@ impl ValidationGate {
                     values == 0
                         || change / values as f64 <= self.change_ratio * (f - c) / scored.max(1) as f64
                 });
-                c <= f && older_candidate - older_in_force <= self.give_back * (f - c) && justified
+                c <= f
+                    && older_candidate - older_in_force <= self.give_back * (f - c)
+                    && justified
+                    && significant
             }
             _ => false,
         })
+    }
+
+    /// Whether the per-window gains of the candidate over the weights in force (the sums of
+    /// `in_force - candidate` over each window's samples) have a mean above `significance`
+    /// standard errors; false with fewer than two windows, whose spread is unknown.
+    fn significant_gain(&self, candidate: &[f64], in_force: &[f64]) -> bool {
+        let gains: Vec<f64> = in_force
+            .chunks(self.horizon.max(1))
+            .zip(candidate.chunks(self.horizon.max(1)))
+            .map(|(f, c)| f.iter().sum::<f64>() - c.iter().sum::<f64>())
+            .collect();
+        if gains.len() < 2 {
+            return false;
+        }
+        let windows = gains.len() as f64;
+        let mean = gains.iter().sum::<f64>() / windows;
+        let variance = gains.iter().map(|g| (g - mean).powi(2)).sum::<f64>() / (windows - 1.0);
+        mean > self.significance * (variance / windows).sqrt()
     }
 
     /// The squared prediction error of `model` on `samples`, open loop from `start` (for the
@@ -329,13 +368,23 @@ impl ValidationGate {
         start: &[f64],
         samples: impl ExactSizeIterator<Item = (&'a [f64], &'a [f64])> + Clone,
     ) -> Result<Option<f64>, ModelError> {
+        Ok(self.sample_costs(model, start, samples)?.map(|costs| costs.iter().sum()))
+    }
+
+    /// [`Self::cost`] sample by sample: each sample's squared errors summed over the outputs.
+    fn sample_costs<'a>(
+        &self,
+        model: &AnyModel,
+        start: &[f64],
+        samples: impl ExactSizeIterator<Item = (&'a [f64], &'a [f64])> + Clone,
+    ) -> Result<Option<Vec<f64>>, ModelError> {
         if samples.len() <= self.lag {
             return Ok(None);
         }
         let predicted = self.predictions(model, start, samples.clone())?;
         let measured = samples.skip(self.lag).map(|(_, y)| y);
         let squares = predicted.chunks(model.n_outputs().max(1)).zip(measured);
-        Ok(Some(squares.map(|(p, m)| p.iter().zip(m).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).sum()))
+        Ok(Some(squares.map(|(p, m)| p.iter().zip(m).map(|(a, b)| (a - b).powi(2)).sum::<f64>()).collect()))
     }
 
     /// How much `candidate` changes the model's predictions on the older stretches' inputs:
@@ -440,6 +489,22 @@ mod tests {
     }
 
     #[test]
+    fn a_significant_gain_is_there_in_every_window_not_in_one() {
+        let model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 6, 4, 1).unwrap();
+        let gate =
+            ValidationGate::new(GateSettings { significance: 2.0, ..GateSettings::recent(4) }, 2, &model);
+        // Sample costs of the weights in force, two samples a window, four windows.
+        let in_force = [1.0; 8];
+        let everywhere = [0.8; 8];
+        assert!(gate.significant_gain(&everywhere, &in_force), "a gain of 0.4 in each window");
+        // The same total gain, all of it in one window: its mean is within 2 standard errors.
+        let one_window = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.2, 0.2];
+        assert!(!gate.significant_gain(&one_window, &in_force));
+        assert!(!gate.significant_gain(&[1.1; 8], &in_force), "a loss");
+        assert!(!gate.significant_gain(&[0.8; 2], &[1.0; 2]), "one window shows no spread");
+    }
+
+    #[test]
     fn older_stretches_are_kept_one_every_so_many_windows_and_bounded() {
         let model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 6, 4, 1).unwrap();
         let settings = GateSettings {
@@ -450,6 +515,7 @@ mod tests {
             archive_give_back: 0.1,
             dead_zone: 0.0,
             change_ratio: 0.0,
+            significance: 0.0,
         };
         let mut gate = ValidationGate::new(settings, 5, &model);
         // Sample k carries k in its first output, so the stretches show where they came from.

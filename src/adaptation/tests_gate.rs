@@ -27,6 +27,7 @@ const GATE: GateSettings = GateSettings {
     archive_give_back: 0.0,
     dead_zone: 0.0,
     change_ratio: 0.0,
+    significance: 0.0,
 };
 
 fn updates(adapter: &mut Adapter, samples: &[Sample]) -> Vec<Update> {

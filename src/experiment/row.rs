@@ -4,7 +4,7 @@
 use super::run::AdaptationRun;
 use crate::adaptation::{AdapterConfig, PriorWeighting, WindowLoss};
 use crate::data::OutputErrors;
-use crate::stats::percentile;
+use crate::stats::percentiles;
 use serde::Serialize;
 
 /// The label of the row of the adapter's default setting, which names its own loss.
@@ -43,15 +43,15 @@ impl SweepRow {
     /// The row of `run`, made with `config` and labelled `label`, whose adapted model has the
     /// error `mse`.
     pub fn new(label: &'static str, config: AdapterConfig, run: &AdaptationRun, mse: OutputErrors) -> Self {
-        let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
-        times.sort_by(f64::total_cmp);
+        let times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
+        let [solve_ms_median, solve_ms_p99] = percentiles(&times, [0.5, 0.99]);
         Self {
             prior: label,
             loss: config.loss,
             mu: config.mu,
             n: config.horizon,
-            solve_ms_median: percentile(&times, 0.5),
-            solve_ms_p99: percentile(&times, 0.99),
+            solve_ms_median,
+            solve_ms_p99,
             updates: run.updates.len(),
             accepted: run.updates.iter().filter(|u| u.accepted).count(),
             guarded: run.updates.iter().filter(|u| u.guarded).count(),

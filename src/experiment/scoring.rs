@@ -16,7 +16,7 @@ use crate::model_file::ModelFile;
 use crate::models::ModelError;
 use crate::plant::SimulatedPlant;
 use crate::scenario::Scenario;
-use crate::stats::percentile;
+use crate::stats::percentiles;
 use serde::Serialize;
 
 /// Seconds between two scored times of the tracking curve behind the harm ratio.
@@ -155,16 +155,16 @@ pub fn score_scenario(
             .zip(&tracking.times)
             .map(|((adapted, unadapted), &t)| (adapted / unadapted, t))
             .fold((f64::NEG_INFINITY, 0.0), |worst, here| if here.0 > worst.0 { here } else { worst });
-        let mut times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
-        times.sort_by(f64::total_cmp);
+        let times: Vec<f64> = run.updates.iter().map(|u| u.solve_ms).collect();
+        let [solve_ms_median, solve_ms_p99] = percentiles(&times, [0.5, 0.99]);
         let score = ScenarioScore {
             reduction: 1.0 - adapted.avg / after.avg,
             ratio_to_before: adapted.avg / before.avg,
             unadapted_before: before.clone(),
             unadapted_after: after.clone(),
             adapted_after: adapted,
-            solve_ms_median: percentile(&times, 0.5),
-            solve_ms_p99: percentile(&times, 0.99),
+            solve_ms_median,
+            solve_ms_p99,
             updates: run.updates.len(),
             accepted: run.updates.iter().filter(|u| u.accepted).count(),
             harm_ratio,

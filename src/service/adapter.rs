@@ -11,6 +11,7 @@ use crate::messages::{
 };
 use crate::model_file::ModelFile;
 use crate::models::RecurrentModel;
+use crate::stats::median;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -93,6 +94,9 @@ pub struct AdapterCore {
     family: &'static str,
     fingerprint: String,
     config: AdapterConfig,
+    /// The last weights message, with its `theta` left empty: Θ in force is the adapter's, and
+    /// a plant of a fleet keeps one copy of it rather than two (5.8 KiB for the LSTM).
+    /// [`Self::latest`] puts it back.
     latest: Weights,
     counters: CoreCounters,
     solve_times: VecDeque<f64>,
@@ -116,7 +120,7 @@ impl AdapterCore {
             seq_end: 0,
             t: 0.0,
             model: family.to_string(),
-            theta: adapter.theta().to_vec(),
+            theta: Vec::new(),
             cost_before: None,
             cost_after: None,
             iterations: 0,
@@ -233,7 +237,7 @@ impl AdapterCore {
             guarded: update.guarded,
             candidate: update.candidate,
         };
-        self.latest = weights.clone();
+        self.latest = Weights { theta: Vec::new(), ..weights.clone() };
         Some(weights)
     }
 
@@ -249,9 +253,15 @@ impl AdapterCore {
         Rejected { reason, detail }
     }
 
-    /// The weights in force (version 0: the model file's), for the `latest` queryable.
-    pub fn latest(&self) -> &Weights {
-        &self.latest
+    /// The weights in force (version 0: the model file's), as last published, for the
+    /// `latest` queryable.
+    pub fn latest(&self) -> Weights {
+        Weights { theta: self.adapter.theta().to_vec(), ..self.latest.clone() }
+    }
+
+    /// The version of the weights in force, without copying them.
+    pub fn version(&self) -> u64 {
+        self.latest.version
     }
 
     /// The counters.
@@ -261,13 +271,8 @@ impl AdapterCore {
 
     /// The health message, `uptime_s` being the daemon's.
     pub fn metrics(&self, uptime_s: f64, weights_published: u64) -> Metrics {
-        let median = if self.solve_times.is_empty() {
-            None
-        } else {
-            let mut sorted: Vec<f64> = self.solve_times.iter().copied().collect();
-            sorted.sort_by(f64::total_cmp);
-            Some(sorted[sorted.len() / 2])
-        };
+        let solve_times: Vec<f64> = self.solve_times.iter().copied().collect();
+        let median_solve_ms = (!solve_times.is_empty()).then(|| median(&solve_times));
         let c = &self.counters;
         Metrics {
             protocol_version: PROTOCOL_VERSION,
@@ -281,7 +286,7 @@ impl AdapterCore {
             updates_gated: c.gated,
             weights_published,
             last_solve_ms: self.last_solve_ms,
-            median_solve_ms: median,
+            median_solve_ms,
             version: self.latest.version,
             last_seq: self.adapter.checkpoint().last_seq,
         }
@@ -296,7 +301,7 @@ impl AdapterCore {
             config: self.config.clone(),
             adapter: self.adapter.checkpoint(),
             counters: self.counters,
-            latest: self.latest.clone(),
+            latest: self.latest(),
             run: self.run,
         }
     }
@@ -329,7 +334,7 @@ impl AdapterCore {
         }
         self.adapter.restore(&checkpoint.adapter).map_err(|e| CoreError::Checkpoint(e.to_string()))?;
         self.counters = checkpoint.counters;
-        self.latest = checkpoint.latest.clone();
+        self.latest = Weights { theta: Vec::new(), ..checkpoint.latest.clone() };
         self.run = checkpoint.run;
         Ok(())
     }

@@ -11,6 +11,7 @@
 
 use super::adapter::{AdapterCore, CoreError, Rejected};
 use crate::messages::{encode, MessageError, Weights};
+use crate::stats::percentiles;
 use crate::topics::PlantId;
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -249,7 +250,7 @@ impl Fleet {
     /// [`JoinError::RefusedBefore`] for a plant refused earlier.
     pub fn join(&self, plant: &PlantId) -> Result<u64, JoinError> {
         let slot = self.slot(plant)?;
-        let version = lock(&slot.core).latest().version;
+        let version = lock(&slot.core).version();
         Ok(version)
     }
 
@@ -303,7 +304,7 @@ impl Fleet {
         }
         match (self.shared.factory)(plant) {
             Ok(core) => {
-                let version = core.latest().version;
+                let version = core.version();
                 let slot = Arc::new(Slot {
                     plant: plant.clone(),
                     inbox: Mutex::new(Inbox { items: VecDeque::new(), scheduled: false }),
@@ -362,12 +363,8 @@ impl Fleet {
         let served = plants.values().filter(|e| matches!(e, Entry::Served(_))).count();
         let refused = plants.len() - served;
         drop(plants);
-        let mut latencies: Vec<f64> = lock(&self.shared.latencies).iter().copied().collect();
-        latencies.sort_by(f64::total_cmp);
-        let latency_ms = (!latencies.is_empty()).then(|| {
-            let at = |q: f64| latencies[((latencies.len() - 1) as f64 * q).round() as usize];
-            [at(0.5), at(0.99), latencies[latencies.len() - 1]]
-        });
+        let latencies: Vec<f64> = lock(&self.shared.latencies).iter().copied().collect();
+        let latency_ms = (!latencies.is_empty()).then(|| percentiles(&latencies, [0.5, 0.99, 1.0]));
         FleetStats {
             plants: served,
             refused,

@@ -48,7 +48,7 @@ fn fleet(
                 Ok(AdapterCore::new(&file, config())?)
             }
         }),
-        Box::new(move |p, core| lock(&log).push((p.clone(), core.latest().version))),
+        Box::new(move |p, core| lock(&log).push((p.clone(), core.version()))),
         Box::new(move |event| {
             let _ = lock(&tx).send(event);
         }),

@@ -64,12 +64,13 @@ fn the_core_gives_the_adapters_updates_bit_for_bit() {
             assert_eq!(w.seq_end, u.seq_end);
             assert!(w.theta.iter().zip(&u.theta).all(|(a, b)| a.to_bits() == b.to_bits()));
             assert_eq!(w.t, s.t);
+            assert_eq!(core.latest(), w, "the latest answer is the update as published");
             n += 1;
         }
     }
     // Warm-up on seq 0..19, whose last sample opens the first window: windows end at 29, 39, …, 199.
     assert_eq!(n, 18);
-    assert_eq!(core.latest().version, n as u64);
+    assert_eq!(core.version(), n as u64);
     let m = core.metrics(1.0, n as u64);
     assert_eq!(m.samples_used, 200);
     assert_eq!(m.windows_solved, n as u64);
@@ -174,7 +175,7 @@ fn a_restored_core_continues_exactly() {
             })
         );
     }
-    assert!(resumed.latest().version > checkpoint.latest.version);
+    assert!(resumed.version() > checkpoint.latest.version);
     assert_eq!(resumed.counters().used, 250);
 
     let mut other = AdapterCore::new(&file, AdapterConfig { mu: 0.5, ..config() }).unwrap();

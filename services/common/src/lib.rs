@@ -23,8 +23,9 @@
 //! * [`settings`]: the one way a service reads its TOML settings, with its flags on top.
 //! * [`logging`]: the logger on stderr.
 //! * [`exit`]: a service's exit status.
-//! * [`process`]: what a service does first ([`process::start`]) and how it runs
-//!   ([`process::serve`]).
+//! * [`process`]: what a service does first ([`process::start`]), how it runs
+//!   ([`process::serve`]), and the allocator's free pages given back after a burst
+//!   ([`process::FreePageRelease`]).
 
 pub mod exit;
 pub mod files;
