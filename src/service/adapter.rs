@@ -222,12 +222,12 @@ impl AdapterCore {
             self.counters.withheld += 1;
             return None;
         }
-        let weights = Weights {
+        let published = Weights {
             version: update.version,
             seq_end: update.seq_end,
             t,
             model: self.family.to_string(),
-            theta: update.theta,
+            theta: Vec::new(),
             cost_before: Some(update.cost_before).filter(|c| c.is_finite()),
             cost_after: Some(update.cost_after).filter(|c| c.is_finite()),
             iterations: update.iterations as u64,
@@ -237,8 +237,8 @@ impl AdapterCore {
             guarded: update.guarded,
             candidate: update.candidate,
         };
-        self.latest = Weights { theta: Vec::new(), ..weights.clone() };
-        Some(weights)
+        self.latest = published.clone();
+        Some(Weights { theta: update.theta, ..published })
     }
 
     fn reject(&mut self, reason: RejectReason, detail: String) -> Rejected {
