@@ -288,7 +288,7 @@ impl AdapterCore {
             last_solve_ms: self.last_solve_ms,
             median_solve_ms,
             version: self.latest.version,
-            last_seq: self.adapter.checkpoint().last_seq,
+            last_seq: self.adapter.last_seq(),
         }
     }
 

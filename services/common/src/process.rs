@@ -75,7 +75,7 @@ impl FreePageRelease {
 }
 
 /// Hands the allocator's free pages back to the system; nothing where the allocator is not glibc's.
-pub fn release_free_pages() {
+fn release_free_pages() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: malloc_trim only walks the allocator's own free lists, under its own locks.
     unsafe {
