@@ -10,6 +10,7 @@
 use super::config::{invalid, AdapterConfig, SettingsError};
 use super::gate::{DeadZone, ValidationGate};
 use super::prior::{self, WindowPrior};
+use super::probation::{Probation, Verdict};
 use super::problem::{ProblemError, WindowProblem};
 use super::robust::WindowLoss;
 use super::solver::{LevenbergMarquardt, SolveOutcome, TerminationReason};
@@ -143,6 +144,8 @@ pub struct Adapter {
     pub(super) noise_variance: Option<f64>,
     /// The recent held-out windows of the validation gate, when it is on.
     pub(super) gate: Option<ValidationGate>,
+    /// Probation's line and trials, when it is on.
+    pub(super) probation: Option<Probation>,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
     pub(super) estimator: Option<AnyEstimator>,
     /// The last window problem, while `keep_problem`.
@@ -190,7 +193,12 @@ impl Adapter {
             return Err(invalid("gate", "the validation gate needs the open-loop state estimate"));
         }
         let gate = config.gate.map(|g| ValidationGate::new(g, config.horizon, &model));
+        if config.probation.is_some() && estimator.is_some() {
+            return Err(invalid("probation", "probation needs the open-loop state estimate"));
+        }
+        let probation = config.probation.map(|p| Probation::new(p, &model));
         Ok(Self {
+            probation,
             prior,
             residual_scale: None,
             noise_variance: None,
@@ -419,6 +427,9 @@ impl Adapter {
         if let Some(gate) = self.gate.as_mut() {
             gate.clear();
         }
+        if let Some(probation) = self.probation.as_mut() {
+            probation.clear();
+        }
     }
 
     fn window_problem(&self) -> Result<WindowProblem, ProblemError> {
@@ -480,7 +491,11 @@ impl Adapter {
     /// The gate's dead zone: D times the model's own error, and the running noise variance;
     /// `None` when it is off or the model's error is unknown.
     fn dead_zone(&self) -> Option<DeadZone> {
-        let zone = self.config.gate.map_or(0.0, |g| g.dead_zone);
+        let zone = match (&self.config.gate, &self.config.probation) {
+            (Some(gate), _) => gate.dead_zone,
+            (None, Some(probation)) => probation.dead_zone,
+            (None, None) => 0.0,
+        };
         let model_error = self.model_error.filter(|_| zone > 0.0)?;
         Some(DeadZone { model: zone * model_error, noise: self.noise_variance.unwrap_or(0.0) })
     }
@@ -492,6 +507,11 @@ impl Adapter {
         self.counters.windows += 1;
         self.version += 1;
         let solved = self.window_problem().and_then(|mut problem| {
+            if let Some(probation) = self.probation.as_mut() {
+                probation.score(&mut self.model, &problem, &self.theta_star)?;
+                problem = probation.line_problem(problem);
+                self.model.set_params(probation.line())?;
+            }
             self.weigh_residuals(&mut problem)?;
             let outcome = self.prior.solve(&mut self.solver, &mut self.model, &problem)?;
             Ok((problem, outcome))
@@ -529,11 +549,13 @@ impl Adapter {
     fn conclude(&mut self, problem: WindowProblem, outcome: SolveOutcome, seq_end: u64) -> Update {
         let improved =
             outcome.cost_after < outcome.cost_before && outcome.theta.iter().all(|v| v.is_finite());
-        let (theta, guarded) = if improved { self.guard(&outcome.theta) } else { (None, false) };
+        let base = self.probation.as_ref().map_or(self.theta_star.as_slice(), |p| p.line()).to_vec();
+        let (theta, guarded) = if improved { self.guard(&base, &outcome.theta) } else { (None, false) };
         // The gate's verdict and what the prior learns are part of the window's work: count
         // them in its time.
         let clock = Instant::now();
         let (theta, candidate) = match theta {
+            _ if self.probation.is_some() => self.conclude_probation(theta),
             Some(theta) if !self.passes_gate(&theta) => (None, Some(theta)),
             theta => (theta, None),
         };
@@ -542,8 +564,12 @@ impl Adapter {
             self.theta_star = theta;
         }
         self.counters.gated += u64::from(candidate.is_some());
-        let _ = self.model.set_params(&self.theta_star);
+        // The prior learns from the window at the weights that solved it: the line's, under
+        // probation.
+        let _ =
+            self.model.set_params(self.probation.as_ref().map_or(self.theta_star.as_slice(), |p| p.line()));
         self.prior.absorb(&self.model, &problem);
+        let _ = self.model.set_params(&self.theta_star);
         let seconds = outcome.seconds + clock.elapsed().as_secs_f64();
         if self.keep_problem {
             self.last_problem = Some(problem);
@@ -563,13 +589,31 @@ impl Adapter {
         }
     }
 
-    /// The stability guard: Θ itself, a shrunk step towards it, or `None`; and whether the guard
-    /// acted.
-    fn guard(&mut self, theta: &[f64]) -> (Option<Vec<f64>>, bool) {
+    /// Probation's part of a window: the line takes the step, and a trial that wins goes into
+    /// force with its state estimate. What is put in force, if anything, and else the line as
+    /// the candidate.
+    fn conclude_probation(&mut self, step: Option<Vec<f64>>) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
+        let dead_zone =
+            self.dead_zone().map(|zone| (zone, (self.config.window_len() + 1) * self.model.n_outputs()));
+        let Some(probation) = self.probation.as_mut() else { return (step, None) };
+        match probation.conclude(step, &self.theta_star, dead_zone) {
+            Verdict::InForce { theta, state } => {
+                if !state.is_empty() {
+                    self.start_state = state;
+                }
+                (Some(theta), None)
+            }
+            Verdict::Pending | Verdict::LineReset => (None, Some(probation.line().to_vec())),
+        }
+    }
+
+    /// The stability guard: Θ itself, a shrunk step from `base` towards it, or `None`; and
+    /// whether the guard acted.
+    fn guard(&mut self, base: &[f64], theta: &[f64]) -> (Option<Vec<f64>>, bool) {
         if !self.config.stability_guard {
             return (Some(theta.to_vec()), false);
         }
-        let _ = self.model.set_params(&self.theta_star);
+        let _ = self.model.set_params(base);
         let Some(before) = self.model.stability_residual() else { return (Some(theta.to_vec()), false) };
         if before >= 0.0 {
             // The condition does not hold for the current weights: there is nothing to keep.
@@ -578,7 +622,7 @@ impl Adapter {
         let mut fraction = 1.0;
         for _ in 0..6 {
             let candidate: Vec<f64> =
-                self.theta_star.iter().zip(theta).map(|(old, new)| old + fraction * (new - old)).collect();
+                base.iter().zip(theta).map(|(old, new)| old + fraction * (new - old)).collect();
             if self.model.set_params(&candidate).is_ok()
                 && self.model.stability_residual().is_some_and(|r| r < 0.0)
             {
@@ -600,6 +644,10 @@ impl Adapter {
         if let Some(gate) = self.gate.as_mut() {
             let left: Vec<(Vec<f64>, Vec<f64>)> = self.recent.iter().take(dropped).cloned().collect();
             gate.record(&left, &self.start_state, &self.model);
+        }
+        if let Some(probation) = self.probation.as_mut() {
+            let left: Vec<(Vec<f64>, Vec<f64>)> = self.recent.iter().take(dropped).cloned().collect();
+            let _ = probation.advance(&mut self.model, &left, &self.start_state, &self.theta_star);
         }
         if lag == 0 {
             let mut x = self.start_state.clone();

@@ -3,6 +3,7 @@
 
 use super::adapter::Adapter;
 use super::gate::GateState;
+use super::probation::ProbationState;
 use crate::models::RecurrentModel;
 use crate::observer::StateEstimator;
 
@@ -44,6 +45,9 @@ pub struct AdapterCheckpoint {
     /// What the validation gate holds, when it is on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gate: Option<GateState>,
+    /// Probation's line and trials, when it is on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probation: Option<ProbationState>,
 }
 
 /// Why a checkpoint does not fit an adapter.
@@ -68,6 +72,7 @@ impl Adapter {
             residual_scale: self.residual_scale,
             noise_variance: self.noise_variance,
             gate: self.gate.as_ref().map(|g| g.snapshot()),
+            probation: self.probation.as_ref().map(|p| p.snapshot()),
         };
         self.prior.save(&mut checkpoint);
         checkpoint
@@ -129,6 +134,18 @@ impl Adapter {
                 return Err(CheckpointMismatch("gate samples without the validation gate".into()))
             }
         };
+        let probation = match (&self.probation, &checkpoint.probation) {
+            (Some(probation), Some(state)) => {
+                let mut restored = probation.clone();
+                restored.restore(state, &self.model).map_err(CheckpointMismatch)?;
+                Some(restored)
+            }
+            (None, None) => None,
+            (Some(_), None) => {
+                return Err(CheckpointMismatch("probation's line and trials are missing".into()))
+            }
+            (None, Some(_)) => return Err(CheckpointMismatch("probation's state without probation".into())),
+        };
         self.prior.check(checkpoint)?;
         self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
         if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
@@ -144,6 +161,7 @@ impl Adapter {
         self.residual_scale = checkpoint.residual_scale;
         self.noise_variance = checkpoint.noise_variance;
         self.gate = gate;
+        self.probation = probation;
         self.prior.restore(checkpoint);
         Ok(())
     }

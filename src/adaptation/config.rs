@@ -1,6 +1,7 @@
 //! Settings of the moving-horizon adapter.
 
 use super::noise::NoiseFollowing;
+use super::probation::ProbationSettings;
 use super::robust::WindowLoss;
 use super::solver::SolverSettings;
 use crate::observer::EstimatorConfig;
@@ -212,6 +213,11 @@ pub struct AdapterConfig {
     #[serde(with = "super::switch")]
     #[schemars(with = "super::switch::Switch<GateSettings>")]
     pub gate: Option<GateSettings>,
+    /// Probation (see `probation`): the adapter follows the plant on a line of weights of its
+    /// own, and puts a copy of it in force only after it predicted the windows that followed
+    /// it significantly better than the weights in force. Instead of the gate; absent: off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probation: Option<ProbationSettings>,
     /// Samples the state estimate runs before the first window (and after a gap), so that it
     /// forgets its arbitrary start: the 10 s washout.
     pub warmup: usize,
@@ -270,6 +276,7 @@ impl AdapterConfig {
             loss: WindowLoss::Squared,
             noise_following: None,
             gate: None,
+            probation: None,
             warmup: crate::data::WASHOUT_SAMPLES,
             stability_guard: true,
             adapt_between_s: None,
@@ -308,6 +315,15 @@ impl AdapterConfig {
         }
         if let Some(gate) = &self.gate {
             gate.validate()?;
+        }
+        if let Some(probation) = &self.probation {
+            probation.validate()?;
+            if self.gate.is_some() {
+                return Err(invalid(
+                    "probation",
+                    "probation replaces the validation gate: set gate = false beside it",
+                ));
+            }
         }
         if !(self.mu.is_finite() && self.mu >= 0.0) {
             return Err(invalid("mu", format!("mu must be finite and >= 0, got {}", self.mu)));

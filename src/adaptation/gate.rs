@@ -79,7 +79,7 @@ impl DeadZone {
     /// The limit on the mean of `values` squared residuals: the model's share, and the noise's
     /// with three standard deviations of the mean of that many squared Gaussians (σ² √(2/n)),
     /// so that a right model on a noisy plant is not taken out of the zone by chance.
-    fn limit(&self, values: usize) -> f64 {
+    pub(super) fn limit(&self, values: usize) -> f64 {
         let spread = (2.0 / values.max(1) as f64).sqrt();
         self.model + self.noise * (1.0 + 3.0 * spread)
     }

@@ -28,6 +28,7 @@ mod damping;
 mod gate;
 mod noise;
 mod prior;
+mod probation;
 mod problem;
 mod problem_file;
 mod readout;
@@ -42,6 +43,7 @@ pub use checkpoint::{AdapterCheckpoint, CheckpointMismatch};
 pub use config::{AdapterConfig, GateSettings, Preset, PriorWeighting, SettingsError};
 pub use gate::{GateState, GateStretch};
 pub use noise::{white_noise_variance, NoiseFollowing};
+pub use probation::{ProbationSettings, ProbationState, Trial};
 pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};
 pub use readout::{reservoir_features, solve_readout, solve_readout_with_information};
@@ -55,6 +57,8 @@ mod tests;
 mod tests_arrival;
 #[cfg(test)]
 mod tests_gate;
+#[cfg(test)]
+mod tests_probation;
 #[cfg(test)]
 mod tests_robust;
 #[cfg(test)]

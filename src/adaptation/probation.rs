@@ -1,0 +1,405 @@
+//! Probation: the adapter follows the plant on a line of weights of its own, and a version of
+//! that line is put in force only after it has predicted the windows that came after it
+//! better than the weights in force, by a margin that stands out of its spread.
+//!
+//! Why: the validation gate judges each update on the windows *before* its own, starting
+//! again from the weights in force whenever it refuses one. A drift then moves the weights in
+//! force only by the steps the gate lets through, each one window's worth from the weights in
+//! force, and on a ramp the model lags. Here the line adapts every window from its own last
+//! weights, as an adapter with no gate does, so it follows a drift at once; what it does not do
+//! is go into force unseen. Every few windows a copy of the line starts a trial, and is scored
+//! on each window that follows, data its solves never saw: a drift's gain shows in each of
+//! them, noise's and a transient's do not. A trial that wins by more than `significance`
+//! standard errors of its per-window gains goes into force with its own state estimate; one
+//! that loses by as much shows the line has wandered, and the line goes back to the weights in
+//! force. Memory is the line, the trials' weights and a few costs: no sample is kept.
+
+use super::config::{invalid, SettingsError};
+use super::gate::DeadZone;
+use super::problem::{ProblemError, WindowProblem};
+use crate::models::{AnyModel, RecurrentModel};
+use serde::{Deserialize, Serialize};
+
+/// Settings of probation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ProbationSettings {
+    /// Windows a trial is scored on before its verdict, >= 2.
+    pub windows: usize,
+    /// Windows between the starts of two trials, >= 1.
+    pub every: usize,
+    /// z >= 0: a trial goes into force when its mean gain per window exceeds z standard
+    /// errors of its per-window gains, and the line goes back to the weights in force when
+    /// it loses by as much.
+    pub significance: f64,
+    /// D >= 0, the dead zone: no trial goes into force while the weights in force explain its
+    /// windows within D times the model's own error (its validation loss) plus the
+    /// measurement noise, as the gate's dead zone; 0 for none.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub dead_zone: f64,
+}
+
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
+}
+
+impl ProbationSettings {
+    pub(super) fn validate(&self) -> Result<(), SettingsError> {
+        if self.windows < 2 {
+            return Err(invalid(
+                "probation.windows",
+                "a trial needs at least 2 windows, whose gains have a spread",
+            ));
+        }
+        if self.every == 0 {
+            return Err(invalid("probation.every", "trials start every 1 or more windows"));
+        }
+        if !(self.significance.is_finite() && self.significance >= 0.0) {
+            return Err(invalid(
+                "probation.significance",
+                format!("probation's significance must be finite and >= 0, got {}", self.significance),
+            ));
+        }
+        if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
+            return Err(invalid(
+                "probation.dead_zone",
+                format!("probation's dead_zone must be finite and >= 0, got {}", self.dead_zone),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One copy of the line under trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Trial {
+    /// Its weights.
+    pub theta: Vec<f64>,
+    /// Its own open-loop state estimate at the current window's start (empty for the NNARX).
+    pub state: Vec<f64>,
+    /// Its squared prediction error on each window since it started, oldest first.
+    pub costs: Vec<f64>,
+}
+
+/// What probation holds, as a checkpoint carries it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ProbationState {
+    /// The line's weights.
+    pub line: Vec<f64>,
+    /// The line's state estimate at the current window's start; `None` while it takes the
+    /// weights in force's (after a gap, or after it went back to them).
+    pub line_state: Option<Vec<f64>>,
+    /// The trials, oldest first.
+    pub trials: Vec<Trial>,
+    /// The weights in force's squared prediction error on the last windows, oldest first.
+    pub in_force_costs: Vec<f64>,
+    /// Windows solved since the last trial started.
+    pub since_trial: usize,
+}
+
+/// What a window's verdict did.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) enum Verdict {
+    /// No trial ended, or one ended without a significant difference.
+    Pending,
+    /// A trial goes into force: its weights and its state estimate at the window's start.
+    InForce { theta: Vec<f64>, state: Vec<f64> },
+    /// A trial lost significantly: the line went back to the weights in force.
+    LineReset,
+}
+
+/// Probation; see the module documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Probation {
+    settings: ProbationSettings,
+    /// The NNARX's lag, 0 for the families whose state is estimated.
+    lag: usize,
+    state: ProbationState,
+    /// A trial starts when the window's samples move on.
+    trial_due: bool,
+}
+
+impl Probation {
+    /// Probation starting with the line at the weights in force.
+    pub(super) fn new(settings: ProbationSettings, model: &AnyModel) -> Self {
+        Self {
+            settings,
+            lag: model.as_nnarx().map_or(0, |m| m.config().lag),
+            state: ProbationState {
+                line: model.params().to_vec(),
+                line_state: None,
+                trials: Vec::new(),
+                in_force_costs: Vec::new(),
+                since_trial: 0,
+            },
+            trial_due: false,
+        }
+    }
+
+    /// The line's weights.
+    pub(super) fn line(&self) -> &[f64] {
+        &self.state.line
+    }
+
+    /// What it holds, for a checkpoint.
+    pub(super) fn snapshot(&self) -> ProbationState {
+        self.state.clone()
+    }
+
+    /// Takes what a checkpoint holds; `Err` with what does not fit.
+    pub(super) fn restore(&mut self, state: &ProbationState, model: &AnyModel) -> Result<(), String> {
+        let (n_params, n_states) = (model.n_params(), model.n_states());
+        let state_len = if self.lag == 0 { n_states } else { 0 };
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if state.line.len() != n_params || !finite(&state.line) {
+            return Err(format!("probation's line needs {n_params} finite weights"));
+        }
+        if state.line_state.as_ref().is_some_and(|x| x.len() != state_len || !finite(x)) {
+            return Err(format!("probation's line state needs {state_len} finite values"));
+        }
+        let trials_fit = state.trials.iter().all(|t| {
+            t.theta.len() == n_params
+                && finite(&t.theta)
+                && t.state.len() == state_len
+                && finite(&t.state)
+                && t.costs.len() < self.settings.windows
+                && finite(&t.costs)
+        });
+        if !trials_fit || state.trials.len() > self.most_trials() {
+            return Err("probation's trials do not fit its settings or the model".into());
+        }
+        if state.in_force_costs.len() > self.settings.windows || !finite(&state.in_force_costs) {
+            return Err("probation's costs of the weights in force do not fit its settings".into());
+        }
+        self.state = state.clone();
+        self.trial_due = false;
+        Ok(())
+    }
+
+    /// Trials running at once: one starts every `every` windows and runs `windows`.
+    fn most_trials(&self) -> usize {
+        self.settings.windows.div_ceil(self.settings.every.max(1)) + 1
+    }
+
+    /// Forgets the trials and the line's state estimate (after a gap in the stream); the
+    /// line's weights stay.
+    pub(super) fn clear(&mut self) {
+        self.state.trials.clear();
+        self.state.in_force_costs.clear();
+        self.state.line_state = None;
+        self.state.since_trial = 0;
+        self.trial_due = false;
+    }
+
+    /// Scores the window of `problem` (built at the weights in force, from their state
+    /// estimate) for the weights in force, `in_force`, and for every trial, from its own
+    /// estimate; `model` is left holding `in_force`.
+    pub(super) fn score(
+        &mut self,
+        model: &mut AnyModel,
+        problem: &WindowProblem,
+        in_force: &[f64],
+    ) -> Result<(), ProblemError> {
+        let mut residuals = Vec::new();
+        let mut trial_problem = problem.clone();
+        for trial in &mut self.state.trials {
+            model.set_params(&trial.theta)?;
+            if self.lag == 0 {
+                trial_problem.initial_state.clone_from(&trial.state);
+            }
+            trial.costs.push(squared(&trial_problem, model, &mut residuals)?);
+        }
+        model.set_params(in_force)?;
+        let costs = &mut self.state.in_force_costs;
+        costs.push(squared(problem, model, &mut residuals)?);
+        if costs.len() > self.settings.windows {
+            costs.remove(0);
+        }
+        Ok(())
+    }
+
+    /// The line's window problem: `problem` from the line's weights and state estimate.
+    pub(super) fn line_problem(&self, mut problem: WindowProblem) -> WindowProblem {
+        problem.prior.clone_from(&self.state.line);
+        if let (0, Some(state)) = (self.lag, &self.state.line_state) {
+            problem.initial_state.clone_from(state);
+        }
+        problem
+    }
+
+    /// After the line's solve: its new weights, if it took a step, and the verdict on the
+    /// oldest trial if it has been scored on all its windows. `in_force` are the weights in
+    /// force, which the line goes back to if the trial lost; within `dead_zone` (per squared
+    /// residual, of windows of `values` residuals) no trial goes into force.
+    pub(super) fn conclude(
+        &mut self,
+        step: Option<Vec<f64>>,
+        in_force: &[f64],
+        dead_zone: Option<(DeadZone, usize)>,
+    ) -> Verdict {
+        if let Some(theta) = step {
+            self.state.line = theta;
+        }
+        self.state.since_trial += 1;
+        if self.state.since_trial >= self.settings.every {
+            self.state.since_trial = 0;
+            self.trial_due = true;
+        }
+        let ended = self.state.trials.first().is_some_and(|t| t.costs.len() >= self.settings.windows);
+        if !ended {
+            return Verdict::Pending;
+        }
+        let trial = self.state.trials.remove(0);
+        let in_force_costs =
+            &self.state.in_force_costs[self.state.in_force_costs.len() - trial.costs.len()..];
+        let gains: Vec<f64> = in_force_costs.iter().zip(&trial.costs).map(|(f, t)| f - t).collect();
+        let Some((mean, standard_error)) = mean_and_standard_error(&gains) else { return Verdict::Pending };
+        let margin = self.settings.significance * standard_error;
+        let in_zone = dead_zone.is_some_and(|(zone, values)| {
+            let values = values * in_force_costs.len();
+            in_force_costs.iter().sum::<f64>() / values.max(1) as f64 <= zone.limit(values)
+        });
+        if mean > margin && mean > 0.0 && !in_zone {
+            // The trial's costs are now those of the weights in force, on the windows the
+            // younger trials share with it.
+            self.state.in_force_costs = trial.costs;
+            let state = trial.state;
+            Verdict::InForce { theta: trial.theta, state }
+        } else if -mean > margin && mean < 0.0 {
+            self.state.line = in_force.to_vec();
+            self.state.line_state = None;
+            self.state.trials.clear();
+            Verdict::LineReset
+        } else {
+            Verdict::Pending
+        }
+    }
+
+    /// Moves the line's and the trials' state estimates past the samples `left` that the
+    /// window leaves, each under its own weights, from `in_force_state` (the weights in
+    /// force's estimate at the first of them) where the line has none; then starts a trial
+    /// if one is due. `model` is left holding `in_force`.
+    pub(super) fn advance(
+        &mut self,
+        model: &mut AnyModel,
+        left: &[(Vec<f64>, Vec<f64>)],
+        in_force_state: &[f64],
+        in_force: &[f64],
+    ) -> Result<(), ProblemError> {
+        if self.lag == 0 {
+            for trial in &mut self.state.trials {
+                model.set_params(&trial.theta)?;
+                trial.state = run(model, &trial.state, left);
+            }
+            model.set_params(&self.state.line)?;
+            let from = self.state.line_state.as_deref().unwrap_or(in_force_state);
+            self.state.line_state = Some(run(model, from, left));
+        }
+        if std::mem::take(&mut self.trial_due) {
+            let state =
+                if self.lag == 0 { self.state.line_state.clone().unwrap_or_default() } else { Vec::new() };
+            self.state.trials.push(Trial { theta: self.state.line.clone(), state, costs: Vec::new() });
+        }
+        model.set_params(in_force)?;
+        Ok(())
+    }
+}
+
+/// The window's plain squared prediction error of `model`.
+fn squared(problem: &WindowProblem, model: &AnyModel, residuals: &mut Vec<f64>) -> Result<f64, ProblemError> {
+    problem.residuals(model, residuals)?;
+    Ok(residuals.iter().map(|r| r * r).sum())
+}
+
+/// `model`'s state after `samples`' inputs from `state`.
+fn run(model: &AnyModel, state: &[f64], samples: &[(Vec<f64>, Vec<f64>)]) -> Vec<f64> {
+    let mut x = state.to_vec();
+    let mut next = vec![0.0; x.len()];
+    for (u, _) in samples {
+        model.step(&x, u, &mut next);
+        std::mem::swap(&mut x, &mut next);
+    }
+    x
+}
+
+/// The mean of `values` and its standard error; `None` for fewer than two values.
+fn mean_and_standard_error(values: &[f64]) -> Option<(f64, f64)> {
+    if values.len() < 2 {
+        return None;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    Some((mean, (variance / n).sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{LstmConfig, ModelConfig};
+
+    /// Probation over 4 windows whose one trial has costs `trial` and the weights in force
+    /// `in_force`, window by window.
+    fn with_costs(trial: &[f64], in_force: &[f64]) -> (Probation, Vec<f64>) {
+        let model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 1, 1, 3).unwrap();
+        let settings = ProbationSettings { windows: 4, every: 100, significance: 2.0, dead_zone: 0.0 };
+        let mut probation = Probation::new(settings, &model);
+        probation.state.line.iter_mut().for_each(|w| *w += 1.0);
+        let theta = vec![0.5; model.n_params()];
+        probation.state.trials.push(Trial {
+            theta: theta.clone(),
+            state: vec![0.0; 4],
+            costs: trial.to_vec(),
+        });
+        probation.state.in_force_costs = in_force.to_vec();
+        (probation, theta)
+    }
+
+    #[test]
+    fn a_trial_goes_into_force_only_when_its_gain_stands_out_of_its_spread() {
+        let in_force = model_weights();
+        // A gain in every window: in force, with its costs now the weights in force's.
+        let (mut probation, theta) = with_costs(&[1.0, 1.1, 0.9, 1.0], &[2.0; 4]);
+        let verdict = probation.conclude(None, &in_force, None);
+        assert_eq!(verdict, Verdict::InForce { theta, state: vec![0.0; 4] });
+        assert_eq!(probation.state.in_force_costs, vec![1.0, 1.1, 0.9, 1.0]);
+        // The same mean gain, from one window: within its spread, nothing happens.
+        let (mut probation, _) = with_costs(&[2.0, 2.0, 2.0, -2.0], &[2.0; 4]);
+        let line = probation.state.line.clone();
+        assert_eq!(probation.conclude(None, &in_force, None), Verdict::Pending);
+        assert!(probation.state.trials.is_empty());
+        assert_eq!(probation.state.line, line);
+        // A loss in every window: the line has wandered and goes back to the weights in force.
+        let (mut probation, _) = with_costs(&[3.0, 3.1, 2.9, 3.0], &[2.0; 4]);
+        assert_eq!(probation.conclude(None, &in_force, None), Verdict::LineReset);
+        assert_eq!(probation.state.line, in_force);
+        assert_eq!(probation.state.line_state, None);
+    }
+
+    #[test]
+    fn a_trial_not_yet_scored_on_all_its_windows_waits_and_one_starts_every_so_many() {
+        let (mut probation, _) = with_costs(&[1.0, 1.0, 1.0], &[2.0; 3]);
+        probation.settings.every = 2;
+        let step = vec![0.25; probation.state.line.len()];
+        assert_eq!(probation.conclude(Some(step.clone()), &model_weights(), None), Verdict::Pending);
+        assert_eq!(probation.state.line, step, "the line takes its step");
+        assert_eq!(probation.state.trials.len(), 1);
+        assert!(!probation.trial_due);
+        assert_eq!(probation.conclude(None, &model_weights(), None), Verdict::Pending);
+        assert!(probation.trial_due, "a trial is due every second window");
+    }
+
+    fn model_weights() -> Vec<f64> {
+        AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 1, 1, 3).unwrap().params().to_vec()
+    }
+
+    #[test]
+    fn the_mean_and_its_standard_error() {
+        assert_eq!(mean_and_standard_error(&[1.0]), None);
+        let (mean, se) = mean_and_standard_error(&[1.0, 2.0, 3.0, 4.0]).unwrap();
+        assert_eq!(mean, 2.5);
+        assert!((se - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
+    }
+}
