@@ -145,11 +145,13 @@ fn within_the_dead_zone_no_trial_goes_into_force() {
 #[test]
 fn the_shipped_probation_settings_read_as_they_were_measured() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/settings");
-    for (file, mu) in [("probation-reactor2.toml", 30.0), ("probation-quadtank.toml", 1.0)] {
+    for (file, mu, dead_zone) in
+        [("probation-reactor2.toml", 30.0, 5.0), ("probation-quadtank.toml", 1.0, 3.0)]
+    {
         let text = std::fs::read_to_string(dir.join(file)).unwrap();
         let config: AdapterConfig = toml::from_str(&text).unwrap();
         config.validate().unwrap();
-        let expected = ProbationSettings { windows: 3, every: 1, significance: 2.0, dead_zone: 3.0 };
+        let expected = ProbationSettings { windows: 3, every: 1, significance: 2.0, dead_zone };
         assert_eq!(config.probation, Some(expected), "{file}");
         assert!(config.gate.is_none(), "{file}");
         assert_eq!(config.mu, mu, "{file}");
