@@ -120,32 +120,18 @@ impl Adapter {
             }
         }
         // Checked on a copy, so that a refused checkpoint leaves the adapter as it was.
-        let gate = match (&self.gate, &checkpoint.gate) {
-            (Some(gate), Some(state)) => {
-                let mut restored = gate.clone();
-                restored.restore(state, &self.model).map_err(CheckpointMismatch)?;
-                Some(restored)
-            }
-            (None, None) => None,
-            (Some(_), None) => {
-                return Err(CheckpointMismatch("the validation gate's samples are missing".into()))
-            }
-            (None, Some(_)) => {
-                return Err(CheckpointMismatch("gate samples without the validation gate".into()))
-            }
-        };
-        let probation = match (&self.probation, &checkpoint.probation) {
-            (Some(probation), Some(state)) => {
-                let mut restored = probation.clone();
-                restored.restore(state, &self.model).map_err(CheckpointMismatch)?;
-                Some(restored)
-            }
-            (None, None) => None,
-            (Some(_), None) => {
-                return Err(CheckpointMismatch("probation's line and trials are missing".into()))
-            }
-            (None, Some(_)) => return Err(CheckpointMismatch("probation's state without probation".into())),
-        };
+        let gate = restored_part(
+            &self.gate,
+            &checkpoint.gate,
+            |gate, state| gate.restore(state, &self.model),
+            ["the validation gate's samples are missing", "gate samples without the validation gate"],
+        )?;
+        let probation = restored_part(
+            &self.probation,
+            &checkpoint.probation,
+            |probation, state| probation.restore(state, &self.model),
+            ["probation's line and trials are missing", "probation's state without probation"],
+        )?;
         self.prior.check(checkpoint)?;
         self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
         if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
@@ -178,5 +164,26 @@ pub(super) fn fits(what: &str, values: &[f64], len: usize) -> Result<(), Checkpo
         Err(CheckpointMismatch(format!("{what} has a non-finite value")))
     } else {
         Ok(())
+    }
+}
+
+/// An optional part of the adapter (`part`, as configured) restored on a copy from its state
+/// in a checkpoint, so that a refused checkpoint leaves the adapter as it was; `Err` when the
+/// part's restore refuses the state, or with `missing` or `extra` when only one side has it.
+fn restored_part<P: Clone, S>(
+    part: &Option<P>,
+    state: &Option<S>,
+    restore: impl Fn(&mut P, &S) -> Result<(), String>,
+    [missing, extra]: [&str; 2],
+) -> Result<Option<P>, CheckpointMismatch> {
+    match (part, state) {
+        (Some(part), Some(state)) => {
+            let mut restored = part.clone();
+            restore(&mut restored, state).map_err(CheckpointMismatch)?;
+            Ok(Some(restored))
+        }
+        (None, None) => Ok(None),
+        (Some(_), None) => Err(CheckpointMismatch(missing.into())),
+        (None, Some(_)) => Err(CheckpointMismatch(extra.into())),
     }
 }

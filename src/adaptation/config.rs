@@ -23,6 +23,14 @@ pub(super) fn invalid(setting: &'static str, reason: impl Into<String>) -> Setti
     SettingsError { setting, reason: reason.into() }
 }
 
+/// `Ok` for a finite `value` >= 0, else the error naming `setting`.
+pub(super) fn non_negative(setting: &'static str, value: f64) -> Result<(), SettingsError> {
+    match value.is_finite() && value >= 0.0 {
+        true => Ok(()),
+        false => Err(invalid(setting, format!("{setting} must be finite and >= 0, got {value}"))),
+    }
+}
+
 /// How the prior term weighs the distance to the previous weights.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -148,24 +156,9 @@ impl GateSettings {
         if self.archive > 0 && !older_fit {
             return Err(invalid("gate.archive", "the gate's older stretches need 1 <= archive_windows <= archive_every and a finite archive_give_back >= 0"));
         }
-        if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
-            return Err(invalid(
-                "gate.dead_zone",
-                format!("the gate's dead_zone must be finite and >= 0, got {}", self.dead_zone),
-            ));
-        }
-        if !(self.change_ratio.is_finite() && self.change_ratio >= 0.0) {
-            return Err(invalid(
-                "gate.change_ratio",
-                format!("the gate's change_ratio must be finite and >= 0, got {}", self.change_ratio),
-            ));
-        }
-        if !(self.significance.is_finite() && self.significance >= 0.0) {
-            return Err(invalid(
-                "gate.significance",
-                format!("the gate's significance must be finite and >= 0, got {}", self.significance),
-            ));
-        }
+        non_negative("gate.dead_zone", self.dead_zone)?;
+        non_negative("gate.change_ratio", self.change_ratio)?;
+        non_negative("gate.significance", self.significance)?;
         if self.change_ratio > 0.0 && self.archive == 0 {
             return Err(invalid(
                 "gate.change_ratio",

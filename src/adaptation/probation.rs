@@ -14,7 +14,7 @@
 //! that loses by as much shows the line has wandered, and the line goes back to the weights in
 //! force. Memory is the line, the trials' weights and a few costs: no sample is kept.
 
-use super::config::{invalid, SettingsError};
+use super::config::{invalid, non_negative, SettingsError};
 use super::gate::DeadZone;
 use super::problem::{ProblemError, WindowProblem};
 use crate::models::{AnyModel, RecurrentModel};
@@ -54,19 +54,8 @@ impl ProbationSettings {
         if self.every == 0 {
             return Err(invalid("probation.every", "trials start every 1 or more windows"));
         }
-        if !(self.significance.is_finite() && self.significance >= 0.0) {
-            return Err(invalid(
-                "probation.significance",
-                format!("probation's significance must be finite and >= 0, got {}", self.significance),
-            ));
-        }
-        if !(self.dead_zone.is_finite() && self.dead_zone >= 0.0) {
-            return Err(invalid(
-                "probation.dead_zone",
-                format!("probation's dead_zone must be finite and >= 0, got {}", self.dead_zone),
-            ));
-        }
-        Ok(())
+        non_negative("probation.significance", self.significance)?;
+        non_negative("probation.dead_zone", self.dead_zone)
     }
 }
 
