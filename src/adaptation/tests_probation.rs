@@ -157,3 +157,20 @@ fn the_shipped_probation_settings_read_as_they_were_measured() {
         assert_eq!(config.mu, mu, "{file}");
     }
 }
+
+#[test]
+fn an_nnarx_on_probation_reads_every_trial_state_from_the_window() {
+    use crate::models::{ModelConfig, NnarxConfig};
+    let nnarx = |seed| {
+        AnyModel::new(ModelConfig::Nnarx(NnarxConfig { lag: 2, hidden: vec![4] }), 6, 4, seed).unwrap()
+    };
+    let (plant, start) = (nnarx(1), nnarx(2));
+    let mut adapter = on_probation(start.clone(), PROBATION);
+    let kept = updates(&mut adapter, &teacher_samples(&plant, 600, 5));
+    let checkpoint = adapter.checkpoint();
+    let state = checkpoint.probation.as_ref().unwrap();
+    assert!(state.trials.iter().all(|t| t.state.is_empty()) && state.line_state.is_none());
+    assert!(kept.iter().filter(|u| u.accepted).count() >= 5);
+    let last = kept.last().unwrap();
+    assert!(fresh_error(&plant, &start, &last.theta) < fresh_error(&plant, &start, start.params()));
+}
