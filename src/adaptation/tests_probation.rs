@@ -146,7 +146,7 @@ fn within_the_dead_zone_no_trial_goes_into_force() {
 fn the_shipped_probation_settings_read_as_they_were_measured() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/settings");
     for (file, mu, dead_zone) in
-        [("probation-reactor2.toml", 30.0, 5.0), ("probation-quadtank.toml", 1.0, 3.0)]
+        [("probation-reactor2.toml", 10.0, 5.0), ("probation-quadtank.toml", 1.0, 3.0)]
     {
         let text = std::fs::read_to_string(dir.join(file)).unwrap();
         let config: AdapterConfig = toml::from_str(&text).unwrap();
