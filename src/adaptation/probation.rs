@@ -159,8 +159,13 @@ impl Probation {
         if !trials_fit || state.trials.len() > self.most_trials() {
             return Err("probation's trials do not fit its settings or the model".into());
         }
-        if state.in_force_costs.len() > self.settings.windows || !finite(&state.in_force_costs) {
-            return Err("probation's costs of the weights in force do not fit its settings".into());
+        // Every trial is scored beside the weights in force, which hold at least as many costs.
+        let costs_fit = state.trials.iter().all(|t| t.costs.len() <= state.in_force_costs.len());
+        if state.in_force_costs.len() > self.settings.windows || !finite(&state.in_force_costs) || !costs_fit
+        {
+            return Err(
+                "probation's costs of the weights in force do not fit its settings or its trials".into()
+            );
         }
         self.state = state.clone();
         self.trial_due = false;
@@ -241,9 +246,10 @@ impl Probation {
             return Verdict::Pending;
         }
         let trial = self.state.trials.remove(0);
-        let in_force_costs =
-            &self.state.in_force_costs[self.state.in_force_costs.len() - trial.costs.len()..];
-        let gains: Vec<f64> = in_force_costs.iter().zip(&trial.costs).map(|(f, t)| f - t).collect();
+        let shared = trial.costs.len().min(self.state.in_force_costs.len());
+        let in_force_costs = &self.state.in_force_costs[self.state.in_force_costs.len() - shared..];
+        let trial_costs = &trial.costs[trial.costs.len() - shared..];
+        let gains: Vec<f64> = in_force_costs.iter().zip(trial_costs).map(|(f, t)| f - t).collect();
         let Some((mean, standard_error)) = mean_and_standard_error(&gains) else { return Verdict::Pending };
         let margin = self.settings.significance * standard_error;
         let in_zone = dead_zone.is_some_and(|(zone, values)| {

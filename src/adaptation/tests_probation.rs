@@ -115,9 +115,16 @@ fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
     let plain = Adapter::new(lstm(3, 2), identity(), AdapterConfig::paper()).unwrap();
     let mut plain = plain;
     assert!(plain.restore(&checkpoint).is_err());
-    let mut bad = checkpoint;
+    let mut bad = checkpoint.clone();
     bad.probation.as_mut().unwrap().trials[0].theta.pop();
     assert!(make().restore(&bad).unwrap_err().to_string().contains("trials"));
+    // A trial scored on more windows than the weights in force would be compared with costs
+    // that are not there.
+    let mut bad = checkpoint;
+    let state = bad.probation.as_mut().unwrap();
+    state.trials.iter_mut().for_each(|t| t.costs = vec![1.0; 2]);
+    state.in_force_costs = vec![1.0];
+    assert!(make().restore(&bad).unwrap_err().to_string().contains("costs"));
 }
 
 #[test]
