@@ -24,7 +24,21 @@ pub fn median(values: &[f64]) -> f64 {
 
 /// Median and 99th percentile of `values`, the pair every latency is reported as.
 pub fn median_p99(values: &[f64]) -> (f64, f64) {
-    (percentile(values, 0.5), percentile(values, 0.99))
+    let [median, p99] = percentiles(values, [0.5, 0.99]);
+    (median, p99)
+}
+
+/// The mean of `values` and its standard error (the sample standard deviation over √n), the
+/// pair a test of a mean against its spread needs; `None` for fewer than two values, whose
+/// spread is unknown.
+pub fn mean_and_standard_error(values: &[f64]) -> Option<(f64, f64)> {
+    if values.len() < 2 {
+        return None;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    Some((mean, (variance / n).sqrt()))
 }
 
 #[cfg(test)]
@@ -40,5 +54,13 @@ mod tests {
         assert_eq!(percentile(&[5.0], 0.99), 5.0);
         assert!(percentile(&[], 0.5).is_nan());
         assert_eq!(percentiles(&v, [0.5, 0.99, 1.0]), [51.0, 100.0, 101.0]);
+    }
+
+    #[test]
+    fn the_mean_and_its_standard_error() {
+        assert_eq!(mean_and_standard_error(&[1.0]), None);
+        let (mean, se) = mean_and_standard_error(&[1.0, 2.0, 3.0, 4.0]).unwrap();
+        assert_eq!(mean, 2.5);
+        assert!((se - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
     }
 }

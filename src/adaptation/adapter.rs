@@ -549,8 +549,12 @@ impl Adapter {
     fn conclude(&mut self, problem: WindowProblem, outcome: SolveOutcome, seq_end: u64) -> Update {
         let improved =
             outcome.cost_after < outcome.cost_before && outcome.theta.iter().all(|v| v.is_finite());
-        let base = self.probation.as_ref().map_or(self.theta_star.as_slice(), |p| p.line()).to_vec();
-        let (theta, guarded) = if improved { self.guard(&base, &outcome.theta) } else { (None, false) };
+        let (theta, guarded) = if improved {
+            let base = self.probation.as_ref().map_or(self.theta_star.as_slice(), |p| p.line()).to_vec();
+            self.guard(&base, &outcome.theta)
+        } else {
+            (None, false)
+        };
         // The gate's verdict and what the prior learns are part of the window's work: count
         // them in its time.
         let clock = Instant::now();
@@ -641,12 +645,15 @@ impl Adapter {
         // the last sample; with a longer window W, its last W + 1 − N samples.
         let keep = lag + self.config.window_len() + 1 - self.config.horizon;
         let dropped = self.recent.len().saturating_sub(keep);
+        // What the gate or probation takes from the samples that leave the window.
+        let left: Vec<(Vec<f64>, Vec<f64>)> = match self.gate.is_some() || self.probation.is_some() {
+            true => self.recent.iter().take(dropped).cloned().collect(),
+            false => Vec::new(),
+        };
         if let Some(gate) = self.gate.as_mut() {
-            let left: Vec<(Vec<f64>, Vec<f64>)> = self.recent.iter().take(dropped).cloned().collect();
             gate.record(&left, &self.start_state, &self.model);
         }
         if let Some(probation) = self.probation.as_mut() {
-            let left: Vec<(Vec<f64>, Vec<f64>)> = self.recent.iter().take(dropped).cloned().collect();
             let _ = probation.advance(&mut self.model, &left, &self.start_state, &self.theta_star);
         }
         if lag == 0 {

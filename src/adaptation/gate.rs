@@ -27,6 +27,7 @@
 
 use super::config::GateSettings;
 use crate::models::{AnyModel, ModelError, RecurrentModel};
+use crate::stats::mean_and_standard_error;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -351,13 +352,7 @@ impl ValidationGate {
             .zip(candidate.chunks(self.horizon.max(1)))
             .map(|(f, c)| f.iter().sum::<f64>() - c.iter().sum::<f64>())
             .collect();
-        if gains.len() < 2 {
-            return false;
-        }
-        let windows = gains.len() as f64;
-        let mean = gains.iter().sum::<f64>() / windows;
-        let variance = gains.iter().map(|g| (g - mean).powi(2)).sum::<f64>() / (windows - 1.0);
-        mean > self.significance * (variance / windows).sqrt()
+        mean_and_standard_error(&gains).is_some_and(|(mean, se)| mean > self.significance * se)
     }
 
     /// The squared prediction error of `model` on `samples`, open loop from `start` (for the

@@ -18,6 +18,7 @@ use super::config::{invalid, non_negative, SettingsError};
 use super::gate::DeadZone;
 use super::problem::{ProblemError, WindowProblem};
 use crate::models::{AnyModel, RecurrentModel};
+use crate::stats::mean_and_standard_error;
 use serde::{Deserialize, Serialize};
 
 /// Settings of probation.
@@ -319,17 +320,6 @@ fn run(model: &AnyModel, state: &[f64], samples: &[(Vec<f64>, Vec<f64>)]) -> Vec
     x
 }
 
-/// The mean of `values` and its standard error; `None` for fewer than two values.
-fn mean_and_standard_error(values: &[f64]) -> Option<(f64, f64)> {
-    if values.len() < 2 {
-        return None;
-    }
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    Some((mean, (variance / n).sqrt()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -388,13 +378,5 @@ mod tests {
 
     fn model_weights() -> Vec<f64> {
         AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 1, 1, 3).unwrap().params().to_vec()
-    }
-
-    #[test]
-    fn the_mean_and_its_standard_error() {
-        assert_eq!(mean_and_standard_error(&[1.0]), None);
-        let (mean, se) = mean_and_standard_error(&[1.0, 2.0, 3.0, 4.0]).unwrap();
-        assert_eq!(mean, 2.5);
-        assert!((se - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
     }
 }
