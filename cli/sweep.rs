@@ -245,8 +245,8 @@ fn print_tables(report: &Report) {
     println!(
         "\nTable III: adapted during the drift, evaluated on the drift-validation sequences (MSE [1e-5])"
     );
-    println!("| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | {} |", header(e));
-    println!("| --- | ---: | ---: | ---: | ---: | ---: | {} |", rule(e));
+    println!("| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | guarded | {} |", header(e));
+    println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | {} |", rule(e));
     for row in r.rows.iter().chain([&r.naive]) {
         println!(
             "| {} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} |",

@@ -263,7 +263,7 @@ fn bench_writes_every_figure_finite() {
     let registry = &report["registry"];
     assert_eq!(registry["plants"], 20);
     let windows = registry["windows_each"].as_u64().unwrap();
-    assert!(windows >= 11, "the gate's 10 windows and one more, not {windows}");
+    assert!(windows >= 4, "probation's 3 windows and one more, not {windows}");
     assert_eq!(registry["windows_solved"].as_u64().unwrap(), 20 * windows);
 }
 

@@ -112,8 +112,12 @@ async fn two_adapters_share_a_fleet_through_a_router_and_every_plant_gets_its_up
             assert_eq!(update_difference(h, w), None, "{plant} version {}", w.version);
         }
     }
-    // The plants drift apart: their adapted weights differ.
-    let last = |i: usize| &got[&fleet_member(&PlantId::default(), i).unwrap()].last().unwrap().theta;
+    // The plants drift apart: the weights they were last solved for differ (probation's line,
+    // published as the candidate while it holds it out of force).
+    let last = |i: usize| {
+        let update = got[&fleet_member(&PlantId::default(), i).unwrap()].last().unwrap();
+        update.candidate.clone().unwrap_or_else(|| update.theta.clone())
+    };
     assert_ne!(last(0), last(11));
 
     // Each adapter reports the plants it serves and a latency for every window.

@@ -59,7 +59,7 @@ pub struct MemoryFigures {
     pub cores: u64,
     /// RSS growth per adapter.
     pub per_plant_kib: f64,
-    /// The idle fleet: plants registered, each fed until its validation gate was full.
+    /// The idle fleet: plants registered, each fed until what it holds was full.
     pub idle_fleet_plants: u64,
     /// RSS growth of the idle fleet per plant [KiB].
     pub idle_fleet_per_plant_kib: f64,
@@ -217,14 +217,14 @@ struct IdleFleet {
 }
 
 /// RSS of one `Fleet` of `plants` plants (the daemon's, with a worker per core), each fed as
-/// encoded io samples the warm-up and the windows that fill its validation gate, so that it
+/// encoded io samples the warm-up and the windows that fill what it holds, so that it
 /// holds all it holds in a long run, and then left idle, as between windows.
 fn idle_fleet(
     file: &lifelong::model_file::ModelFile,
     config: &AdapterConfig,
     plants: usize,
 ) -> Result<IdleFleet> {
-    let windows_each = config.gate.map_or(0, |g| g.windows) + 1;
+    let windows_each = config.windows_until_full() + 1;
     let feed: Vec<Vec<u8>> = EndlessRun::new()
         .take(config.warmup + windows_each * config.horizon + 1)
         .map(|s| encode(&s))
@@ -301,7 +301,7 @@ fn print(f: &MemoryFigures) {
         f.ratio_last_to_first, f.growth_mib, f.per_plant_kib, f.cores
     );
     println!(
-        "idle fleet: {} plants registered, each until its gate was full, then idle: {:.0} KiB per plant, process RSS {:.0} MiB",
+        "idle fleet: {} plants registered, each until its state was full, then idle: {:.0} KiB per plant, process RSS {:.0} MiB",
         f.idle_fleet_plants, f.idle_fleet_per_plant_kib, f.idle_fleet_rss_mib
     );
 }

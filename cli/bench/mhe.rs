@@ -1,6 +1,6 @@
 //! Section 1: the moving-horizon update's latency per model family and N (the paper's μ = 0.1,
 //! and the default setting at N = 10) on the paper's drift scenario, measured as the sweep
-//! measures it (the adapter's own solve clock, the default's validation gate included),
+//! measures it (the adapter's own solve clock, the default's probation included),
 //! and a general-purpose L-BFGS solve of some of its windows, to show what the
 //! Levenberg-Marquardt solver buys: its time and how far from the tight optimum LM stops.
 

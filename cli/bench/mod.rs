@@ -91,15 +91,15 @@ pub struct Sizes {
     pub memory_checkpoints: &'static [u64],
     /// Adapters created for the memory per plant.
     pub memory_cores: usize,
-    /// Plants registered in one in-process fleet, each fed until its validation gate is full,
-    /// then idle.
+    /// Plants registered in one in-process fleet, each fed until what it holds between
+    /// windows is full, then idle.
     pub idle_fleet_plants: usize,
     /// The fleet sizes tried, in rising order, until one does not keep up.
     pub fleet_plants: &'static [u64],
     /// Plant time of each fleet run [s] (it runs in real time).
     pub fleet_run_s: f64,
-    /// Plants registered with one adapter process over Zenoh, each fed until its validation
-    /// gate is full, then idle.
+    /// Plants registered with one adapter process over Zenoh, each fed until what it holds
+    /// between windows is full, then idle.
     pub registry_plants: u64,
     /// Samples of the soak at which the adapter process is read; the second ends the warm-up,
     /// the last is the run.

@@ -1,7 +1,7 @@
 //! Section 6: a fleet registered over Zenoh. One `lifelong-adapter --plants 'idle-*'` process
 //! and one `lifelong-sim --plants M --speed 0`: every plant announces itself, the adapter makes
 //! its state and declares its keys and token, the simulator feeds each plant the warm-up and
-//! the windows that fill its validation gate as fast as the adapter takes them, and then every
+//! the windows that fill what it holds (its probation trials) as fast as the adapter takes them, and then every
 //! plant is idle, as between windows. The figure is the adapter process's resident memory then:
 //! what 10 000 plants cost in the daemon, its Zenoh declarations included (the in-process
 //! `Fleet` of the memory section leaves those out).
@@ -27,7 +27,7 @@ const STATUS_POLL: Duration = Duration::from_millis(100);
 #[derive(Debug, Clone, Serialize)]
 pub struct RegistryFigures {
     pub plants: u64,
-    /// Windows each plant closed: the gate's and one more.
+    /// Windows each plant closed: enough to fill what it holds, and one more.
     pub windows_each: u64,
     pub windows_solved: u64,
     /// From the simulator's start to every plant having its adapter state [s].
@@ -44,8 +44,9 @@ pub struct RegistryFigures {
 pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<RegistryFigures> {
     let plants = sizes.registry_plants;
     let config = adapter_config();
-    // The simulator's run: the warm-up, the gate's windows and one more, and a sample to spare.
-    let windows = config.gate.map_or(0, |g| g.windows) + 1;
+    // The simulator's run: the warm-up, the windows that fill the adapter's state and one more,
+    // and a sample to spare.
+    let windows = config.windows_until_full() + 1;
     let duration_s = (config.warmup + windows * config.horizon + 1) as f64 * TAU;
     let windows_each = windows_per_plant(duration_s)?;
     eprintln!("registry: {plants} plants over Zenoh, {windows_each} windows each, then idle");
@@ -105,7 +106,7 @@ pub fn run(sizes: &Sizes, bin_dir: &Path) -> Result<RegistryFigures> {
 
 fn print(f: &RegistryFigures) {
     print_rows(
-        "A fleet registered over Zenoh (one lifelong-adapter process, LSTM, default setting; fed its gate's windows, then idle)",
+        "A fleet registered over Zenoh (one lifelong-adapter process, LSTM, default setting; fed until its state was full, then idle)",
         &["plants", "windows", "register s", "feed s", "RSS empty MiB", "RSS MiB", "KiB per plant"],
         &[f],
         |f| {

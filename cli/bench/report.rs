@@ -23,7 +23,7 @@ pub struct BenchReport {
     pub fleet_max_plants: u64,
     /// One MHE update, LSTM, N = 10, μ = 0.1 [ms].
     pub mhe_solve_ms_median: f64,
-    /// One MHE update, LSTM, N = 10, the default setting (its validation gate included) [ms].
+    /// One MHE update, LSTM, N = 10, the default setting (its probation included) [ms].
     pub mhe_default_solve_ms_median: f64,
     /// io sample latency on loopback, 99th percentile [ms].
     pub sample_latency_p99_ms: f64,
@@ -37,7 +37,7 @@ pub struct BenchReport {
     pub adapter_rss_ratio: f64,
     /// RSS per further adapter [KiB].
     pub adapter_per_plant_kib: f64,
-    /// RSS per plant of a fleet of idle plants, each past its gate's filling [KiB].
+    /// RSS per plant of a fleet of idle plants, each past the filling of what it holds [KiB].
     pub idle_fleet_per_plant_kib: f64,
     /// The process's RSS holding that fleet (10 000 plants in a full run) [MiB].
     pub idle_fleet_rss_mib: f64,

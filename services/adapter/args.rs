@@ -39,7 +39,7 @@ pub struct Args {
     no_fsync: bool,
     /// Named adapter settings to start from, before the flags below: `default` (the setting
     /// the scenario suite chose: split readout prior, Huber's loss, a prior that follows the
-    /// measurement noise and the validation gate) or `paper` (the paper's μ = 0.1, N = 10).
+    /// measurement noise and probation) or `paper` (the paper's μ = 0.1, N = 10).
     #[arg(long, value_name = "NAME", conflicts_with = "config")]
     preset: Option<Preset>,
     /// N: samples per window.

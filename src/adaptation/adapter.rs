@@ -80,9 +80,9 @@ pub struct Update {
     pub accepted: bool,
     /// True when the stability guard shrank or refused the step.
     pub guarded: bool,
-    /// The weights the validation gate refused, a candidate that predicted the recent
-    /// windows worse than the weights in force; `None` when the gate let the update through
-    /// or there is none.
+    /// Weights solved but kept out of force, published as a candidate: the update the
+    /// validation gate refused, or probation's line while no trial of it has won; `None` when
+    /// the update went into force or there is none.
     pub candidate: Option<Vec<f64>>,
 }
 
@@ -107,7 +107,7 @@ pub struct AdapterCounters {
     pub refused: u64,
     /// Updates shrunk or refused by the stability guard.
     pub guarded: u64,
-    /// Updates the validation gate kept out of force (candidates).
+    /// Updates the validation gate or probation kept out of force (candidates).
     pub gated: u64,
 }
 
@@ -507,16 +507,21 @@ impl Adapter {
         self.counters.windows += 1;
         self.version += 1;
         let solved = self.window_problem().and_then(|mut problem| {
+            // Probation's scoring of its trials is part of the window's work: count it in the
+            // window's time, as the gate's verdict is.
+            let scoring = Instant::now();
             if let Some(probation) = self.probation.as_mut() {
                 probation.score(&mut self.model, &problem, &self.theta_star)?;
                 problem = probation.line_problem(problem);
                 self.model.set_params(probation.line())?;
             }
+            let scoring = scoring.elapsed().as_secs_f64();
             self.weigh_residuals(&mut problem)?;
-            let outcome = self.prior.solve(&mut self.solver, &mut self.model, &problem)?;
+            let mut outcome = self.prior.solve(&mut self.solver, &mut self.model, &problem)?;
+            outcome.seconds += scoring;
             Ok((problem, outcome))
         });
-        let update = match solved {
+        let mut update = match solved {
             Ok((problem, outcome)) => self.conclude(problem, outcome, seq_end),
             Err(_) => Update {
                 version: self.version,
@@ -538,7 +543,13 @@ impl Adapter {
         // sample under it (the observer path moves it itself).
         let _ = self.model.set_params(&self.theta_star);
         if self.estimator.is_none() {
+            let advancing = Instant::now();
             self.advance_window();
+            // Under probation the line's and the trials' states move on with the window: that
+            // is its work too.
+            if self.probation.is_some() && update.solve_ms > 0.0 {
+                update.solve_ms += advancing.elapsed().as_secs_f64() * 1e3;
+            }
         }
         update
     }

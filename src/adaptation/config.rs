@@ -202,14 +202,18 @@ pub struct AdapterConfig {
     pub noise_following: Option<NoiseFollowing>,
     /// The validation gate (see `gate`): an update is put in force only if it predicts the
     /// windows before its own at least as well as the weights in force; `false`: every update
-    /// that lowers its window's cost is. Left out of a settings file, the default setting's.
+    /// that lowers its window's cost is. Left out of a settings file, the default setting's:
+    /// off, as probation replaces it (a gate needs `probation = false`).
     #[serde(with = "super::switch")]
     #[schemars(with = "super::switch::Switch<GateSettings>")]
     pub gate: Option<GateSettings>,
     /// Probation (see `probation`): the adapter follows the plant on a line of weights of its
     /// own, and puts a copy of it in force only after it predicted the windows that followed
-    /// it significantly better than the weights in force. Instead of the gate; absent: off.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// it significantly better than the weights in force; `false`: every update the gate (if
+    /// set) lets through is. Instead of the gate. Left out of a settings file, the default
+    /// setting's.
+    #[serde(with = "super::switch")]
+    #[schemars(with = "super::switch::Switch<ProbationSettings>")]
     pub probation: Option<ProbationSettings>,
     /// Samples the state estimate runs before the first window (and after a gap), so that it
     /// forgets its arbitrary start: the 10 s washout.
@@ -233,20 +237,22 @@ pub struct AdapterConfig {
 }
 
 /// The default setting, chosen on the scenario suite (`lifelong sweep --suite scenarios/suite`,
-/// the README's table): the paper's N = 10 with the split readout prior (μ = 30 on the dynamics,
-/// μ_y = 0.03 on the readout), Huber's loss (K = 0.1), a prior that follows the measurement
-/// noise (σ₀ = 1e-3) and the validation gate over the 10 windows before each update. On the
-/// paper's noise-free drift it ends at 0.51e-5 (the paper's setting 1.45e-5); with 0.1 %
-/// measurement noise at 1.16e-5 (32.46e-5); and a noisy plant that does not drift ends 300 s
-/// of updates at 1.07 times the unadapted error (the paper's setting: 145 times).
+/// docs/adaptation.md, "Robust by default"): the paper's N = 10 with the split readout prior
+/// (μ = 10 on the dynamics, μ_y = 0.03 on the readout), Huber's loss (K = 0.1), a prior that
+/// follows the measurement noise (σ₀ = 1e-3) and probation (trials of 3 windows, one every
+/// window, z = 2, dead zone 5). On every drift of both plants' suites it is never worse than
+/// the unadapted model at any scored time; on the paper's noise-free drift it ends at 0.75e-5
+/// (the paper's setting 1.45e-5), with 0.1 % measurement noise at 1.53e-5 (32.46e-5), and a
+/// noisy reactor that does not drift ends 300 s of updates at 1.18 times the unadapted error
+/// (the paper's setting: 145 times).
 impl Default for AdapterConfig {
     fn default() -> Self {
         Self {
-            mu: 30.0,
+            mu: 10.0,
             prior: PriorWeighting::SplitReadout { readout_mu: 0.03 },
             loss: WindowLoss::huber(0.1),
             noise_following: Some(NoiseFollowing::with_reference(1e-3)),
-            gate: Some(GateSettings::recent(10)),
+            probation: Some(ProbationSettings::DEFAULT),
             ..Self::paper()
         }
     }
@@ -256,7 +262,7 @@ impl AdapterConfig {
     /// The settings tables that are on by default and written `false` when off (see
     /// `switch`): a reader of settings written before they were always written takes a left
     /// out one as off.
-    pub const SWITCHED: [&'static str; 2] = ["noise_following", "gate"];
+    pub const SWITCHED: [&'static str; 3] = ["noise_following", "gate", "probation"];
 
     /// The paper's setting, Table III's best: N = 10, the scalar prior μ = 0.1, squared
     /// residuals, every update that lowers its window's cost put in force.
@@ -276,6 +282,15 @@ impl AdapterConfig {
             estimator: EstimatorConfig::OpenLoop,
             solver: SolverSettings::default(),
         }
+    }
+
+    /// Windows after which what the adapter holds between windows has reached its full size:
+    /// the gate's buffer of recent windows full, or probation's trials all under way. A
+    /// measure of an adapter's memory feeds it this many windows (0 when it holds neither).
+    pub fn windows_until_full(&self) -> usize {
+        let gate = self.gate.as_ref().map_or(0, |g| g.windows);
+        let probation = self.probation.as_ref().map_or(0, |p| p.windows);
+        gate.max(probation)
     }
 
     /// W, the window length in samples back from its last sample.
@@ -314,7 +329,7 @@ impl AdapterConfig {
             if self.gate.is_some() {
                 return Err(invalid(
                     "probation",
-                    "probation replaces the validation gate: set gate = false beside it",
+                    "the validation gate and probation cannot both be on, and probation is on by default: set probation = false to use the gate, or gate = false to keep probation",
                 ));
             }
         }

@@ -18,6 +18,9 @@
 //! * `noise`: [`NoiseFollowing`], a prior that grows with the measurement noise.
 //! * `gate`: the validation gate, which puts an update in force only if it predicts the
 //!   windows before it at least as well.
+//! * `probation`: the default's alternative to the gate: updates follow the plant on a line of
+//!   their own, and a copy of it goes into force once it predicted the windows after it
+//!   significantly better than the weights in force.
 //! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;

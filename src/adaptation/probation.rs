@@ -45,6 +45,11 @@ fn is_zero(value: &f64) -> bool {
 }
 
 impl ProbationSettings {
+    /// The default setting's: trials of 3 windows, one starting every window, judged at
+    /// z = 2 outside a dead zone of 5 times the model's own error (docs/experiments.md,
+    /// "Probation").
+    pub const DEFAULT: Self = Self { windows: 3, every: 1, significance: 2.0, dead_zone: 5.0 };
+
     pub(super) fn validate(&self) -> Result<(), SettingsError> {
         if self.windows < 2 {
             return Err(invalid(

@@ -163,6 +163,9 @@ fn the_shipped_probation_settings_read_as_they_were_measured() {
         assert!(config.gate.is_none(), "{file}");
         assert_eq!(config.mu, mu, "{file}");
     }
+    // Reactor 2's best row is the default setting, written out.
+    let reactor = std::fs::read_to_string(dir.join("probation-reactor2.toml")).unwrap();
+    assert_eq!(toml::from_str::<AdapterConfig>(&reactor).unwrap(), AdapterConfig::default());
 }
 
 #[test]

@@ -30,7 +30,7 @@ pub struct SweepRow {
     pub updates: usize,
     /// Updates put in force.
     pub accepted: usize,
-    /// Updates held back by the gate.
+    /// Updates the stability guard shrank or refused.
     pub guarded: usize,
     /// After adaptation, on the drift-validation sequences.
     pub mse: OutputErrors,

@@ -39,8 +39,11 @@ pub struct Weights {
     pub accepted: bool,
     /// True when the stability guard shrank or refused the step.
     pub guarded: bool,
-    /// The update the validation gate kept out of force: weights that fit their window but
-    /// predicted the recent windows worse than `theta`; absent otherwise. Finite.
+    /// Weights solved but kept out of force: under probation (the default), its line, the
+    /// weights that follow the plant until a trial of them predicts the windows after it
+    /// significantly better than `theta`; under the validation gate, an update that fit its
+    /// window but predicted the recent windows worse than `theta`. Absent when the update
+    /// went into force. Finite. A controller predicts with `theta`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub candidate: Option<Vec<f64>>,
 }

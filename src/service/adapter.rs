@@ -37,7 +37,8 @@ pub struct CoreCounters {
     pub windows: u64,
     /// Updates whose solution was refused.
     pub refused: u64,
-    /// Of those, the updates the validation gate kept out of force (published as candidates).
+    /// Of those, the updates the validation gate or probation kept out of force (published
+    /// as candidates).
     #[serde(default)]
     pub gated: u64,
     /// Updates withheld because a weight was not finite (the adapter should never produce one).

@@ -39,9 +39,9 @@ pub struct ServiceCheckpoint {
 
 impl ServiceCheckpoint {
     /// Reads a checkpoint. Checkpoints written before the adapter settings' switched tables
-    /// ([`AdapterConfig::SWITCHED`]: the gate, the noise-following prior) were always written
-    /// left them out when they were off; such a checkpoint reads as written, with them off,
-    /// although a settings file that leaves them out now takes the default's.
+    /// ([`AdapterConfig::SWITCHED`]: the gate, the noise-following prior, probation) were
+    /// always written left them out when they were off; such a checkpoint reads as written,
+    /// with them off, although a settings file that leaves them out now takes the default's.
     ///
     /// # Errors
     /// A [`serde_json::Error`] saying what in the text is not a checkpoint.

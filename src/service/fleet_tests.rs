@@ -10,8 +10,10 @@ fn model() -> Arc<ModelFile> {
     Arc::new(ModelFile::from_json(include_str!("../../models/lstm.json")).unwrap())
 }
 
+/// Every update in force at once (no probation), so that a few seconds of each plant's own
+/// stream already show in its weights.
 fn config() -> AdapterConfig {
-    AdapterConfig { warmup: 20, ..AdapterConfig::default() }
+    AdapterConfig { warmup: 20, probation: None, ..AdapterConfig::default() }
 }
 
 fn plant(i: usize) -> PlantId {

@@ -53,7 +53,7 @@ fn the_core_gives_the_adapters_updates_bit_for_bit() {
     let file = model();
     let samples: Vec<_> = SimCore::new(&short_scenario(20.0)).map(|(io, _)| io).collect();
     let mut core = AdapterCore::new(&file, config()).unwrap();
-    let mut plain = Adapter::new(file.model.clone(), file.normalisation.clone(), config()).unwrap();
+    let mut plain = Adapter::for_model_file(&file, config()).unwrap();
     let mut n = 0;
     for s in &samples {
         let from_core = core.handle_payload(&encode(s).unwrap()).unwrap();
@@ -232,12 +232,18 @@ fn a_settings_file_that_leaves_a_table_out_keeps_the_default_and_false_turns_it_
     let one_number = AdapterServiceConfig::from_toml("[adapter]\nmu = 1\n").unwrap().adapter;
     let default = AdapterConfig::default();
     assert_eq!(one_number, AdapterConfig { mu: 1.0, ..default.clone() });
-    assert!(one_number.gate.is_some() && one_number.noise_following.is_some());
-    let off = "[adapter]\ngate = false\nnoise_following = false\n";
+    assert!(one_number.probation.is_some() && one_number.noise_following.is_some());
+    let off = "[adapter]\nprobation = false\nnoise_following = false\n";
     let off = AdapterServiceConfig::from_toml(off).unwrap().adapter;
-    assert_eq!(off, AdapterConfig { gate: None, noise_following: None, ..default });
-    let own = AdapterServiceConfig::from_toml("[adapter.gate]\nwindows = 4\n").unwrap().adapter;
-    assert_eq!(own.gate.map(|g| g.windows), Some(4));
+    assert_eq!(off, AdapterConfig { probation: None, noise_following: None, ..default });
+    let own =
+        AdapterServiceConfig::from_toml("[adapter.probation]\nwindows = 4\nevery = 2\nsignificance = 1\n");
+    assert_eq!(own.unwrap().adapter.probation.map(|p| (p.windows, p.every)), Some((4, 2)));
+    // A gate needs probation turned off by name; a gate table alone is refused, saying so.
+    let gated = "[adapter]\nprobation = false\n[adapter.gate]\nwindows = 4\n";
+    assert_eq!(AdapterServiceConfig::from_toml(gated).unwrap().adapter.gate.map(|g| g.windows), Some(4));
+    let both = AdapterServiceConfig::from_toml("[adapter.gate]\nwindows = 4\n").unwrap();
+    assert!(both.validate().unwrap_err().to_string().contains("probation = false"));
     let vague = AdapterServiceConfig::from_toml("[adapter]\ngate = true\n").unwrap_err();
     assert!(format!("{vague:#}").contains("false to turn it off"), "{vague:#}");
     // The paper's setting, both off, survives a round trip through TOML and JSON.
@@ -251,7 +257,7 @@ fn a_settings_file_that_leaves_a_table_out_keeps_the_default_and_false_turns_it_
 
 #[test]
 fn a_checkpoint_of_the_earlier_form_reads_as_written_and_restores() {
-    // Checkpoints written before the two tables were always written left them out when off,
+    // Checkpoints written before the switched tables were always written left them out when off,
     // and carried a curvature of n zeros whatever the prior.
     let paper = AdapterConfig { warmup: 20, ..AdapterConfig::paper() };
     let mut core = AdapterCore::new(&model(), paper.clone()).unwrap();
@@ -262,6 +268,7 @@ fn a_checkpoint_of_the_earlier_form_reads_as_written_and_restores() {
     let config = old["config"].as_object_mut().unwrap();
     assert_eq!(config.remove("gate"), Some(serde_json::Value::Bool(false)));
     assert_eq!(config.remove("noise_following"), Some(serde_json::Value::Bool(false)));
+    assert_eq!(config.remove("probation"), Some(serde_json::Value::Bool(false)));
     let back = ServiceCheckpoint::from_json(&old.to_string()).unwrap();
     assert_eq!(back, core.checkpoint());
     assert!(back.adapter.curvature.is_empty());
