@@ -73,7 +73,8 @@ pub struct Update {
     pub iterations: usize,
     /// Why the solver stopped.
     pub termination: TerminationReason,
-    /// Solve time in milliseconds (wall clock; the only field that varies between runs).
+    /// The window's time in milliseconds: its solve, with the gate's verdict or probation's
+    /// scoring and state updates (wall clock; the only field that varies between runs).
     pub solve_ms: f64,
     /// False when the solution was refused (no decrease, the stability guard or the
     /// validation gate).

@@ -32,7 +32,8 @@ pub struct Weights {
     pub iterations: u64,
     /// Why the solver stopped; null for version 0.
     pub termination: Option<Termination>,
-    /// Solve time [ms] (wall clock: the one field that differs between identical runs).
+    /// The window's time [ms]: its solve, with the gate's verdict or probation's scoring and
+    /// state updates (wall clock: the one field that differs between identical runs).
     pub solve_ms: f64,
     /// False when the solution was refused (no decrease, the stability guard or the
     /// validation gate).
