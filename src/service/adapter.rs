@@ -326,7 +326,10 @@ impl AdapterCore {
             ));
         }
         if checkpoint.config != self.config {
-            return refuse("written with other adapter settings".into());
+            return refuse(format!(
+                "written with other adapter settings (differing: {}; its `config` holds the ones it was written with)",
+                differing_settings(&checkpoint.config, &self.config).join(", ")
+            ));
         }
         if checkpoint.latest.version != checkpoint.adapter.version
             || checkpoint.latest.theta != checkpoint.adapter.theta
@@ -346,4 +349,19 @@ impl AdapterCore {
         adapted.model = self.adapter.model().clone();
         adapted
     }
+}
+
+/// The top-level adapter settings in which two settings differ, by name, so that a refused
+/// checkpoint says what to set to resume from it (after an upgrade that changed the default,
+/// say).
+fn differing_settings(a: &AdapterConfig, b: &AdapterConfig) -> Vec<String> {
+    let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) =
+        (serde_json::to_value(a), serde_json::to_value(b))
+    else {
+        return vec!["the settings".into()];
+    };
+    let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+    keys.sort_unstable();
+    keys.dedup();
+    keys.into_iter().filter(|k| a.get(*k) != b.get(*k)).cloned().collect()
 }

@@ -179,7 +179,15 @@ fn a_restored_core_continues_exactly() {
     assert_eq!(resumed.counters().used, 250);
 
     let mut other = AdapterCore::new(&file, AdapterConfig { mu: 0.5, ..config() }).unwrap();
-    assert!(matches!(other.restore(&checkpoint), Err(CoreError::Checkpoint(_))));
+    let refused = other.restore(&checkpoint).unwrap_err();
+    assert!(matches!(&refused, CoreError::Checkpoint(why) if why.contains("(differing: mu;")), "{refused}");
+    let gated = AdapterConfig {
+        probation: None,
+        gate: Some(crate::adaptation::GateSettings::recent(10)),
+        ..config()
+    };
+    let refused = AdapterCore::new(&file, gated).unwrap().restore(&checkpoint).unwrap_err();
+    assert!(refused.to_string().contains("(differing: gate, probation;"), "{refused}");
     let gru = ModelFile::from_json(include_str!("../../models/gru.json")).unwrap();
     let mut other = AdapterCore::new(&gru, config()).unwrap();
     assert!(matches!(other.restore(&checkpoint), Err(CoreError::Checkpoint(_))));
@@ -244,6 +252,11 @@ fn a_settings_file_that_leaves_a_table_out_keeps_the_default_and_false_turns_it_
     assert_eq!(AdapterServiceConfig::from_toml(gated).unwrap().adapter.gate.map(|g| g.windows), Some(4));
     let both = AdapterServiceConfig::from_toml("[adapter.gate]\nwindows = 4\n").unwrap();
     assert!(both.validate().unwrap_err().to_string().contains("probation = false"));
+    // The default of before probation, as docs/services.md tells a daemon to resume with it.
+    let gate_default = "[adapter]\nmu = 30\nprobation = false\n[adapter.gate]\nwindows = 10\n";
+    let gate_default = AdapterServiceConfig::from_toml(gate_default).unwrap().adapter;
+    let gate = Some(crate::adaptation::GateSettings::recent(10));
+    assert_eq!(gate_default, AdapterConfig { mu: 30.0, gate, probation: None, ..AdapterConfig::default() });
     let vague = AdapterServiceConfig::from_toml("[adapter]\ngate = true\n").unwrap_err();
     assert!(format!("{vague:#}").contains("false to turn it off"), "{vague:#}");
     // The paper's setting, both off, survives a round trip through TOML and JSON.
