@@ -35,8 +35,9 @@ pub struct Weights {
     /// The window's time [ms]: its solve, with the gate's verdict or probation's scoring and
     /// state updates (wall clock: the one field that differs between identical runs).
     pub solve_ms: f64,
-    /// False when the solution was refused (no decrease, the stability guard or the
-    /// validation gate).
+    /// False when no new weights went into force (no decrease, the stability guard, the
+    /// validation gate, or probation while no trial has won): `theta` is then the weights in
+    /// force before the window.
     pub accepted: bool,
     /// True when the stability guard shrank or refused the step.
     pub guarded: bool,
