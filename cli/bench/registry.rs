@@ -1,10 +1,10 @@
 //! Section 6: a fleet registered over Zenoh. One `lifelong-adapter --plants 'idle-*'` process
 //! and one `lifelong-sim --plants M --speed 0`: every plant announces itself, the adapter makes
 //! its state and declares its keys and token, the simulator feeds each plant the warm-up and
-//! the windows that fill what it holds (its probation trials) as fast as the adapter takes them, and then every
-//! plant is idle, as between windows. The figure is the adapter process's resident memory then:
-//! what 10 000 plants cost in the daemon, its Zenoh declarations included (the in-process
-//! `Fleet` of the memory section leaves those out).
+//! the windows that fill what it holds (its probation trials) as fast as the adapter takes
+//! them, and then every plant is idle, as between windows. The figure is the adapter process's
+//! resident memory then: what 10 000 plants cost in the daemon, its Zenoh declarations included
+//! (the in-process `Fleet` of the memory section leaves those out).
 
 use super::fleet::{adapter_config, spawn_fleet_adapter, windows_per_plant};
 use super::latest::proc_status_field;

@@ -259,9 +259,9 @@ impl Default for AdapterConfig {
 }
 
 impl AdapterConfig {
-    /// The settings tables that are on by default and written `false` when off (see
-    /// `switch`): a reader of settings written before they were always written takes a left
-    /// out one as off.
+    /// The settings tables written `false` when off (see `switch`): those on by default, and
+    /// the gate, which was until probation replaced it. A reader of settings written before
+    /// they were always written takes a left out one as off.
     pub const SWITCHED: [&'static str; 3] = ["noise_following", "gate", "probation"];
 
     /// The paper's setting, Table III's best: N = 10, the scalar prior μ = 0.1, squared
