@@ -513,7 +513,7 @@ impl Adapter {
             // window's time, as the gate's verdict is.
             let scoring = Instant::now();
             if let Some(probation) = self.probation.as_mut() {
-                probation.score(&mut self.model, &problem, &self.theta_star)?;
+                probation.score(&mut self.model, &problem, &self.theta_star, self.config.horizon)?;
                 problem = probation.line_problem(problem);
                 self.model.set_params(probation.line())?;
             }

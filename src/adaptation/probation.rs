@@ -75,6 +75,11 @@ pub struct Trial {
     pub state: Vec<f64>,
     /// Its squared prediction error on each window since it started, oldest first.
     pub costs: Vec<f64>,
+    /// Its state after the first steps of the window just scored, as many as the steps: what
+    /// the window's advance needs, taken from the scoring run instead of run again.
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub ahead: Option<(usize, Vec<f64>)>,
 }
 
 /// What probation holds, as a checkpoint carries it.
@@ -195,21 +200,25 @@ impl Probation {
 
     /// Scores the window of `problem` (built at the weights in force, from their state
     /// estimate) for the weights in force, `in_force`, and for every trial, from its own
-    /// estimate; `model` is left holding `in_force`.
+    /// estimate, keeping each trial's state after the window's first `steps` samples, which
+    /// leave it when it advances; `model` is left holding `in_force`.
     pub(super) fn score(
         &mut self,
         model: &mut AnyModel,
         problem: &WindowProblem,
         in_force: &[f64],
+        steps: usize,
     ) -> Result<(), ProblemError> {
         let mut residuals = Vec::new();
-        let mut trial_problem = problem.clone();
         for trial in &mut self.state.trials {
             model.set_params(&trial.theta)?;
             if self.lag == 0 {
-                trial_problem.initial_state.clone_from(&trial.state);
+                let (cost, ahead) = squared_from(&trial.state, problem, model, steps, &mut residuals);
+                trial.costs.push(cost);
+                trial.ahead = Some((steps, ahead));
+            } else {
+                trial.costs.push(squared(problem, model, &mut residuals)?);
             }
-            trial.costs.push(squared(&trial_problem, model, &mut residuals)?);
         }
         model.set_params(in_force)?;
         let costs = &mut self.state.in_force_costs;
@@ -291,8 +300,13 @@ impl Probation {
     ) -> Result<(), ProblemError> {
         if self.lag == 0 {
             for trial in &mut self.state.trials {
-                model.set_params(&trial.theta)?;
-                trial.state = run(model, &trial.state, left);
+                trial.state = match trial.ahead.take() {
+                    Some((steps, state)) if steps == left.len() => state,
+                    _ => {
+                        model.set_params(&trial.theta)?;
+                        run(model, &trial.state, left)
+                    }
+                };
             }
             model.set_params(&self.state.line)?;
             let from = self.state.line_state.as_deref().unwrap_or(in_force_state);
@@ -301,7 +315,12 @@ impl Probation {
         if std::mem::take(&mut self.trial_due) {
             let state =
                 if self.lag == 0 { self.state.line_state.clone().unwrap_or_default() } else { Vec::new() };
-            self.state.trials.push(Trial { theta: self.state.line.clone(), state, costs: Vec::new() });
+            self.state.trials.push(Trial {
+                theta: self.state.line.clone(),
+                state,
+                costs: Vec::new(),
+                ahead: None,
+            });
         }
         model.set_params(in_force)?;
         Ok(())
@@ -312,6 +331,35 @@ impl Probation {
 fn squared(problem: &WindowProblem, model: &AnyModel, residuals: &mut Vec<f64>) -> Result<f64, ProblemError> {
     problem.residuals(model, residuals)?;
     Ok(residuals.iter().map(|r| r * r).sum())
+}
+
+/// The window's plain squared prediction error of `model` from `state` instead of the
+/// window's initial state, and the state after the window's first `steps` inputs: the same
+/// steps and readouts as [`squared`] and [`run`], in one pass.
+fn squared_from(
+    state: &[f64],
+    problem: &WindowProblem,
+    model: &AnyModel,
+    steps: usize,
+    residuals: &mut Vec<f64>,
+) -> (f64, Vec<f64>) {
+    let (nu, ny) = (model.n_inputs(), model.n_outputs());
+    let mut x = state.to_vec();
+    let mut next = vec![0.0; x.len()];
+    let mut y = vec![0.0; ny];
+    let mut ahead = (steps == 0).then(|| x.clone());
+    residuals.clear();
+    let samples = problem.inputs.chunks_exact(nu).zip(problem.outputs.chunks_exact(ny));
+    for (k, (u, measured)) in samples.enumerate() {
+        model.output(&x, u, &mut y);
+        residuals.extend(y.iter().zip(measured).map(|(p, m)| p - m));
+        model.step(&x, u, &mut next);
+        std::mem::swap(&mut x, &mut next);
+        if k + 1 == steps {
+            ahead = Some(x.clone());
+        }
+    }
+    (residuals.iter().map(|r| r * r).sum(), ahead.unwrap_or(x))
 }
 
 /// `model`'s state after `samples`' inputs from `state`.
@@ -342,6 +390,7 @@ mod tests {
             theta: theta.clone(),
             state: vec![0.0; 4],
             costs: trial.to_vec(),
+            ahead: None,
         });
         probation.state.in_force_costs = in_force.to_vec();
         (probation, theta)
@@ -379,6 +428,37 @@ mod tests {
         assert!(!probation.trial_due);
         assert_eq!(probation.conclude(None, &model_weights(), None), Verdict::Pending);
         assert!(probation.trial_due, "a trial is due every second window");
+    }
+
+    #[test]
+    fn scoring_a_trial_gives_its_cost_and_the_state_its_advance_would_reach() {
+        let (mut probation, theta) = with_costs(&[], &[]);
+        let mut model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 1, 1, 3).unwrap();
+        let trial_state = vec![0.1, -0.2, 0.3, 0.05];
+        probation.state.trials[0].state.clone_from(&trial_state);
+        let samples: Vec<(Vec<f64>, Vec<f64>)> =
+            (0..6).map(|k| (vec![(0.7 * k as f64).sin()], vec![0.1 * k as f64])).collect();
+        let problem = WindowProblem {
+            initial_state: vec![0.0; 4],
+            inputs: samples.iter().flat_map(|(u, _)| u.clone()).collect(),
+            outputs: samples.iter().flat_map(|(_, y)| y.clone()).collect(),
+            prior: model_weights(),
+            prior_weights: vec![1.0; model.n_params()],
+            residual_weights: Vec::new(),
+        };
+        let in_force = model_weights();
+        probation.score(&mut model, &problem, &in_force, 5).unwrap();
+        // The cost is the plain squared error of the trial's weights from its own state.
+        let mut check = model.clone();
+        check.set_params(&theta).unwrap();
+        let from_trial = WindowProblem { initial_state: trial_state.clone(), ..problem.clone() };
+        let expected = squared(&from_trial, &check, &mut Vec::new()).unwrap();
+        assert_eq!(probation.state.trials[0].costs, vec![expected]);
+        assert_eq!(model.params(), in_force.as_slice());
+        // The advance past the 5 samples that leave takes the state the scoring run reached.
+        probation.advance(&mut model, &samples[..5], &[0.0; 4], &in_force).unwrap();
+        assert_eq!(probation.state.trials[0].state, run(&check, &trial_state, &samples[..5]));
+        assert_eq!(probation.state.trials[0].ahead, None);
     }
 
     fn model_weights() -> Vec<f64> {

@@ -145,8 +145,11 @@ impl WindowProblem {
         let roots: Vec<f64> = self.residual_weights.iter().map(|w| w.sqrt()).collect();
         residuals.iter_mut().zip(&roots).for_each(|(r, s)| *r *= s);
         if let Some(j) = jacobian {
-            for (mut row, s) in j.row_iter_mut().zip(&roots) {
-                row *= *s;
+            // Column by column: the matrix is stored by columns, and a column holds every
+            // residual's derivative by one weight.
+            let rows = j.nrows().max(1);
+            for column in j.as_mut_slice().chunks_exact_mut(rows) {
+                column.iter_mut().zip(&roots).for_each(|(d, s)| *d *= s);
             }
         }
     }

@@ -10,8 +10,10 @@
 //!
 //! which costs one m × m Cholesky factorisation (m = number of residuals) instead of an n × n
 //! one. With the paper's scalar prior, J D⁻¹ Jᵀ = JJᵀ / (μ + λ), so a change of the damping
-//! λ reuses JJᵀ and costs only the small factorisation. The damping follows Nielsen's rule
-//! (`damping`).
+//! λ reuses JJᵀ and costs only the small factorisation. A prior of a few distinct weights (the
+//! split readout's two) does the same per weight: J D⁻¹ Jᵀ = Σ_g J_g J_gᵀ / (w_g + λ) over
+//! the groups g of columns that share the weight w_g, each J_g J_gᵀ formed once per Jacobian.
+//! The damping follows Nielsen's rule (`damping`).
 
 use super::damping::{converged, Damping, Verdict};
 use super::problem::{ProblemError, WindowProblem};
@@ -19,7 +21,14 @@ use crate::models::{RecurrentModel, WindowJacobian, Workspace};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
+use std::ops::Range;
 use std::time::Instant;
+
+/// Most distinct prior weights whose Gram matrices J_g J_gᵀ a solve keeps, and most runs of
+/// consecutive indices they may fall on; a prior of more (the curvature-weighted one) forms
+/// J D⁻¹ Jᵀ afresh at each step.
+const MOST_WEIGHT_GROUPS: usize = 4;
+const MOST_WEIGHT_RUNS: usize = 16;
 
 /// Tolerances and budgets of one solve.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -108,7 +117,8 @@ struct SolveBuffers {
     workspace: Workspace,
     jacobian: WindowJacobian,
     jt: DMatrix<f64>,
-    gram: DMatrix<f64>,
+    /// JJᵀ for a uniform prior; J_g J_gᵀ of each weight group for a grouped one.
+    grams: Vec<DMatrix<f64>>,
     residuals: Vec<f64>,
     trial_residuals: Vec<f64>,
 }
@@ -157,8 +167,8 @@ impl SolveBuffers {
         problem.linearise(model, &mut self.workspace, &mut self.jacobian, &mut self.residuals)?;
         let mut cost = sum_squares(&self.residuals) + problem.prior_cost(&theta);
         let cost_before = cost;
-        let uniform = problem.prior_weights.windows(2).all(|w| w[0] == w[1]);
-        self.refresh_gram(uniform);
+        let structure = PriorStructure::of(&problem.prior_weights);
+        self.refresh_gram(&structure);
         let max_diag = self.column_norms().fold(0.0, f64::max);
         let mut damping = Damping::new(settings.initial_damping * max_diag);
         let mut iterations = 0;
@@ -175,7 +185,7 @@ impl SolveBuffers {
                 break;
             }
             let lambda = damping.lambda();
-            let Some(delta) = self.step(problem, &g, lambda, uniform) else {
+            let Some(delta) = self.step(problem, &g, lambda, &structure) else {
                 damping.no_step();
                 continue;
             };
@@ -203,7 +213,7 @@ impl SolveBuffers {
                             &mut self.jacobian,
                             &mut self.residuals,
                         )?;
-                        self.refresh_gram(uniform);
+                        self.refresh_gram(&structure);
                     }
                 }
                 Verdict::Reject => {}
@@ -229,14 +239,38 @@ impl SolveBuffers {
         self.jacobian.d_theta.column_iter().map(|c| c.norm_squared())
     }
 
-    /// Keeps Jᵀ, and JJᵀ when the prior weights are uniform.
-    fn refresh_gram(&mut self, uniform: bool) {
+    /// Keeps Jᵀ, and the Gram matrices the prior's structure reuses: JJᵀ when its weights are
+    /// uniform, J_g J_gᵀ per group when they are grouped.
+    fn refresh_gram(&mut self, structure: &PriorStructure) {
         let j = &self.jacobian.d_theta;
-        self.jt.resize_mut(j.ncols(), j.nrows(), 0.0);
+        let (m, n) = j.shape();
+        if self.jt.shape() != (n, m) {
+            self.jt = DMatrix::zeros(n, m);
+        }
         j.transpose_to(&mut self.jt);
-        if uniform {
-            self.gram.resize_mut(j.nrows(), j.nrows(), 0.0);
-            j.mul_to(&self.jt, &mut self.gram);
+        let groups = match structure {
+            PriorStructure::Uniform => 1,
+            PriorStructure::Grouped(groups) => groups.len(),
+            PriorStructure::General => 0,
+        };
+        self.grams.resize_with(groups.max(self.grams.len()), || DMatrix::zeros(0, 0));
+        for gram in &mut self.grams[..groups] {
+            if gram.shape() != (m, m) {
+                *gram = DMatrix::zeros(m, m);
+            }
+        }
+        match structure {
+            PriorStructure::Uniform => j.mul_to(&self.jt, &mut self.grams[0]),
+            PriorStructure::Grouped(groups) => {
+                for ((_, runs), gram) in groups.iter().zip(&mut self.grams) {
+                    gram.fill(0.0);
+                    for run in runs {
+                        let (from, len) = (run.start, run.len());
+                        gram.gemm(1.0, &j.columns(from, len), &self.jt.rows(from, len), 1.0);
+                    }
+                }
+            }
+            PriorStructure::General => {}
         }
     }
 
@@ -257,19 +291,27 @@ impl SolveBuffers {
         problem: &WindowProblem,
         g: &DVector<f64>,
         lambda: f64,
-        uniform: bool,
+        structure: &PriorStructure,
     ) -> Option<DVector<f64>> {
         let j = &self.jacobian.d_theta;
         let dinv = DVector::from_iterator(g.len(), problem.prior_weights.iter().map(|w| 1.0 / (w + lambda)));
         let v = g.component_mul(&dinv);
-        let mut k = if uniform {
-            &self.gram * dinv[0]
-        } else {
-            let mut scaled = self.jt.clone();
-            for (mut row, d) in scaled.row_iter_mut().zip(dinv.iter()) {
-                row *= *d;
+        let mut k = match structure {
+            PriorStructure::Uniform => &self.grams[0] * dinv[0],
+            PriorStructure::Grouped(groups) => {
+                let mut k = DMatrix::zeros(j.nrows(), j.nrows());
+                for ((weight, _), gram) in groups.iter().zip(&self.grams) {
+                    k += gram * (1.0 / (weight + lambda));
+                }
+                k
             }
-            j * scaled
+            PriorStructure::General => {
+                let mut scaled = self.jt.clone();
+                for (mut row, d) in scaled.row_iter_mut().zip(dinv.iter()) {
+                    row *= *d;
+                }
+                j * scaled
+            }
         };
         for i in 0..k.nrows() {
             k[(i, i)] += 1.0;
@@ -281,10 +323,68 @@ impl SolveBuffers {
     }
 }
 
+/// How the prior's weights fall on Θ, which decides what of J D⁻¹ Jᵀ a solve can form once per
+/// Jacobian and reuse for every damping λ.
+#[derive(Debug, Clone, PartialEq)]
+enum PriorStructure {
+    /// One weight for all of Θ: J D⁻¹ Jᵀ = JJᵀ / (w + λ).
+    Uniform,
+    /// A few distinct weights, each with the runs of Θ's indices that carry it.
+    Grouped(Vec<(f64, Vec<Range<usize>>)>),
+    /// Too many distinct weights to keep a Gram matrix for each.
+    General,
+}
+
+impl PriorStructure {
+    fn of(weights: &[f64]) -> Self {
+        if weights.windows(2).all(|w| w[0] == w[1]) {
+            return Self::Uniform;
+        }
+        let mut groups: Vec<(f64, Vec<Range<usize>>)> = Vec::new();
+        let (mut start, mut runs) = (0, 0);
+        for end in 1..=weights.len() {
+            if end < weights.len() && weights[end] == weights[start] {
+                continue;
+            }
+            runs += 1;
+            if runs > MOST_WEIGHT_RUNS {
+                return Self::General;
+            }
+            let weight = weights[start];
+            match groups.iter().position(|(w, _)| *w == weight) {
+                Some(group) => groups[group].1.push(start..end),
+                None if groups.len() < MOST_WEIGHT_GROUPS => {
+                    groups.push((weight, std::iter::once(start..end).collect()))
+                }
+                None => return Self::General,
+            }
+            start = end;
+        }
+        Self::Grouped(groups)
+    }
+}
+
 fn sum_squares(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum()
 }
 
 fn norm(v: &[f64]) -> f64 {
     sum_squares(v).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PriorStructure;
+
+    #[test]
+    fn a_prior_of_a_few_weights_is_grouped_by_weight_and_one_of_many_is_not() {
+        assert_eq!(PriorStructure::of(&[0.1; 5]), PriorStructure::Uniform);
+        let grouped = PriorStructure::of(&[2.0, 2.0, 0.5, 2.0, 0.5, 0.5]);
+        let expected = vec![(2.0, vec![0..2, 3..4]), (0.5, vec![2..3, 4..6])];
+        assert_eq!(grouped, PriorStructure::Grouped(expected));
+        let many: Vec<f64> = (0..6).map(f64::from).collect();
+        assert_eq!(PriorStructure::of(&many), PriorStructure::General);
+        let alternating: Vec<f64> = (0..40).map(|i| f64::from(i % 2)).collect();
+        assert_eq!(PriorStructure::of(&alternating), PriorStructure::General, "too many runs");
+    }
 }

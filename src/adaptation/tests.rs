@@ -84,12 +84,30 @@ fn one_gauss_newton_step_matches_the_dense_normal_equations() {
 
 #[test]
 fn curvature_weighted_steps_match_the_dense_normal_equations() {
+    let mut rng = Rng::new(9);
+    assert_first_step_is_dense_gauss_newton(|n| (0..n).map(|_| rng.uniform_in(0.05, 2.0)).collect());
+}
+
+#[test]
+fn steps_of_a_prior_of_a_few_weights_match_the_dense_normal_equations() {
+    // The split readout's two weights, and three weights over five runs, one of them coming
+    // back: each group's Gram matrix is formed once per Jacobian.
+    assert_first_step_is_dense_gauss_newton(|n| {
+        (0..n).map(|i| if i + 10 < n { 0.7 } else { 0.02 }).collect()
+    });
+    assert_first_step_is_dense_gauss_newton(|n| {
+        (0..n).map(|i| [0.3, 1.5, 0.3, 0.05, 1.5][(5 * i / n).min(4)]).collect()
+    });
+}
+
+/// LM's first step from a tiny damping, for the prior weights `weights(n)` of an LSTM's n
+/// weights, against a dense solve of (JᵀJ + W) δ = −Jᵀr.
+fn assert_first_step_is_dense_gauss_newton(weights: impl FnOnce(usize) -> Vec<f64>) {
     let teacher = lstm(2, 3);
     let samples = teacher_samples(&teacher, 6, 4);
     let mut model = lstm(2, 8);
     let mut problem = window_problem(&model, &samples, 0.0);
-    let mut rng = Rng::new(9);
-    problem.prior_weights = (0..model.n_params()).map(|_| rng.uniform_in(0.05, 2.0)).collect();
+    problem.prior_weights = weights(model.n_params());
     let j = model.window_jacobian(&problem.initial_state, &problem.inputs).unwrap();
     let r =
         DVector::from_iterator(j.outputs.len(), j.outputs.iter().zip(&problem.outputs).map(|(p, m)| p - m));
