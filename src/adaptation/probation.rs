@@ -12,7 +12,9 @@
 //! them, noise's and a transient's do not. A trial that wins by more than `significance`
 //! standard errors of its per-window gains goes into force with its own state estimate; one
 //! that loses by as much shows the line has wandered, and the line goes back to the weights in
-//! force. Memory is the line, the trials' weights and a few costs: no sample is kept.
+//! force. The line's prior shifts with the verdicts: trials that keep winning ease its
+//! dynamics and stiffen its readout, down to `prior_floor`, and the others shift it back.
+//! Memory is the line, the trials' weights and a few costs: no sample is kept.
 
 use super::config::{invalid, non_negative, SettingsError};
 use super::gate::DeadZone;
@@ -38,17 +40,36 @@ pub struct ProbationSettings {
     /// measurement noise, as the gate's dead zone; 0 for none.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub dead_zone: f64,
+    /// F in (0, 1], how far the line's prior may shift from the readout to the dynamics.
+    /// Trials that keep going into force show a plant that changes faster than the readout
+    /// alone can follow window by window, so each one halves the prior weights of the
+    /// recurrent part of the line's problem, down to F times the set ones, and multiplies
+    /// those of the readout by √2, up to 1/√F times; each trial that ends without going into
+    /// force takes one such step back. A family with no separate readout (the NNARX, the ESN)
+    /// eases all its weights so. 1 for a fixed prior.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub prior_floor: f64,
 }
 
 fn is_zero(value: &f64) -> bool {
     *value == 0.0
 }
 
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(value: &f64) -> bool {
+    *value == 1.0
+}
+
 impl ProbationSettings {
     /// The default setting's: trials of 3 windows, one starting every window, judged at
-    /// z = 2 outside a dead zone of 5 times the model's own error (docs/experiments.md,
-    /// "Probation").
-    pub const DEFAULT: Self = Self { windows: 3, every: 1, significance: 2.0, dead_zone: 5.0 };
+    /// z = 2 outside a dead zone of 5 times the model's own error, with the line's prior
+    /// shifting down to a floor of 0.1 (docs/experiments.md, "Probation" and "The prior's
+    /// shift").
+    pub const DEFAULT: Self =
+        Self { windows: 3, every: 1, significance: 2.0, dead_zone: 5.0, prior_floor: 0.1 };
 
     pub(super) fn validate(&self) -> Result<(), SettingsError> {
         if self.windows < 2 {
@@ -61,7 +82,11 @@ impl ProbationSettings {
             return Err(invalid("probation.every", "trials start every 1 or more windows"));
         }
         non_negative("probation.significance", self.significance)?;
-        non_negative("probation.dead_zone", self.dead_zone)
+        non_negative("probation.dead_zone", self.dead_zone)?;
+        if !(self.prior_floor > 0.0 && self.prior_floor <= 1.0) {
+            return Err(invalid("probation.prior_floor", "the prior's floor is a fraction in (0, 1]"));
+        }
+        Ok(())
     }
 }
 
@@ -97,6 +122,10 @@ pub struct ProbationState {
     pub in_force_costs: Vec<f64>,
     /// Windows solved since the last trial started.
     pub since_trial: usize,
+    /// The factor on the prior weights of the line's recurrent part, in
+    /// [[`ProbationSettings::prior_floor`], 1]; its readout's take its inverse square root.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub prior_scale: f64,
 }
 
 /// What a window's verdict did.
@@ -116,6 +145,9 @@ pub(super) struct Probation {
     settings: ProbationSettings,
     /// The NNARX's lag, 0 for the families whose state is estimated.
     lag: usize,
+    /// How many of the last weights are the readout (the LSTM's and GRU's output layer), whose
+    /// prior weights move against the others'.
+    readout: usize,
     state: ProbationState,
     /// A trial starts when the window's samples move on.
     trial_due: bool,
@@ -127,12 +159,14 @@ impl Probation {
         Self {
             settings,
             lag: model.as_nnarx().map_or(0, |m| m.config().lag),
+            readout: super::prior::readout_len(model).unwrap_or(0),
             state: ProbationState {
                 line: model.params().to_vec(),
                 line_state: None,
                 trials: Vec::new(),
                 in_force_costs: Vec::new(),
                 since_trial: 0,
+                prior_scale: 1.0,
             },
             trial_due: false,
         }
@@ -169,6 +203,12 @@ impl Probation {
         });
         if !trials_fit || state.trials.len() > self.most_trials() {
             return Err("probation's trials do not fit its settings or the model".into());
+        }
+        if !(self.settings.prior_floor..=1.0).contains(&state.prior_scale) {
+            return Err(format!(
+                "probation's prior scale {} is outside [{}, 1]",
+                state.prior_scale, self.settings.prior_floor
+            ));
         }
         // Every trial is scored beside the weights in force, which hold at least as many costs.
         let costs_fit = state.trials.iter().all(|t| t.costs.len() <= state.in_force_costs.len());
@@ -232,6 +272,14 @@ impl Probation {
     /// The line's window problem: `problem` from the line's weights and state estimate.
     pub(super) fn line_problem(&self, mut problem: WindowProblem) -> WindowProblem {
         problem.prior.clone_from(&self.state.line);
+        let scale = self.state.prior_scale;
+        if scale != 1.0 {
+            let recurrent = problem.prior_weights.len().saturating_sub(self.readout);
+            let (dynamics, readout) = problem.prior_weights.split_at_mut(recurrent);
+            dynamics.iter_mut().for_each(|w| *w *= scale);
+            let stiffer = scale.powf(-0.5);
+            readout.iter_mut().for_each(|w| *w *= stiffer);
+        }
         if let (0, Some(state)) = (self.lag, &self.state.line_state) {
             problem.initial_state.clone_from(state);
         }
@@ -271,13 +319,17 @@ impl Probation {
             let values = values * in_force_costs.len();
             in_force_costs.iter().sum::<f64>() / values.max(1) as f64 <= zone.limit(values)
         });
+        let floor = self.settings.prior_floor;
         if mean > margin && mean > 0.0 && !in_zone {
             // The trial's costs are now those of the weights in force, on the windows the
             // younger trials share with it.
             self.state.in_force_costs = trial.costs;
+            self.state.prior_scale = (0.5 * self.state.prior_scale).max(floor);
             let state = trial.state;
-            Verdict::InForce { theta: trial.theta, state }
-        } else if -mean > margin && mean < 0.0 {
+            return Verdict::InForce { theta: trial.theta, state };
+        }
+        self.state.prior_scale = (2.0 * self.state.prior_scale).min(1.0);
+        if -mean > margin && mean < 0.0 {
             self.state.line = in_force.to_vec();
             self.state.line_state = None;
             self.state.trials.clear();
@@ -382,7 +434,8 @@ mod tests {
     /// `in_force`, window by window.
     fn with_costs(trial: &[f64], in_force: &[f64]) -> (Probation, Vec<f64>) {
         let model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 1, 1, 3).unwrap();
-        let settings = ProbationSettings { windows: 4, every: 100, significance: 2.0, dead_zone: 0.0 };
+        let settings =
+            ProbationSettings { windows: 4, every: 100, significance: 2.0, dead_zone: 0.0, prior_floor: 1.0 };
         let mut probation = Probation::new(settings, &model);
         probation.state.line.iter_mut().for_each(|w| *w += 1.0);
         let theta = vec![0.5; model.n_params()];
@@ -428,6 +481,42 @@ mod tests {
         assert!(!probation.trial_due);
         assert_eq!(probation.conclude(None, &model_weights(), None), Verdict::Pending);
         assert!(probation.trial_due, "a trial is due every second window");
+    }
+
+    #[test]
+    fn trials_in_force_shift_the_line_s_prior_to_its_floor_and_trials_that_do_not_shift_it_back() {
+        let in_force = model_weights();
+        let winning = |scale: f64| {
+            let (mut probation, _) = with_costs(&[1.0, 1.1, 0.9, 1.0], &[2.0; 4]);
+            probation.settings.prior_floor = 0.3;
+            probation.state.prior_scale = scale;
+            assert!(matches!(probation.conclude(None, &in_force, None), Verdict::InForce { .. }));
+            probation.state.prior_scale
+        };
+        assert_eq!(winning(1.0), 0.5);
+        assert_eq!(winning(0.5), 0.3, "not below the floor");
+        let (mut pending, _) = with_costs(&[2.0, 2.0, 2.0, -2.0], &[2.0; 4]);
+        pending.state.prior_scale = 0.3;
+        assert_eq!(pending.conclude(None, &in_force, None), Verdict::Pending);
+        assert_eq!(pending.state.prior_scale, 0.6);
+        let (mut losing, _) = with_costs(&[3.0, 3.1, 2.9, 3.0], &[2.0; 4]);
+        losing.state.prior_scale = 0.6;
+        assert_eq!(losing.conclude(None, &in_force, None), Verdict::LineReset);
+        assert_eq!(losing.state.prior_scale, 1.0, "not above the set weights");
+        // The line's problem carries the shifted weights: the recurrent part's eased, the
+        // readout's (the last 3 of this LSTM, 1 output of 2 hidden units and a bias) stiffened.
+        let problem = WindowProblem {
+            initial_state: vec![0.0; 4],
+            inputs: vec![0.0; 3],
+            outputs: vec![0.0; 3],
+            prior: in_force.clone(),
+            prior_weights: vec![2.0; in_force.len()],
+            residual_weights: Vec::new(),
+        };
+        pending.state.prior_scale = 0.25;
+        let weights = pending.line_problem(problem).prior_weights;
+        let (recurrent, readout) = weights.split_at(weights.len() - 3);
+        assert!(recurrent.iter().all(|w| *w == 0.5) && readout.iter().all(|w| *w == 4.0), "{weights:?}");
     }
 
     #[test]

@@ -8,7 +8,7 @@ use crate::models::{AnyModel, RecurrentModel};
 use crate::rng::Rng;
 
 const PROBATION: ProbationSettings =
-    ProbationSettings { windows: 5, every: 1, significance: 2.0, dead_zone: 0.0 };
+    ProbationSettings { windows: 5, every: 1, significance: 2.0, dead_zone: 0.0, prior_floor: 1.0 };
 
 fn on_probation(model: AnyModel, settings: ProbationSettings) -> Adapter {
     let config = AdapterConfig {
@@ -82,6 +82,10 @@ fn probation_settings_are_checked() {
     assert!(refused(ProbationSettings { windows: 1, ..PROBATION }, None).is_err());
     assert!(refused(ProbationSettings { every: 0, ..PROBATION }, None).is_err());
     assert!(refused(ProbationSettings { significance: f64::NAN, ..PROBATION }, None).is_err());
+    for floor in [0.0, 1.5, f64::NAN] {
+        let error = refused(ProbationSettings { prior_floor: floor, ..PROBATION }, None).unwrap_err();
+        assert_eq!(error.setting, "probation.prior_floor");
+    }
     assert!(refused(PROBATION, None).is_ok());
 }
 
@@ -93,7 +97,8 @@ type Published = (u64, bool, Vec<f64>, Option<Vec<f64>>);
 fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
     let plant = lstm(3, 1);
     let samples = teacher_samples(&plant, 500, 9);
-    let settings = ProbationSettings { windows: 4, every: 2, significance: 1.0, dead_zone: 0.0 };
+    let settings =
+        ProbationSettings { windows: 4, every: 2, significance: 1.0, dead_zone: 0.0, prior_floor: 1.0 };
     let make = || on_probation(lstm(3, 2), settings);
     let run = |adapter: &mut Adapter, samples: &[Sample]| -> Vec<Published> {
         updates(adapter, samples).into_iter().map(|u| (u.version, u.accepted, u.theta, u.candidate)).collect()
@@ -152,18 +157,18 @@ fn within_the_dead_zone_no_trial_goes_into_force() {
 #[test]
 fn the_shipped_probation_settings_read_as_they_were_measured() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/settings");
-    for (file, mu, dead_zone) in
-        [("probation-reactor2.toml", 10.0, 5.0), ("probation-quadtank.toml", 1.0, 3.0)]
+    for (file, mu, dead_zone, prior_floor) in
+        [("probation-reactor2.toml", 10.0, 5.0, 0.1), ("probation-quadtank.toml", 1.0, 3.0, 1.0)]
     {
         let text = std::fs::read_to_string(dir.join(file)).unwrap();
         let config: AdapterConfig = toml::from_str(&text).unwrap();
         config.validate().unwrap();
-        let expected = ProbationSettings { windows: 3, every: 1, significance: 2.0, dead_zone };
+        let expected = ProbationSettings { windows: 3, every: 1, significance: 2.0, dead_zone, prior_floor };
         assert_eq!(config.probation, Some(expected), "{file}");
         assert!(config.gate.is_none(), "{file}");
         assert_eq!(config.mu, mu, "{file}");
     }
-    // Reactor 2's best row is the default setting, written out.
+    // Reactor 2's best row, with the prior's shift, is the default setting, written out.
     let reactor = std::fs::read_to_string(dir.join("probation-reactor2.toml")).unwrap();
     assert_eq!(toml::from_str::<AdapterConfig>(&reactor).unwrap(), AdapterConfig::default());
 }
