@@ -75,17 +75,20 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
             slot.insert(SuitePlant::new(file, Some(path.display().to_string())));
         }
     }
-    let bar = ProgressBar::new(scenarios.len() as u64);
+    let runs = seeded(&scenarios, &args.seeds);
+    let bar = ProgressBar::new(runs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix:>8} {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_prefix("suite");
     let mut rows = Vec::new();
-    for (name, scenario) in &scenarios {
-        bar.set_message(name.clone());
+    for (name, seed, scenario) in &runs {
+        let label = seed.map_or_else(|| name.clone(), |seed| format!("{name}, seed {seed}"));
+        bar.set_message(label.clone());
         let plant = &models[&scenario.system];
-        rows.extend(plant.score(name, scenario, &settings).with_context(|| name.clone())?);
+        let scored = plant.score(name, scenario, &settings).with_context(|| label.clone())?;
+        rows.extend(scored.into_iter().map(|row| SuiteRow { seed: *seed, ..row }));
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -94,8 +97,27 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         print_table(&report);
+        if !args.seeds.is_empty() {
+            let still: Vec<&str> =
+                scenarios.iter().filter(|(_, s)| s.drift.is_empty()).map(|(name, _)| name.as_str()).collect();
+            print_worst_seeds(&report, &still);
+        }
     }
     Ok(())
+}
+
+/// The runs: each scenario with its own seed, or once per seed of `seeds` (then labelled so).
+fn seeded(scenarios: &[(String, Scenario)], seeds: &[u64]) -> Vec<(String, Option<u64>, Scenario)> {
+    if seeds.is_empty() {
+        return scenarios.iter().map(|(name, s)| (name.clone(), None, s.clone())).collect();
+    }
+    let mut runs = Vec::new();
+    for (name, scenario) in scenarios {
+        for &seed in seeds {
+            runs.push((name.clone(), Some(seed), Scenario { seed, ..scenario.clone() }));
+        }
+    }
+    runs
 }
 
 fn print_table(report: &SuiteReport) {
@@ -106,9 +128,10 @@ fn print_table(report: &SuiteReport) {
     println!("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     for row in &report.rows {
         let s = &row.score;
+        let scenario =
+            row.seed.map_or_else(|| row.scenario.clone(), |seed| format!("{} (seed {seed})", row.scenario));
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} | {:.3} | {:.2} ({:.0} s) | {}/{} |",
-            row.scenario,
+            "| {scenario} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} | {:.3} | {:.2} ({:.0} s) | {}/{} |",
             row.setting,
             s.unadapted_before.avg * 1e5,
             s.unadapted_after.avg * 1e5,
@@ -121,5 +144,42 @@ fn print_table(report: &SuiteReport) {
             s.accepted,
             s.updates
         );
+    }
+}
+
+/// Each scenario and setting at its worst seed: for a drift the lowest reduction, the highest
+/// ratio to the before-drift error and the seeds that reach 95 %; for a plant that does not
+/// drift (`still`) the highest adapted over unadapted error at the end; for both the highest
+/// harm ratio.
+fn print_worst_seeds(report: &SuiteReport, still: &[&str]) {
+    let mut groups: Vec<(&str, &str, Vec<&SuiteRow>)> = Vec::new();
+    for row in &report.rows {
+        match groups.iter_mut().find(|(s, t, _)| *s == row.scenario && *t == row.setting) {
+            Some((_, _, rows)) => rows.push(row),
+            None => groups.push((&row.scenario, &row.setting, vec![row])),
+        }
+    }
+    let most =
+        |rows: &[&SuiteRow], f: fn(&SuiteRow) -> f64| rows.iter().map(|r| f(r)).fold(f64::MIN, f64::max);
+    println!();
+    println!("Worst seed of each scenario and setting");
+    println!("| scenario | setting | seeds | worst reduction, or adapted / unadapted at the end | worst × before | seeds at 95 % | worst harm ratio |");
+    println!("| --- | --- | ---: | ---: | ---: | ---: | ---: |");
+    for (scenario, setting, rows) in groups {
+        let harm = most(&rows, |r| r.score.harm_ratio);
+        if still.contains(&scenario) {
+            let end = most(&rows, |r| r.score.adapted_after.avg / r.score.unadapted_after.avg);
+            println!("| {scenario} | {setting} | {} | {end:.2} × | | | {harm:.2} |", rows.len());
+        } else {
+            let reduction = -most(&rows, |r| -r.score.reduction);
+            let ratio = most(&rows, |r| r.score.ratio_to_before);
+            let met = rows.iter().filter(|r| r.score.reduction >= 0.95).count();
+            println!(
+                "| {scenario} | {setting} | {} | {:.1} % | {ratio:.2} | {met}/{} | {harm:.2} |",
+                rows.len(),
+                reduction * 100.0,
+                rows.len()
+            );
+        }
     }
 }

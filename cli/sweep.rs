@@ -68,6 +68,12 @@ pub struct SweepArgs {
     /// labelled by its file name. Repeatable.
     #[arg(long = "setting", value_name = "FILE", requires = "suite")]
     pub(crate) settings: Vec<PathBuf>,
+    /// With `--suite`: run every scenario once per seed of this list instead of once with its
+    /// own, each seed drawing the scenario's excitation and noise afresh, e.g. `7,8,9,10`.
+    /// The rows carry their seed, and a second table gives each scenario's worst seed: one
+    /// draw of the inputs can make a setting look safer or better than it is.
+    #[arg(long, value_name = "SEED,...", value_delimiter = ',', requires = "suite")]
+    pub(crate) seeds: Vec<u64>,
     /// Instead of the paper's grid, these (μ, N) pairs, e.g. `0.1:10,0.02:10`.
     #[arg(long, value_name = "MU:N,...", value_delimiter = ',', value_parser = parse_pair)]
     rows: Vec<(f64, usize)>,

@@ -322,3 +322,35 @@ fn the_suite_scores_every_scenario_and_setting_and_refuses_a_bad_file() {
     assert!(stderr.contains("c-bad.toml") && stderr.contains("kZ"), "{stderr}");
     assert!(run.stdout.is_empty(), "nothing is printed before every file is read");
 }
+
+#[test]
+fn the_suite_runs_every_scenario_once_per_seed_and_reports_the_worst() {
+    let dir = tempfile::tempdir().unwrap();
+    let still = "name = \"still\"\nduration_s = 120.0\nseed = 7\nadapt_between_s = [100.0, 120.0]\n\
+                 [noise]\nH2 = 0.02\nxA2 = 0.0005\nxB2 = 0.0005\nT2 = 0.05\n";
+    std::fs::write(dir.path().join("still.toml"), still).unwrap();
+    let suite = dir.path().to_str().unwrap();
+    let rows = |extra: &[&str]| -> Vec<serde_json::Value> {
+        let run = lifelong(&[&["sweep", "--suite", suite, "--json"], extra].concat());
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        report["rows"].as_array().unwrap().clone()
+    };
+    let own = rows(&[]);
+    assert!(own.iter().all(|r| r.get("seed").is_none()), "no seed field without --seeds");
+    let seeded = rows(&["--seeds", "7,8"]);
+    let labels: Vec<(u64, &str)> =
+        seeded.iter().map(|r| (r["seed"].as_u64().unwrap(), r["setting"].as_str().unwrap())).collect();
+    assert_eq!(labels, [(7, "default"), (7, "paper"), (8, "default"), (8, "paper")]);
+    // Seed 7 is the file's own; seed 8 draws other inputs and noise.
+    let adapted = |r: &serde_json::Value| r["adapted_after"]["avg"].as_f64().unwrap();
+    assert_eq!(adapted(&seeded[1]), adapted(&own[1]));
+    assert_ne!(adapted(&seeded[3]), adapted(&seeded[1]));
+    // The table of worst seeds gives the paper's larger harm ratio of the two.
+    let run = lifelong(&["sweep", "--suite", suite, "--seeds", "7,8"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let table = String::from_utf8_lossy(&run.stdout);
+    let worst = seeded[1]["harm_ratio"].as_f64().unwrap().max(seeded[3]["harm_ratio"].as_f64().unwrap());
+    let line = table.lines().find(|l| l.starts_with("| still | paper | 2 |")).unwrap_or_default();
+    assert!(line.ends_with(&format!("| {worst:.2} |")), "{table}");
+}

@@ -17,6 +17,10 @@ use serde::Serialize;
 pub struct SuiteRow {
     /// The scenario's name (its file name, without `.toml`).
     pub scenario: String,
+    /// The seed its excitation and noise were drawn with, when the suite ran several
+    /// (`None`: the scenario file's own).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
     /// The model adapted, when it is not the report's: the shipped model of the scenario's
     /// plant.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -87,6 +91,7 @@ impl SuitePlant {
             .zip(scores)
             .map(|(setting, (score, _))| SuiteRow {
                 scenario: name.to_string(),
+                seed: None,
                 model: self.label.clone(),
                 setting: setting.label.clone(),
                 score,
