@@ -49,6 +49,14 @@ pub struct ProbationSettings {
     /// eases all its weights so. 1 for a fixed prior.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub prior_floor: f64,
+    /// β in [0, 1), the dead zone's memory: with β > 0 the zone tests a running mean of the
+    /// weights in force's cost per value, each window weighing 1 − β (about 1/(1 − β)
+    /// windows), instead of their mean over the trial's windows. A stretch where the model is
+    /// locally off, as at an operating point it was never right about, then no longer takes
+    /// the weights in force out of the zone, while a drift, which raises the error window after
+    /// window, still does. 0 for the trial's windows alone.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub zone_memory: f64,
 }
 
 fn is_zero(value: &f64) -> bool {
@@ -69,7 +77,7 @@ impl ProbationSettings {
     /// shifting down to a floor of 0.1 (docs/experiments.md, "Probation" and "The prior's
     /// shift").
     pub const DEFAULT: Self =
-        Self { windows: 3, every: 1, significance: 2.0, dead_zone: 5.0, prior_floor: 0.1 };
+        Self { windows: 3, every: 1, significance: 2.0, dead_zone: 5.0, prior_floor: 0.1, zone_memory: 0.0 };
 
     pub(super) fn validate(&self) -> Result<(), SettingsError> {
         if self.windows < 2 {
@@ -85,6 +93,9 @@ impl ProbationSettings {
         non_negative("probation.dead_zone", self.dead_zone)?;
         if !(self.prior_floor > 0.0 && self.prior_floor <= 1.0) {
             return Err(invalid("probation.prior_floor", "the prior's floor is a fraction in (0, 1]"));
+        }
+        if !(0.0..1.0).contains(&self.zone_memory) {
+            return Err(invalid("probation.zone_memory", "the dead zone's memory is a fraction in [0, 1)"));
         }
         Ok(())
     }
@@ -126,6 +137,10 @@ pub struct ProbationState {
     /// [[`ProbationSettings::prior_floor`], 1]; its readout's take its inverse square root.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub prior_scale: f64,
+    /// With [`ProbationSettings::zone_memory`]: the running mean of the weights in force's
+    /// cost per value; `None` before the first window scored.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zone_cost: Option<f64>,
 }
 
 /// What a window's verdict did.
@@ -167,6 +182,7 @@ impl Probation {
                 in_force_costs: Vec::new(),
                 since_trial: 0,
                 prior_scale: 1.0,
+                zone_cost: None,
             },
             trial_due: false,
         }
@@ -203,6 +219,9 @@ impl Probation {
         });
         if !trials_fit || state.trials.len() > self.most_trials() {
             return Err("probation's trials do not fit its settings or the model".into());
+        }
+        if state.zone_cost.is_some_and(|c| !(c.is_finite() && c >= 0.0)) {
+            return Err("probation's running cost of the weights in force must be finite and >= 0".into());
         }
         if !(self.settings.prior_floor..=1.0).contains(&state.prior_scale) {
             return Err(format!(
@@ -304,6 +323,7 @@ impl Probation {
             self.state.since_trial = 0;
             self.trial_due = true;
         }
+        self.follow_zone_cost(dead_zone.map(|(_, values)| values));
         let ended = self.state.trials.first().is_some_and(|t| t.costs.len() >= self.settings.windows);
         if !ended {
             return Verdict::Pending;
@@ -315,10 +335,7 @@ impl Probation {
         let gains: Vec<f64> = in_force_costs.iter().zip(trial_costs).map(|(f, t)| f - t).collect();
         let Some((mean, standard_error)) = mean_and_standard_error(&gains) else { return Verdict::Pending };
         let margin = self.settings.significance * standard_error;
-        let in_zone = dead_zone.is_some_and(|(zone, values)| {
-            let values = values * in_force_costs.len();
-            in_force_costs.iter().sum::<f64>() / values.max(1) as f64 <= zone.limit(values)
-        });
+        let in_zone = dead_zone.is_some_and(|(zone, values)| self.in_zone(zone, values, in_force_costs));
         let floor = self.settings.prior_floor;
         if mean > margin && mean > 0.0 && !in_zone {
             // The trial's costs are now those of the weights in force, on the windows the
@@ -337,6 +354,31 @@ impl Probation {
         } else {
             Verdict::Pending
         }
+    }
+
+    /// Takes the weights in force's cost on the window just scored, per each of its `values`
+    /// residuals, into the zone's running mean, with a dead zone and a memory set.
+    fn follow_zone_cost(&mut self, values: Option<usize>) {
+        let beta = self.settings.zone_memory;
+        if let (true, Some(values), Some(last)) = (beta > 0.0, values, self.state.in_force_costs.last()) {
+            let cost = last / values.max(1) as f64;
+            self.state.zone_cost =
+                Some(self.state.zone_cost.map_or(cost, |c| beta * c + (1.0 - beta) * cost));
+        }
+    }
+
+    /// Whether the weights in force explain their windows within `zone` (per squared residual,
+    /// of windows of `values` residuals): their running mean cost with a memory, else their
+    /// mean over the windows of `in_force_costs`.
+    fn in_zone(&self, zone: DeadZone, values: usize, in_force_costs: &[f64]) -> bool {
+        let beta = self.settings.zone_memory;
+        if beta > 0.0 {
+            // The noise's sampling spread is that of the values the running mean spans.
+            let spanned = (values as f64 / (1.0 - beta)) as usize;
+            return self.state.zone_cost.unwrap_or(0.0) <= zone.limit(spanned);
+        }
+        let values = values * in_force_costs.len();
+        in_force_costs.iter().sum::<f64>() / values.max(1) as f64 <= zone.limit(values)
     }
 
     /// Moves the line's and the trials' state estimates past the samples `left` that the
@@ -434,8 +476,14 @@ mod tests {
     /// `in_force`, window by window.
     fn with_costs(trial: &[f64], in_force: &[f64]) -> (Probation, Vec<f64>) {
         let model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 1, 1, 3).unwrap();
-        let settings =
-            ProbationSettings { windows: 4, every: 100, significance: 2.0, dead_zone: 0.0, prior_floor: 1.0 };
+        let settings = ProbationSettings {
+            windows: 4,
+            every: 100,
+            significance: 2.0,
+            dead_zone: 0.0,
+            prior_floor: 1.0,
+            zone_memory: 0.0,
+        };
         let mut probation = Probation::new(settings, &model);
         probation.state.line.iter_mut().for_each(|w| *w += 1.0);
         let theta = vec![0.5; model.n_params()];
@@ -520,6 +568,28 @@ mod tests {
     }
 
     #[test]
+    fn with_a_memory_one_bad_stretch_leaves_the_zone_and_a_lasting_rise_does_not() {
+        // Windows of 10 values; the zone's limit is 1 per value (no noise).
+        let zone = DeadZone { model: 1.0, noise: 0.0 };
+        let (mut probation, _) = with_costs(&[], &[]);
+        probation.settings.zone_memory = 0.9;
+        let mut window = |cost: f64| {
+            probation.state.in_force_costs = vec![cost];
+            probation.follow_zone_cost(Some(10));
+            (probation.in_zone(zone, 10, &[cost]), probation.in_zone_without_memory(zone, cost))
+        };
+        // A right model's windows at half the limit, then one window 4 times over it: the
+        // trial's windows alone would leave the zone, the running mean stays in it.
+        for _ in 0..20 {
+            assert_eq!(window(5.0), (true, true));
+        }
+        assert_eq!(window(40.0), (true, false));
+        // Windows 1.5 times over the limit, one after the other, leave it within a few.
+        let left = (1..=30).find(|_| !window(15.0).0).expect("a lasting rise leaves the zone");
+        assert!((2..=15).contains(&left), "after {left} windows");
+    }
+
+    #[test]
     fn scoring_a_trial_gives_its_cost_and_the_state_its_advance_would_reach() {
         let (mut probation, theta) = with_costs(&[], &[]);
         let mut model = AnyModel::new(ModelConfig::Lstm(LstmConfig { hidden: 2 }), 1, 1, 3).unwrap();
@@ -548,6 +618,15 @@ mod tests {
         probation.advance(&mut model, &samples[..5], &[0.0; 4], &in_force).unwrap();
         assert_eq!(probation.state.trials[0].state, run(&check, &trial_state, &samples[..5]));
         assert_eq!(probation.state.trials[0].ahead, None);
+    }
+
+    impl Probation {
+        /// The zone's verdict on one window of 10 values without a memory.
+        fn in_zone_without_memory(&self, zone: DeadZone, cost: f64) -> bool {
+            let plain =
+                Self { settings: ProbationSettings { zone_memory: 0.0, ..self.settings }, ..self.clone() };
+            plain.in_zone(zone, 10, &[cost])
+        }
     }
 
     fn model_weights() -> Vec<f64> {

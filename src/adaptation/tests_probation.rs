@@ -7,8 +7,14 @@ use super::*;
 use crate::models::{AnyModel, RecurrentModel};
 use crate::rng::Rng;
 
-const PROBATION: ProbationSettings =
-    ProbationSettings { windows: 5, every: 1, significance: 2.0, dead_zone: 0.0, prior_floor: 1.0 };
+const PROBATION: ProbationSettings = ProbationSettings {
+    windows: 5,
+    every: 1,
+    significance: 2.0,
+    dead_zone: 0.0,
+    prior_floor: 1.0,
+    zone_memory: 0.0,
+};
 
 fn on_probation(model: AnyModel, settings: ProbationSettings) -> Adapter {
     let config = AdapterConfig {
@@ -86,6 +92,11 @@ fn probation_settings_are_checked() {
         let error = refused(ProbationSettings { prior_floor: floor, ..PROBATION }, None).unwrap_err();
         assert_eq!(error.setting, "probation.prior_floor");
     }
+    for memory in [-0.1, 1.0, f64::NAN] {
+        let error = refused(ProbationSettings { zone_memory: memory, ..PROBATION }, None).unwrap_err();
+        assert_eq!(error.setting, "probation.zone_memory");
+    }
+    assert!(refused(ProbationSettings { zone_memory: 0.9, ..PROBATION }, None).is_ok());
     assert!(refused(PROBATION, None).is_ok());
 }
 
@@ -97,9 +108,16 @@ type Published = (u64, bool, Vec<f64>, Option<Vec<f64>>);
 fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
     let plant = lstm(3, 1);
     let samples = teacher_samples(&plant, 500, 9);
-    let settings =
-        ProbationSettings { windows: 4, every: 2, significance: 1.0, dead_zone: 0.0, prior_floor: 1.0 };
-    let make = || on_probation(lstm(3, 2), settings);
+    // A narrow dead zone with a memory, so that its running cost is checkpointed too.
+    let settings = ProbationSettings {
+        windows: 4,
+        every: 2,
+        significance: 1.0,
+        dead_zone: 1.0,
+        prior_floor: 1.0,
+        zone_memory: 0.5,
+    };
+    let make = || on_probation(lstm(3, 2), settings).with_model_error(1e-9);
     let run = |adapter: &mut Adapter, samples: &[Sample]| -> Vec<Published> {
         updates(adapter, samples).into_iter().map(|u| (u.version, u.accepted, u.theta, u.candidate)).collect()
     };
@@ -108,7 +126,7 @@ fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
     let mut got = run(&mut first, &samples[..333]);
     let checkpoint = first.checkpoint();
     let state = checkpoint.probation.as_ref().expect("probation's state is checkpointed");
-    assert!(!state.trials.is_empty() && state.line_state.is_some());
+    assert!(!state.trials.is_empty() && state.line_state.is_some() && state.zone_cost.is_some());
     let text = serde_json::to_string(&checkpoint).unwrap();
     let mut resumed = make();
     resumed.restore(&serde_json::from_str(&text).unwrap()).unwrap();
@@ -123,6 +141,9 @@ fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
     let mut bad = checkpoint.clone();
     bad.probation.as_mut().unwrap().trials[0].theta.pop();
     assert!(make().restore(&bad).unwrap_err().to_string().contains("trials"));
+    let mut bad = checkpoint.clone();
+    bad.probation.as_mut().unwrap().zone_cost = Some(-1.0);
+    assert!(make().restore(&bad).unwrap_err().to_string().contains("running cost"));
     // A trial scored on more windows than the weights in force would be compared with costs
     // that are not there.
     let mut bad = checkpoint;
@@ -157,13 +178,22 @@ fn within_the_dead_zone_no_trial_goes_into_force() {
 #[test]
 fn the_shipped_probation_settings_read_as_they_were_measured() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/settings");
-    for (file, mu, dead_zone, prior_floor) in
-        [("probation-reactor2.toml", 10.0, 5.0, 0.1), ("probation-quadtank.toml", 1.0, 3.0, 1.0)]
-    {
+    for (file, mu, dead_zone, prior_floor, zone_memory) in [
+        ("probation-reactor2.toml", 10.0, 5.0, 0.1, 0.0),
+        ("probation-quadtank.toml", 1.0, 3.0, 1.0, 0.0),
+        ("probation-zone-memory.toml", 10.0, 8.0, 0.1, 0.9),
+    ] {
         let text = std::fs::read_to_string(dir.join(file)).unwrap();
         let config: AdapterConfig = toml::from_str(&text).unwrap();
         config.validate().unwrap();
-        let expected = ProbationSettings { windows: 3, every: 1, significance: 2.0, dead_zone, prior_floor };
+        let expected = ProbationSettings {
+            windows: 3,
+            every: 1,
+            significance: 2.0,
+            dead_zone,
+            prior_floor,
+            zone_memory,
+        };
         assert_eq!(config.probation, Some(expected), "{file}");
         assert!(config.gate.is_none(), "{file}");
         assert_eq!(config.mu, mu, "{file}");
