@@ -568,7 +568,7 @@ mod tests {
     }
 
     #[test]
-    fn with_a_memory_one_bad_stretch_leaves_the_zone_and_a_lasting_rise_does_not() {
+    fn with_a_memory_one_bad_window_stays_in_the_zone_and_a_lasting_rise_leaves_it() {
         // Windows of 10 values; the zone's limit is 1 per value (no noise).
         let zone = DeadZone { model: 1.0, noise: 0.0 };
         let (mut probation, _) = with_costs(&[], &[]);
