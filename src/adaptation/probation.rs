@@ -57,6 +57,13 @@ pub struct ProbationSettings {
     /// window, still does. 0 for the trial's windows alone.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub zone_memory: f64,
+    /// h in [0, 1], the dead zone's hysteresis: once the weights in force have left the zone,
+    /// it stays open until their cost is back within h times the model's share of the limit
+    /// (D times its own error), plus the noise's. A drift that has taken the model out of the
+    /// zone is then followed until the model is nearly as right as it was, instead of only
+    /// back to the zone's edge, where a small drift leaves it to lag. 1 for none.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub zone_close: f64,
 }
 
 fn is_zero(value: &f64) -> bool {
@@ -76,8 +83,15 @@ impl ProbationSettings {
     /// z = 2 outside a dead zone of 5 times the model's own error, with the line's prior
     /// shifting down to a floor of 0.1 (docs/experiments.md, "Probation" and "The prior's
     /// shift").
-    pub const DEFAULT: Self =
-        Self { windows: 3, every: 1, significance: 2.0, dead_zone: 5.0, prior_floor: 0.1, zone_memory: 0.0 };
+    pub const DEFAULT: Self = Self {
+        windows: 3,
+        every: 1,
+        significance: 2.0,
+        dead_zone: 5.0,
+        prior_floor: 0.1,
+        zone_memory: 0.0,
+        zone_close: 1.0,
+    };
 
     pub(super) fn validate(&self) -> Result<(), SettingsError> {
         if self.windows < 2 {
@@ -96,6 +110,12 @@ impl ProbationSettings {
         }
         if !(0.0..1.0).contains(&self.zone_memory) {
             return Err(invalid("probation.zone_memory", "the dead zone's memory is a fraction in [0, 1)"));
+        }
+        if !(0.0..=1.0).contains(&self.zone_close) {
+            return Err(invalid(
+                "probation.zone_close",
+                "the dead zone's hysteresis is a fraction in [0, 1]",
+            ));
         }
         Ok(())
     }
@@ -141,6 +161,14 @@ pub struct ProbationState {
     /// cost per value; `None` before the first window scored.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zone_cost: Option<f64>,
+    /// Whether the weights in force have left the dead zone and not yet come back within
+    /// [`ProbationSettings::zone_close`] of it.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub zone_open: bool,
+}
+
+fn is_false(value: &bool) -> bool {
+    !*value
 }
 
 /// What a window's verdict did.
@@ -183,6 +211,7 @@ impl Probation {
                 since_trial: 0,
                 prior_scale: 1.0,
                 zone_cost: None,
+                zone_open: false,
             },
             trial_due: false,
         }
@@ -336,6 +365,9 @@ impl Probation {
         let Some((mean, standard_error)) = mean_and_standard_error(&gains) else { return Verdict::Pending };
         let margin = self.settings.significance * standard_error;
         let in_zone = dead_zone.is_some_and(|(zone, values)| self.in_zone(zone, values, in_force_costs));
+        if dead_zone.is_some() {
+            self.state.zone_open = !in_zone;
+        }
         let floor = self.settings.prior_floor;
         if mean > margin && mean > 0.0 && !in_zone {
             // The trial's costs are now those of the weights in force, on the windows the
@@ -369,8 +401,13 @@ impl Probation {
 
     /// Whether the weights in force explain their windows within `zone` (per squared residual,
     /// of windows of `values` residuals): their running mean cost with a memory, else their
-    /// mean over the windows of `in_force_costs`.
+    /// mean over the windows of `in_force_costs`. While the zone is open, its model share is
+    /// taken [`ProbationSettings::zone_close`] times.
     fn in_zone(&self, zone: DeadZone, values: usize, in_force_costs: &[f64]) -> bool {
+        let zone = match self.state.zone_open {
+            true => DeadZone { model: self.settings.zone_close * zone.model, ..zone },
+            false => zone,
+        };
         let beta = self.settings.zone_memory;
         if beta > 0.0 {
             // The noise's sampling spread is that of the values the running mean spans.
@@ -483,6 +520,7 @@ mod tests {
             dead_zone: 0.0,
             prior_floor: 1.0,
             zone_memory: 0.0,
+            zone_close: 1.0,
         };
         let mut probation = Probation::new(settings, &model);
         probation.state.line.iter_mut().for_each(|w| *w += 1.0);
@@ -587,6 +625,27 @@ mod tests {
         // Windows 1.5 times over the limit, one after the other, leave it within a few.
         let left = (1..=30).find(|_| !window(15.0).0).expect("a lasting rise leaves the zone");
         assert!((2..=15).contains(&left), "after {left} windows");
+    }
+
+    #[test]
+    fn with_a_hysteresis_a_zone_once_left_stays_open_until_the_cost_is_well_back_in_it() {
+        // Windows of 10 values; the zone's limit is 1 per value (no noise), and 0.25 while open.
+        let zone = DeadZone { model: 1.0, noise: 0.0 };
+        let in_force = model_weights();
+        // A trial that wins clearly over weights in force costing `cost` per value: whether it
+        // goes into force, and whether the zone is open after it.
+        let verdict = |close: f64, open: bool, cost: f64| {
+            let (mut probation, _) = with_costs(&[0.1, 0.11, 0.09, 0.1], &[10.0 * cost; 4]);
+            probation.settings.zone_close = close;
+            probation.state.zone_open = open;
+            let verdict = probation.conclude(None, &in_force, Some((zone, 10)));
+            (matches!(verdict, Verdict::InForce { .. }), probation.state.zone_open)
+        };
+        assert_eq!(verdict(0.25, false, 0.8), (false, false), "in the zone");
+        assert_eq!(verdict(0.25, false, 1.5), (true, true), "out of it: it opens");
+        assert_eq!(verdict(0.25, true, 0.5), (true, true), "open, within the zone but not well in");
+        assert_eq!(verdict(0.25, true, 0.2), (false, false), "well back in: it closes");
+        assert_eq!(verdict(1.0, true, 0.5), (false, false), "without a hysteresis, in at once");
     }
 
     #[test]

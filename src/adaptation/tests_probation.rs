@@ -14,6 +14,7 @@ const PROBATION: ProbationSettings = ProbationSettings {
     dead_zone: 0.0,
     prior_floor: 1.0,
     zone_memory: 0.0,
+    zone_close: 1.0,
 };
 
 fn on_probation(model: AnyModel, settings: ProbationSettings) -> Adapter {
@@ -97,6 +98,11 @@ fn probation_settings_are_checked() {
         assert_eq!(error.setting, "probation.zone_memory");
     }
     assert!(refused(ProbationSettings { zone_memory: 0.9, ..PROBATION }, None).is_ok());
+    for close in [-0.1, 1.1, f64::NAN] {
+        let error = refused(ProbationSettings { zone_close: close, ..PROBATION }, None).unwrap_err();
+        assert_eq!(error.setting, "probation.zone_close");
+    }
+    assert!(refused(ProbationSettings { zone_close: 0.0, ..PROBATION }, None).is_ok());
     assert!(refused(PROBATION, None).is_ok());
 }
 
@@ -108,7 +114,8 @@ type Published = (u64, bool, Vec<f64>, Option<Vec<f64>>);
 fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
     let plant = lstm(3, 1);
     let samples = teacher_samples(&plant, 500, 9);
-    // A narrow dead zone with a memory, so that its running cost is checkpointed too.
+    // A narrow dead zone with a memory and a hysteresis, so that its running cost and its
+    // being open are checkpointed too.
     let settings = ProbationSettings {
         windows: 4,
         every: 2,
@@ -116,6 +123,7 @@ fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
         dead_zone: 1.0,
         prior_floor: 1.0,
         zone_memory: 0.5,
+        zone_close: 0.5,
     };
     let make = || on_probation(lstm(3, 2), settings).with_model_error(1e-9);
     let run = |adapter: &mut Adapter, samples: &[Sample]| -> Vec<Published> {
@@ -127,6 +135,7 @@ fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
     let checkpoint = first.checkpoint();
     let state = checkpoint.probation.as_ref().expect("probation's state is checkpointed");
     assert!(!state.trials.is_empty() && state.line_state.is_some() && state.zone_cost.is_some());
+    assert!(state.zone_open, "the changed plant holds the zone open");
     let text = serde_json::to_string(&checkpoint).unwrap();
     let mut resumed = make();
     resumed.restore(&serde_json::from_str(&text).unwrap()).unwrap();
@@ -178,10 +187,11 @@ fn within_the_dead_zone_no_trial_goes_into_force() {
 #[test]
 fn the_shipped_probation_settings_read_as_they_were_measured() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/settings");
-    for (file, mu, dead_zone, prior_floor, zone_memory) in [
-        ("probation-reactor2.toml", 10.0, 5.0, 0.1, 0.0),
-        ("probation-quadtank.toml", 1.0, 3.0, 1.0, 0.0),
-        ("probation-zone-memory.toml", 10.0, 8.0, 0.1, 0.9),
+    for (file, mu, dead_zone, prior_floor, zone_memory, zone_close) in [
+        ("probation-reactor2.toml", 10.0, 5.0, 0.1, 0.0, 1.0),
+        ("probation-quadtank.toml", 1.0, 3.0, 1.0, 0.0, 1.0),
+        ("probation-zone-memory.toml", 10.0, 8.0, 0.1, 0.9, 1.0),
+        ("probation-zone-hysteresis.toml", 10.0, 10.0, 0.1, 0.9, 0.25),
     ] {
         let text = std::fs::read_to_string(dir.join(file)).unwrap();
         let config: AdapterConfig = toml::from_str(&text).unwrap();
@@ -193,6 +203,7 @@ fn the_shipped_probation_settings_read_as_they_were_measured() {
             dead_zone,
             prior_floor,
             zone_memory,
+            zone_close,
         };
         assert_eq!(config.probation, Some(expected), "{file}");
         assert!(config.gate.is_none(), "{file}");
