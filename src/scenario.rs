@@ -321,6 +321,39 @@ mod tests {
     }
 
     #[test]
+    fn every_shipped_scenario_reads_and_the_after_drift_pairs_differ_only_in_when_updates_run() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+        let read = |path: &std::path::Path| -> Scenario {
+            let text = std::fs::read_to_string(path).unwrap();
+            let scenario: Scenario =
+                toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            scenario.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        };
+        let files = |dir: &str| {
+            let mut files: Vec<_> =
+                std::fs::read_dir(root.join(dir)).unwrap().map(|e| e.unwrap().path()).collect();
+            files.sort();
+            files
+        };
+        let suite = files("suite");
+        assert!(suite.len() >= 16, "{} suite files", suite.len());
+        suite.iter().for_each(|f| drop(read(f)));
+        let after = files("after-drift");
+        assert_eq!(after.len(), 4);
+        for pair in after.chunks(2) {
+            let (over_the_drift, all_along) = (read(&pair[0]), read(&pair[1]));
+            assert_eq!(over_the_drift.adaptation_interval(), [100.0, 200.0]);
+            assert_eq!(all_along.adaptation_interval(), [100.0, 600.0]);
+            let renamed = Scenario {
+                name: over_the_drift.name.clone(),
+                adapt_between_s: over_the_drift.adapt_between_s,
+                ..all_along
+            };
+            assert_eq!(renamed, over_the_drift);
+        }
+    }
+
+    #[test]
     fn the_shipped_quadtank_drift_is_pump_1_wearing() {
         let text = include_str!("../scenarios/quadtank-drift.toml");
         let s: Scenario = toml::from_str::<Scenario>(text).unwrap().validate().unwrap();

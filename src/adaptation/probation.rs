@@ -80,17 +80,18 @@ fn is_one(value: &f64) -> bool {
 
 impl ProbationSettings {
     /// The default setting's: trials of 3 windows, one starting every window, judged at
-    /// z = 2 outside a dead zone of 5 times the model's own error, with the line's prior
-    /// shifting down to a floor of 0.1 (docs/experiments.md, "Probation" and "The prior's
-    /// shift").
+    /// z = 2 outside a dead zone of 10 times the model's own error that tests a running mean
+    /// of about 10 windows and, once left, stays open until the cost is back within a quarter
+    /// of that, with the line's prior shifting down to a floor of 0.1 (docs/experiments.md,
+    /// "Probation", "The prior's shift" and "A zone that stays open").
     pub const DEFAULT: Self = Self {
         windows: 3,
         every: 1,
         significance: 2.0,
-        dead_zone: 5.0,
+        dead_zone: 10.0,
         prior_floor: 0.1,
-        zone_memory: 0.0,
-        zone_close: 1.0,
+        zone_memory: 0.9,
+        zone_close: 0.25,
     };
 
     pub(super) fn validate(&self) -> Result<(), SettingsError> {

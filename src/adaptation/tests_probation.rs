@@ -209,9 +209,9 @@ fn the_shipped_probation_settings_read_as_they_were_measured() {
         assert!(config.gate.is_none(), "{file}");
         assert_eq!(config.mu, mu, "{file}");
     }
-    // Reactor 2's best row, with the prior's shift, is the default setting, written out.
-    let reactor = std::fs::read_to_string(dir.join("probation-reactor2.toml")).unwrap();
-    assert_eq!(toml::from_str::<AdapterConfig>(&reactor).unwrap(), AdapterConfig::default());
+    // The dead zone with a memory and a hysteresis is the default setting, written out.
+    let default = std::fs::read_to_string(dir.join("probation-zone-hysteresis.toml")).unwrap();
+    assert_eq!(toml::from_str::<AdapterConfig>(&default).unwrap(), AdapterConfig::default());
 }
 
 #[test]
