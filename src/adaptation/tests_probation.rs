@@ -187,17 +187,18 @@ fn within_the_dead_zone_no_trial_goes_into_force() {
 #[test]
 fn the_shipped_probation_settings_read_as_they_were_measured() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/settings");
-    for (file, mu, dead_zone, prior_floor, zone_memory, zone_close) in [
-        ("probation-reactor2.toml", 10.0, 5.0, 0.1, 0.0, 1.0),
-        ("probation-quadtank.toml", 1.0, 3.0, 1.0, 0.0, 1.0),
-        ("probation-zone-memory.toml", 10.0, 8.0, 0.1, 0.9, 1.0),
-        ("probation-zone-hysteresis.toml", 10.0, 10.0, 0.1, 0.9, 0.25),
+    for (file, windows, mu, dead_zone, prior_floor, zone_memory, zone_close) in [
+        ("probation-reactor2.toml", 3, 10.0, 5.0, 0.1, 0.0, 1.0),
+        ("probation-quadtank.toml", 3, 1.0, 3.0, 1.0, 0.0, 1.0),
+        ("probation-zone-memory.toml", 3, 10.0, 8.0, 0.1, 0.9, 1.0),
+        ("probation-zone-hysteresis.toml", 3, 10.0, 10.0, 0.1, 0.9, 0.25),
+        ("probation-two-window-trials.toml", 2, 10.0, 10.0, 0.1, 0.9, 0.25),
     ] {
         let text = std::fs::read_to_string(dir.join(file)).unwrap();
         let config: AdapterConfig = toml::from_str(&text).unwrap();
         config.validate().unwrap();
         let expected = ProbationSettings {
-            windows: 3,
+            windows,
             every: 1,
             significance: 2.0,
             dead_zone,
