@@ -83,7 +83,8 @@ pub enum PriorWeighting {
     },
 }
 
-fn one() -> f64 {
+/// Serde default of the settings whose neutral value is 1 (here and in `probation`).
+pub(super) fn one() -> f64 {
     1.0
 }
 
@@ -126,7 +127,8 @@ pub struct GateSettings {
     pub significance: f64,
 }
 
-fn is_zero(value: &f64) -> bool {
+/// Serde skip of the settings left out when 0, off (here and in `probation`).
+pub(super) fn is_zero(value: &f64) -> bool {
     *value == 0.0
 }
 

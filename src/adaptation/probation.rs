@@ -16,7 +16,7 @@
 //! dynamics and stiffen its readout, down to `prior_floor`, and the others shift it back.
 //! Memory is the line, the trials' weights and a few costs: no sample is kept.
 
-use super::config::{invalid, non_negative, SettingsError};
+use super::config::{invalid, is_zero, non_negative, one, SettingsError};
 use super::gate::DeadZone;
 use super::problem::{ProblemError, WindowProblem};
 use crate::models::{AnyModel, RecurrentModel};
@@ -64,14 +64,6 @@ pub struct ProbationSettings {
     /// back to the zone's edge, where a small drift leaves it to lag. 1 for none.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub zone_close: f64,
-}
-
-fn is_zero(value: &f64) -> bool {
-    *value == 0.0
-}
-
-fn one() -> f64 {
-    1.0
 }
 
 fn is_one(value: &f64) -> bool {
