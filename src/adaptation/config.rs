@@ -241,14 +241,14 @@ pub struct AdapterConfig {
 /// The default setting, chosen on the scenario suite (`lifelong sweep --suite scenarios/suite`,
 /// docs/adaptation.md, "Robust by default"): the paper's N = 10 with the split readout prior
 /// (μ = 10 on the dynamics, μ_y = 0.03 on the readout), Huber's loss (K = 0.1), a prior that
-/// follows the measurement noise (σ₀ = 1e-3) and probation (trials of 3 windows, one every
-/// window, z = 2, a dead zone of 10 with a memory of about 10 windows and a hysteresis of a
-/// quarter). On every drift of both plants' suites it is never worse than the unadapted model
-/// at any scored time, and on seeds 7 to 24 no update went into force on a plant that does
-/// not drift; on the paper's noise-free drift it ends at 0.56e-5 (the paper's setting
-/// 1.45e-5), with 0.1 % measurement noise at 1.24e-5 (32.46e-5), and a noisy reactor that
-/// does not drift ends 300 s of updates at the unadapted error (the paper's setting: 145
-/// times).
+/// follows the measurement noise (σ₀ = 1e-3) and probation (trials of 2 windows, one every
+/// window, z = 2 and a gain of a tenth of the cost in force, a dead zone of 10 with a memory
+/// of about 10 windows and a hysteresis of a quarter). On every drift of both plants' suites
+/// it is never worse than the unadapted model at any scored time, and on seeds 7 to 24 no
+/// update went into force on a plant that does not drift; on the paper's noise-free drift it
+/// ends at 0.60e-5 (the paper's setting 1.45e-5), with 0.1 % measurement noise at 0.71e-5
+/// (32.46e-5), and a noisy reactor that does not drift ends 300 s of updates at the unadapted
+/// error (the paper's setting: 145 times).
 impl Default for AdapterConfig {
     fn default() -> Self {
         Self {

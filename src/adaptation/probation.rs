@@ -10,9 +10,9 @@
 //! is go into force unseen. Every few windows a copy of the line starts a trial, and is scored
 //! on each window that follows, data its solves never saw: a drift's gain shows in each of
 //! them, noise's and a transient's do not. A trial that wins by more than `significance`
-//! standard errors of its per-window gains goes into force with its own state estimate; one
-//! that loses by as much shows the line has wandered, and the line goes back to the weights in
-//! force. The line's prior shifts with the verdicts: trials that keep winning ease its
+//! standard errors of its per-window gains, and by `relative_gain` of the cost in force, goes
+//! into force with its own state estimate; one that loses by as many standard errors shows the
+//! line has wandered, and the line goes back to the weights in force. The line's prior shifts with the verdicts: trials that keep winning ease its
 //! dynamics and stiffen its readout, down to `prior_floor`, and the others shift it back.
 //! Memory is the line, the trials' weights and a few costs: no sample is kept.
 
@@ -40,6 +40,13 @@ pub struct ProbationSettings {
     /// measurement noise, as the gate's dead zone; 0 for none.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub dead_zone: f64,
+    /// ρ >= 0: a trial goes into force only when its mean gain per window is also at least ρ
+    /// times the weights in force's mean cost on those windows; 0 for none. A gain of a few
+    /// per cent on two windows is as likely to fit what those windows happened to be as the
+    /// plant (one of 1 % and 3 % as a ramp began took a model 1.12 times above the unadapted
+    /// one, docs/experiments.md, "A gain worth the change"); a drift's gains are larger.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub relative_gain: f64,
     /// F in (0, 1], how far the line's prior may shift from the readout to the dynamics.
     /// Trials that keep going into force show a plant that changes faster than the readout
     /// alone can follow window by window, so each one halves the prior weights of the
@@ -71,16 +78,18 @@ fn is_one(value: &f64) -> bool {
 }
 
 impl ProbationSettings {
-    /// The default setting's: trials of 3 windows, one starting every window, judged at
-    /// z = 2 outside a dead zone of 10 times the model's own error that tests a running mean
-    /// of about 10 windows and, once left, stays open until the cost is back within a quarter
-    /// of that, with the line's prior shifting down to a floor of 0.1 (docs/experiments.md,
-    /// "Probation", "The prior's shift" and "A zone that stays open").
+    /// The default setting's: trials of 2 windows, one starting every window, judged at
+    /// z = 2 and by a gain of a tenth of the weights in force's cost, outside a dead zone of
+    /// 10 times the model's own error that tests a running mean of about 10 windows and, once
+    /// left, stays open until the cost is back within a quarter of that, with the line's
+    /// prior shifting down to a floor of 0.1 (docs/experiments.md, "Probation", "The prior's
+    /// shift", "A zone that stays open" and "A gain worth the change").
     pub const DEFAULT: Self = Self {
-        windows: 3,
+        windows: 2,
         every: 1,
         significance: 2.0,
         dead_zone: 10.0,
+        relative_gain: 0.1,
         prior_floor: 0.1,
         zone_memory: 0.9,
         zone_close: 0.25,
@@ -98,6 +107,7 @@ impl ProbationSettings {
         }
         non_negative("probation.significance", self.significance)?;
         non_negative("probation.dead_zone", self.dead_zone)?;
+        non_negative("probation.relative_gain", self.relative_gain)?;
         if !(self.prior_floor > 0.0 && self.prior_floor <= 1.0) {
             return Err(invalid("probation.prior_floor", "the prior's floor is a fraction in (0, 1]"));
         }
@@ -362,7 +372,9 @@ impl Probation {
             self.state.zone_open = !in_zone;
         }
         let floor = self.settings.prior_floor;
-        if mean > margin && mean > 0.0 && !in_zone {
+        let in_force_mean = in_force_costs.iter().sum::<f64>() / shared as f64;
+        let large = mean >= self.settings.relative_gain * in_force_mean;
+        if mean > margin && mean > 0.0 && large && !in_zone {
             // The trial's costs are now those of the weights in force, on the windows the
             // younger trials share with it.
             self.state.in_force_costs = trial.costs;
@@ -511,6 +523,7 @@ mod tests {
             every: 100,
             significance: 2.0,
             dead_zone: 0.0,
+            relative_gain: 0.0,
             prior_floor: 1.0,
             zone_memory: 0.0,
             zone_close: 1.0,
@@ -547,6 +560,22 @@ mod tests {
         assert_eq!(probation.conclude(None, &in_force, None), Verdict::LineReset);
         assert_eq!(probation.state.line, in_force);
         assert_eq!(probation.state.line_state, None);
+    }
+
+    #[test]
+    fn a_trial_whose_gain_is_small_beside_the_cost_of_the_weights_in_force_stays_out_of_force() {
+        let in_force = model_weights();
+        // A gain of 7.5 % of the weights in force's cost, well out of its spread.
+        let verdict = |relative_gain: f64| {
+            let (mut probation, _) = with_costs(&[1.8, 1.85, 1.9, 1.85], &[2.0; 4]);
+            probation.settings.relative_gain = relative_gain;
+            let line = probation.state.line.clone();
+            let verdict = probation.conclude(None, &in_force, None);
+            (matches!(verdict, Verdict::InForce { .. }), probation.state.line == line)
+        };
+        assert_eq!(verdict(0.0), (true, true));
+        assert_eq!(verdict(0.07), (true, true));
+        assert_eq!(verdict(0.08), (false, true), "too small a gain: pending, and the line stays");
     }
 
     #[test]

@@ -12,6 +12,7 @@ const PROBATION: ProbationSettings = ProbationSettings {
     every: 1,
     significance: 2.0,
     dead_zone: 0.0,
+    relative_gain: 0.0,
     prior_floor: 1.0,
     zone_memory: 0.0,
     zone_close: 1.0,
@@ -103,6 +104,10 @@ fn probation_settings_are_checked() {
         assert_eq!(error.setting, "probation.zone_close");
     }
     assert!(refused(ProbationSettings { zone_close: 0.0, ..PROBATION }, None).is_ok());
+    for gain in [-0.1, f64::NAN] {
+        let error = refused(ProbationSettings { relative_gain: gain, ..PROBATION }, None).unwrap_err();
+        assert_eq!(error.setting, "probation.relative_gain");
+    }
     assert!(refused(PROBATION, None).is_ok());
 }
 
@@ -121,6 +126,7 @@ fn the_line_and_the_trials_survive_a_checkpoint_bit_for_bit() {
         every: 2,
         significance: 1.0,
         dead_zone: 1.0,
+        relative_gain: 0.0,
         prior_floor: 1.0,
         zone_memory: 0.5,
         zone_close: 0.5,
@@ -187,12 +193,13 @@ fn within_the_dead_zone_no_trial_goes_into_force() {
 #[test]
 fn the_shipped_probation_settings_read_as_they_were_measured() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/settings");
-    for (file, windows, mu, dead_zone, prior_floor, zone_memory, zone_close) in [
-        ("probation-reactor2.toml", 3, 10.0, 5.0, 0.1, 0.0, 1.0),
-        ("probation-quadtank.toml", 3, 1.0, 3.0, 1.0, 0.0, 1.0),
-        ("probation-zone-memory.toml", 3, 10.0, 8.0, 0.1, 0.9, 1.0),
-        ("probation-zone-hysteresis.toml", 3, 10.0, 10.0, 0.1, 0.9, 0.25),
-        ("probation-two-window-trials.toml", 2, 10.0, 10.0, 0.1, 0.9, 0.25),
+    for (file, windows, mu, dead_zone, relative_gain, prior_floor, zone_memory, zone_close) in [
+        ("probation-reactor2.toml", 3, 10.0, 5.0, 0.0, 0.1, 0.0, 1.0),
+        ("probation-quadtank.toml", 3, 1.0, 3.0, 0.0, 1.0, 0.0, 1.0),
+        ("probation-zone-memory.toml", 3, 10.0, 8.0, 0.0, 0.1, 0.9, 1.0),
+        ("probation-zone-hysteresis.toml", 3, 10.0, 10.0, 0.0, 0.1, 0.9, 0.25),
+        ("probation-two-window-trials.toml", 2, 10.0, 10.0, 0.0, 0.1, 0.9, 0.25),
+        ("probation-relative-gain.toml", 2, 10.0, 10.0, 0.1, 0.1, 0.9, 0.25),
     ] {
         let text = std::fs::read_to_string(dir.join(file)).unwrap();
         let config: AdapterConfig = toml::from_str(&text).unwrap();
@@ -202,6 +209,7 @@ fn the_shipped_probation_settings_read_as_they_were_measured() {
             every: 1,
             significance: 2.0,
             dead_zone,
+            relative_gain,
             prior_floor,
             zone_memory,
             zone_close,
@@ -210,8 +218,8 @@ fn the_shipped_probation_settings_read_as_they_were_measured() {
         assert!(config.gate.is_none(), "{file}");
         assert_eq!(config.mu, mu, "{file}");
     }
-    // The dead zone with a memory and a hysteresis is the default setting, written out.
-    let default = std::fs::read_to_string(dir.join("probation-zone-hysteresis.toml")).unwrap();
+    // Trials of 2 windows that win by a tenth are the default setting, written out.
+    let default = std::fs::read_to_string(dir.join("probation-relative-gain.toml")).unwrap();
     assert_eq!(toml::from_str::<AdapterConfig>(&default).unwrap(), AdapterConfig::default());
 }
 

@@ -297,9 +297,9 @@ fn a_checkpoint_of_the_earlier_form_reads_as_written_and_restores() {
 
 #[test]
 fn a_checkpoint_of_the_previous_default_resumes_under_its_settings_file_only() {
-    // The default of 2026-12-17, written out: a checkpoint it wrote is refused by today's
+    // The default of 2026-12-18, written out: a checkpoint it wrote is refused by today's
     // default, which names probation as what differs, and resumes under that file.
-    let file = include_str!("../../scenarios/settings/probation-reactor2.toml");
+    let file = include_str!("../../scenarios/settings/probation-zone-hysteresis.toml");
     let previous = AdapterConfig { warmup: 20, ..toml::from_str(file).unwrap() };
     let mut core = AdapterCore::new(&model(), previous.clone()).unwrap();
     for s in SimCore::new(&short_scenario(4.0)).map(|(io, _)| io) {
