@@ -263,7 +263,8 @@ fn bench_writes_every_figure_finite() {
     let registry = &report["registry"];
     assert_eq!(registry["plants"], 20);
     let windows = registry["windows_each"].as_u64().unwrap();
-    assert!(windows >= 4, "probation's 3 windows and one more, not {windows}");
+    let full = lifelong::adaptation::AdapterConfig::default().windows_until_full() as u64;
+    assert!(windows > full, "probation's {full} windows and one more, not {windows}");
     assert_eq!(registry["windows_solved"].as_u64().unwrap(), 20 * windows);
 }
 
