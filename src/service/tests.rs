@@ -296,23 +296,28 @@ fn a_checkpoint_of_the_earlier_form_reads_as_written_and_restores() {
 }
 
 #[test]
-fn a_checkpoint_of_the_previous_default_resumes_under_its_settings_file_only() {
-    // The default of 2026-12-18, written out: a checkpoint it wrote is refused by today's
-    // default, which names probation as what differs, and resumes under that file.
-    let file = include_str!("../../scenarios/settings/probation-zone-hysteresis.toml");
-    let previous = AdapterConfig { warmup: 20, ..toml::from_str(file).unwrap() };
-    let mut core = AdapterCore::new(&model(), previous.clone()).unwrap();
-    for s in SimCore::new(&short_scenario(4.0)).map(|(io, _)| io) {
-        core.handle_sample(&s).unwrap();
+fn a_checkpoint_of_the_previous_defaults_resumes_under_their_settings_files_only() {
+    // The defaults of 2026-12-17 and 2026-12-18, written out: a checkpoint each wrote is
+    // refused by today's default, which names probation as what differs, and resumes under
+    // its own file.
+    for file in [
+        include_str!("../../scenarios/settings/probation-reactor2.toml"),
+        include_str!("../../scenarios/settings/probation-zone-hysteresis.toml"),
+    ] {
+        let previous = AdapterConfig { warmup: 20, ..toml::from_str(file).unwrap() };
+        let mut core = AdapterCore::new(&model(), previous.clone()).unwrap();
+        for s in SimCore::new(&short_scenario(4.0)).map(|(io, _)| io) {
+            core.handle_sample(&s).unwrap();
+        }
+        let text = serde_json::to_string(&core.checkpoint()).unwrap();
+        let checkpoint = ServiceCheckpoint::from_json(&text).unwrap();
+        let today = AdapterConfig { warmup: 20, ..AdapterConfig::default() };
+        let refused = AdapterCore::new(&model(), today).unwrap().restore(&checkpoint).unwrap_err();
+        assert!(refused.to_string().contains("(differing: probation;"), "{refused}");
+        let mut resumed = AdapterCore::new(&model(), previous).unwrap();
+        resumed.restore(&checkpoint).unwrap();
+        assert_eq!(resumed.checkpoint(), core.checkpoint());
     }
-    let text = serde_json::to_string(&core.checkpoint()).unwrap();
-    let checkpoint = ServiceCheckpoint::from_json(&text).unwrap();
-    let today = AdapterConfig { warmup: 20, ..AdapterConfig::default() };
-    let refused = AdapterCore::new(&model(), today).unwrap().restore(&checkpoint).unwrap_err();
-    assert!(refused.to_string().contains("(differing: probation;"), "{refused}");
-    let mut resumed = AdapterCore::new(&model(), previous).unwrap();
-    resumed.restore(&checkpoint).unwrap();
-    assert_eq!(resumed.checkpoint(), core.checkpoint());
 }
 
 #[test]
