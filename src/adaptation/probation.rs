@@ -12,8 +12,9 @@
 //! them, noise's and a transient's do not. A trial that wins by more than `significance`
 //! standard errors of its per-window gains, and by `relative_gain` of the cost in force, goes
 //! into force with its own state estimate; one that loses by as many standard errors shows the
-//! line has wandered, and the line goes back to the weights in force. The line's prior shifts with the verdicts: trials that keep winning ease its
-//! dynamics and stiffen its readout, down to `prior_floor`, and the others shift it back.
+//! line has wandered, and the line goes back to the weights in force. The line's prior shifts
+//! with the verdicts: trials that keep winning ease its dynamics and stiffen its readout, down
+//! to `prior_floor`, and the others shift it back.
 //! Memory is the line, the trials' weights and a few costs: no sample is kept.
 
 use super::config::{invalid, is_zero, non_negative, one, SettingsError};
