@@ -22,6 +22,7 @@ mod schemas;
 mod simulate;
 mod stationary;
 mod suite;
+mod suite_tables;
 mod sweep;
 mod train;
 

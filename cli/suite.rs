@@ -6,11 +6,12 @@
 use crate::eval::read_model;
 use crate::plants::{shipped_model, simulated_system};
 use crate::simulate::{read_scenario, read_toml};
+use crate::suite_tables::{print_setting_summaries, print_table, print_worst_seeds};
 use crate::sweep::SweepArgs;
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use lifelong::adaptation::AdapterConfig;
-use lifelong::experiment::{SuitePlant, SuiteRow, SuiteSetting};
+use lifelong::experiment::{ScenarioKind, SuitePlant, SuiteRow, SuiteSetting};
 use lifelong::model_file::ModelFile;
 use lifelong::plant::System;
 use lifelong::scenario::Scenario;
@@ -19,9 +20,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Serialize)]
-struct SuiteReport {
-    model: String,
-    rows: Vec<SuiteRow>,
+pub(crate) struct SuiteReport {
+    pub(crate) model: String,
+    pub(crate) rows: Vec<SuiteRow>,
 }
 
 /// The scenario files of `dir`, sorted by name.
@@ -96,12 +97,19 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
+        let kinds: Vec<ScenarioKind> = scenarios
+            .iter()
+            .map(|(name, s)| ScenarioKind {
+                name: name.clone(),
+                system: s.system,
+                drifts: !s.drift.is_empty(),
+            })
+            .collect();
         print_table(&report);
         if !args.seeds.is_empty() {
-            let still: Vec<&str> =
-                scenarios.iter().filter(|(_, s)| s.drift.is_empty()).map(|(name, _)| name.as_str()).collect();
-            print_worst_seeds(&report, &still);
+            print_worst_seeds(&report, &kinds);
         }
+        print_setting_summaries(&report, &kinds);
     }
     Ok(())
 }
@@ -118,68 +126,4 @@ fn seeded(scenarios: &[(String, Scenario)], seeds: &[u64]) -> Vec<(String, Optio
         }
     }
     runs
-}
-
-fn print_table(report: &SuiteReport) {
-    println!("Scenario suite ({}): average MSE [1e-5] against the noise-free plant", report.model);
-    println!(
-        "| scenario | setting | before drift | after, unadapted | after, adapted | reduction | × before | solve median [ms] | harm ratio (at) | accepted |"
-    );
-    println!("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
-    for row in &report.rows {
-        let s = &row.score;
-        let scenario =
-            row.seed.map_or_else(|| row.scenario.clone(), |seed| format!("{} (seed {seed})", row.scenario));
-        println!(
-            "| {scenario} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} | {:.3} | {:.2} ({:.0} s) | {}/{} |",
-            row.setting,
-            s.unadapted_before.avg * 1e5,
-            s.unadapted_after.avg * 1e5,
-            s.adapted_after.avg * 1e5,
-            s.reduction * 100.0,
-            s.ratio_to_before,
-            s.solve_ms_median,
-            s.harm_ratio,
-            s.harm_at_s,
-            s.accepted,
-            s.updates
-        );
-    }
-}
-
-/// Each scenario and setting at its worst seed: for a drift the lowest reduction, the highest
-/// ratio to the before-drift error and the seeds that reach 95 %; for a plant that does not
-/// drift (`still`) the highest adapted over unadapted error at the end; for both the highest
-/// harm ratio.
-fn print_worst_seeds(report: &SuiteReport, still: &[&str]) {
-    let mut groups: Vec<(&str, &str, Vec<&SuiteRow>)> = Vec::new();
-    for row in &report.rows {
-        match groups.iter_mut().find(|(s, t, _)| *s == row.scenario && *t == row.setting) {
-            Some((_, _, rows)) => rows.push(row),
-            None => groups.push((&row.scenario, &row.setting, vec![row])),
-        }
-    }
-    let most =
-        |rows: &[&SuiteRow], f: fn(&SuiteRow) -> f64| rows.iter().map(|r| f(r)).fold(f64::MIN, f64::max);
-    println!();
-    println!("Worst seed of each scenario and setting");
-    println!("| scenario | setting | seeds | worst reduction, or adapted / unadapted at the end | worst × before | seeds at 95 % | worst harm ratio |");
-    println!("| --- | --- | ---: | ---: | ---: | ---: | ---: |");
-    for (scenario, setting, rows) in groups {
-        let harm = most(&rows, |r| r.score.harm_ratio);
-        if still.contains(&scenario) {
-            let end = most(&rows, |r| r.score.adapted_after.avg / r.score.unadapted_after.avg);
-            println!("| {scenario} | {setting} | {} | {end:.2} × | | | {harm:.2} |", rows.len());
-        } else {
-            let reduction = -most(&rows, |r| -r.score.reduction);
-            let ratio = most(&rows, |r| r.score.ratio_to_before);
-            let met = rows.iter().filter(|r| r.score.reduction >= 0.95).count();
-            println!(
-                "| {scenario} | {setting} | {} | {:.1} % | {ratio:.2} | {met}/{} | {harm:.2} |",
-                rows.len(),
-                reduction * 100.0,
-                rows.len()
-            );
-        }
-    }
 }

@@ -56,7 +56,10 @@ pub struct SweepArgs {
     /// paper's and each `--setting`: one row per scenario and setting, with the unadapted and
     /// adapted error after the drift, the reduction, the ratio to the before-drift error, the
     /// solve median and the harm ratio (the worst, over the run scored every 5 s, of the
-    /// adapted model's error over the unadapted model's).
+    /// adapted model's error over the unadapted model's). A last table gives each setting
+    /// over the whole suite: its drift runs at 95 %, the geometric mean of their adapted over
+    /// unadapted error, its worst runs, and the windows it put in force on the plants that do
+    /// not drift.
     #[arg(
         long,
         value_name = "DIR",
@@ -71,7 +74,8 @@ pub struct SweepArgs {
     /// With `--suite`: run every scenario once per seed of this list instead of once with its
     /// own, each seed drawing the scenario's excitation and noise afresh, e.g. `7,8,9,10`.
     /// The rows carry their seed, and a second table gives each scenario's worst seed: one
-    /// draw of the inputs can make a setting look safer or better than it is.
+    /// draw of the inputs can make a setting look safer or better than it is; the last table
+    /// then spans every seed, which is what settings are compared on.
     #[arg(long, value_name = "SEED,...", value_delimiter = ',', requires = "suite")]
     pub(crate) seeds: Vec<u64>,
     /// Instead of the paper's grid, these (μ, N) pairs, e.g. `0.1:10,0.02:10`.

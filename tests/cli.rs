@@ -354,4 +354,11 @@ fn the_suite_runs_every_scenario_once_per_seed_and_reports_the_worst() {
     let worst = seeded[1]["harm_ratio"].as_f64().unwrap().max(seeded[3]["harm_ratio"].as_f64().unwrap());
     let line = table.lines().find(|l| l.starts_with("| still | paper | 2 |")).unwrap_or_default();
     assert!(line.ends_with(&format!("| {worst:.2} |")), "{table}");
+    // So does the summary of each setting, with the seed it comes from and the windows its
+    // updates put in force on the plant that does not drift.
+    let worst_seed = if seeded[1]["harm_ratio"].as_f64() >= seeded[3]["harm_ratio"].as_f64() { 7 } else { 8 };
+    let in_force = seeded[1]["accepted"].as_u64().unwrap() + seeded[3]["accepted"].as_u64().unwrap();
+    let summary = table.split("Each setting over the suite").nth(1).unwrap_or_default();
+    let line = summary.lines().find(|l| l.starts_with("| reactor2 | paper |")).unwrap_or_default();
+    assert!(line.contains(&format!("| {worst:.2} (still, seed {worst_seed}) | {in_force} |")), "{table}");
 }

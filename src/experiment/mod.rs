@@ -12,6 +12,7 @@
 //! * `scoring`: [`ScenarioValidation`] and [`score_scenario`], a scenario's before / after
 //!   errors, its reduction and its harm ratio.
 //! * `suite`: [`SuitePlant`], a directory's scenarios scored with several settings.
+//! * `suite_summary`: [`summarise`], each setting over a whole suite, many seeds included.
 //! * `settings`: [`RowSettings`], the adapter settings of the sweep's rows.
 //! * `row`: [`SweepRow`], one row of Table III.
 //! * `drift`: [`DriftExperiment`], a model and a scenario set up for the sweep's runs.
@@ -30,6 +31,7 @@ mod scoring;
 mod settings;
 mod stationary;
 mod suite;
+mod suite_summary;
 mod sweep;
 mod tracking;
 mod window;
@@ -44,6 +46,7 @@ pub use scoring::{score_scenario, ScenarioScore, ScenarioValidation, ScoringErro
 pub use settings::{RowSettings, PAPER_GRID, TUNED};
 pub use stationary::{stationary_rows, StationaryRow};
 pub use suite::{SuitePlant, SuiteRow, SuiteSetting};
+pub use suite_summary::{summarise, RunFigure, ScenarioKind, SettingSummary, REDUCTION_TARGET};
 pub use sweep::{run_sweep, SweepOutcome, SweepPlan, SweepReport};
 pub use tracking::{track, weights_in_force, TrackedRun, Tracking};
 pub use window::{export_window, WindowExportError};
