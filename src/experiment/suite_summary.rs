@@ -21,7 +21,7 @@ pub struct RunFigure {
 }
 
 /// A setting over one plant's scenarios of a suite.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SettingSummary {
     /// The plant.
     pub system: System,
@@ -71,7 +71,12 @@ pub fn summarise(rows: &[SuiteRow], kinds: &[ScenarioKind]) -> Vec<SettingSummar
         let (summary, log_share_sum) = match at {
             Some(i) => &mut summaries[i],
             None => {
-                summaries.push((empty(kind.system, &row.setting), 0.0));
+                let summary = SettingSummary {
+                    system: kind.system,
+                    setting: row.setting.clone(),
+                    ..Default::default()
+                };
+                summaries.push((summary, 0.0));
                 summaries.last_mut().expect("just pushed")
             }
         };
@@ -102,22 +107,6 @@ pub fn summarise(rows: &[SuiteRow], kinds: &[ScenarioKind]) -> Vec<SettingSummar
             summary
         })
         .collect()
-}
-
-fn empty(system: System, setting: &str) -> SettingSummary {
-    SettingSummary {
-        system,
-        setting: setting.to_string(),
-        drift_runs: 0,
-        drifts_at_target: 0,
-        typical_share: None,
-        worst_reduction: None,
-        worst_drift_harm: None,
-        still_runs: 0,
-        worst_still_end: None,
-        worst_still_harm: None,
-        still_windows_in_force: 0,
-    }
 }
 
 /// Keeps `figure` in `slot` if it is the first or higher than the one there; the first of
