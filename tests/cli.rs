@@ -269,6 +269,41 @@ fn bench_writes_every_figure_finite() {
 }
 
 #[test]
+fn bench_only_writes_the_figures_of_the_sections_it_ran() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("mhe.json");
+    let run = lifelong(&["bench", "--smoke", "--only", "mhe,recorder", "--json", json.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    // The keys of a full report for the two sections, nothing of the others.
+    for key in [
+        "mhe_solve_ms_median",
+        "mhe_default_solve_ms_median",
+        "recorder_msgs_per_s",
+        "recorder_zenoh_msgs_per_s",
+    ] {
+        let v = report[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", report[key]));
+        assert!(v.is_finite() && v >= 0.0, "{key} = {v}");
+    }
+    assert_eq!(report["mhe"]["rows"].as_array().unwrap().len(), 16);
+    assert_eq!(report["recorder"]["in_process"]["read_back"], report["recorder"]["in_process"]["messages"]);
+    for absent in [
+        "memory",
+        "latency",
+        "fleet",
+        "registry",
+        "soak",
+        "fleet_max_plants",
+        "sample_latency_p99_ms",
+        "adapter_rss_ratio",
+        "registry_rss_mib",
+    ] {
+        assert!(report.get(absent).is_none(), "{absent} in a run of mhe and recorder: {}", report[absent]);
+    }
+    assert!(report["machine"]["cores"].as_u64().unwrap() >= 1);
+}
+
+#[test]
 fn the_suite_scores_every_scenario_and_setting_and_refuses_a_bad_file() {
     let dir = tempfile::tempdir().unwrap();
     let suite = dir.path().join("suite");

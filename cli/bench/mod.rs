@@ -6,7 +6,8 @@
 //! writes one object for comparing machines or builds.
 //!
 //! Each section is one module with one function that measures, prints its table and returns its
-//! figures; a new section is a new module, a field of [`Sections`] and a line in [`run`].
+//! figures; a new section is a new module, a field of [`Sections`], a variant of [`Section`]
+//! and a line in `run_sections`.
 
 mod fleet;
 mod latency;
@@ -41,9 +42,9 @@ pub struct BenchArgs {
     /// Also write every figure and the machine description as one JSON object into FILE.
     #[arg(long, value_name = "FILE.json")]
     json: Option<PathBuf>,
-    /// Run only these sections (comma-separated), to rerun one figure; no JSON then, as the
-    /// report holds every section.
-    #[arg(long, value_enum, value_delimiter = ',', value_name = "SECTION,...", conflicts_with = "json")]
+    /// Run only these sections (comma-separated), to rerun one figure; `--json` then writes
+    /// the figures of these sections, with the keys of the full report.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "SECTION,...")]
     only: Vec<Section>,
     /// Soak this many samples instead of the run size's (at least 20 000); the resident memory
     /// is tabled at every power of ten from 10^4 and at the end.
@@ -68,6 +69,19 @@ pub enum Section {
     Fleet,
     Registry,
     Soak,
+}
+
+impl Section {
+    /// Every section, in the order they run.
+    const ALL: [Section; 7] = [
+        Section::Memory,
+        Section::Mhe,
+        Section::Recorder,
+        Section::Latency,
+        Section::Fleet,
+        Section::Registry,
+        Section::Soak,
+    ];
 }
 
 /// How much work each section does; one value per run size, so the sizes sit side by side.
@@ -164,22 +178,16 @@ pub fn run(args: BenchArgs) -> Result<()> {
     procs::kill_services_on_interrupt()?;
     let machine = machine::describe();
     machine::print(&machine);
-    if !args.only.is_empty() {
-        return run_sections(&sizes, &soak, &bin_dir, &args.only, started);
-    }
-    // Memory first, on a heap that no other section has grown: memory freed by them would be
-    // reused by the adapters without showing in the resident size.
-    let sections = Sections {
-        memory: memory::run(&sizes).context("memory section")?,
-        mhe: mhe::run(&sizes).context("MHE section")?,
-        recorder: recorder::run(&sizes, &bin_dir).context("recorder section")?,
-        latency: latency::run(&sizes, &bin_dir).context("latency section")?,
-        fleet: fleet::run(&sizes, &bin_dir).context("fleet section")?,
-        registry: registry::run(&sizes, &bin_dir).context("registry section")?,
-        soak: soak::run(&soak, &bin_dir).context("soak section")?,
-    };
+    let only = if args.only.is_empty() { Section::ALL.to_vec() } else { args.only.clone() };
+    let sections = run_sections(&sizes, &soak, &bin_dir, &only)?;
     let report = BenchReport::new(sizes.name, started.elapsed().as_secs_f64(), machine, sections)?;
-    eprintln!("bench ({}) finished in {:.1} s", sizes.name, started.elapsed().as_secs_f64());
+    eprintln!(
+        "bench ({}, {} of {} sections) finished in {:.1} s",
+        sizes.name,
+        Section::ALL.iter().filter(|s| only.contains(s)).count(),
+        Section::ALL.len(),
+        started.elapsed().as_secs_f64()
+    );
     if let Some(path) = &args.json {
         let text = report.to_json()?;
         write_atomic(path, text.as_bytes())?;
@@ -188,55 +196,32 @@ pub fn run(args: BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// Runs the chosen sections alone, printing their tables.
+/// Runs the chosen sections in their order, printing their tables, and returns their figures.
 fn run_sections(
     sizes: &Sizes,
     soak: &soak::SoakRun,
     bin_dir: &std::path::Path,
     only: &[Section],
-    started: Instant,
-) -> Result<()> {
-    for section in [
-        Section::Memory,
-        Section::Mhe,
-        Section::Recorder,
-        Section::Latency,
-        Section::Fleet,
-        Section::Registry,
-        Section::Soak,
-    ] {
-        if !only.contains(&section) {
-            continue;
-        }
+) -> Result<Sections> {
+    let mut sections = Sections::default();
+    // Memory first, on a heap that no other section has grown: memory freed by them would be
+    // reused by the adapters without showing in the resident size.
+    for section in Section::ALL.into_iter().filter(|s| only.contains(s)) {
         match section {
-            Section::Memory => {
-                memory::run(sizes).context("memory section")?;
-            }
-            Section::Mhe => {
-                mhe::run(sizes).context("MHE section")?;
-            }
+            Section::Memory => sections.memory = Some(memory::run(sizes).context("memory section")?),
+            Section::Mhe => sections.mhe = Some(mhe::run(sizes).context("MHE section")?),
             Section::Recorder => {
-                recorder::run(sizes, bin_dir).context("recorder section")?;
+                sections.recorder = Some(recorder::run(sizes, bin_dir).context("recorder section")?)
             }
             Section::Latency => {
-                latency::run(sizes, bin_dir).context("latency section")?;
+                sections.latency = Some(latency::run(sizes, bin_dir).context("latency section")?)
             }
-            Section::Fleet => {
-                fleet::run(sizes, bin_dir).context("fleet section")?;
-            }
+            Section::Fleet => sections.fleet = Some(fleet::run(sizes, bin_dir).context("fleet section")?),
             Section::Registry => {
-                registry::run(sizes, bin_dir).context("registry section")?;
+                sections.registry = Some(registry::run(sizes, bin_dir).context("registry section")?)
             }
-            Section::Soak => {
-                soak::run(soak, bin_dir).context("soak section")?;
-            }
+            Section::Soak => sections.soak = Some(soak::run(soak, bin_dir).context("soak section")?),
         }
     }
-    eprintln!(
-        "bench ({}, {} section(s)) finished in {:.1} s",
-        sizes.name,
-        only.len(),
-        started.elapsed().as_secs_f64()
-    );
-    Ok(())
+    Ok(sections)
 }

@@ -1,6 +1,8 @@
 //! The `--json` object: the headline figures flat at the top (what a comparison of machines
-//! reads first), then every section's figures and the machine. It is checked to hold no null,
-//! so that a NaN (which serde_json writes as null) never passes as a figure.
+//! reads first), then every section's figures and the machine. A run of some sections
+//! (`--only`) writes the same keys for the sections it ran and leaves the others out, so that
+//! one figure can be checked against a full report. It is checked to hold no null, so that a
+//! NaN (which serde_json writes as null) never passes as a figure.
 
 use super::fleet::FleetFigures;
 use super::latency::LatencyFigures;
@@ -20,71 +22,96 @@ pub struct BenchReport {
     pub run: &'static str,
     pub seconds: f64,
     /// Plants at 10 Hz one adapter process keeps up with.
-    pub fleet_max_plants: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fleet_max_plants: Option<u64>,
     /// One MHE update, LSTM, N = 10, μ = 0.1 [ms].
-    pub mhe_solve_ms_median: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mhe_solve_ms_median: Option<f64>,
     /// One MHE update, LSTM, N = 10, the default setting (its probation included) [ms].
-    pub mhe_default_solve_ms_median: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mhe_default_solve_ms_median: Option<f64>,
     /// io sample latency on loopback, 99th percentile [ms].
-    pub sample_latency_p99_ms: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sample_latency_p99_ms: Option<f64>,
     /// io sample latency on loopback, median [ms].
-    pub sample_latency_median_ms: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sample_latency_median_ms: Option<f64>,
     /// The recording writer in process [messages/s].
-    pub recorder_msgs_per_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recorder_msgs_per_s: Option<f64>,
     /// Through Zenoh into the recorder service, a lower bound [messages/s].
-    pub recorder_zenoh_msgs_per_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recorder_zenoh_msgs_per_s: Option<f64>,
     /// Adapter RSS at the longest run over the shortest.
-    pub adapter_rss_ratio: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adapter_rss_ratio: Option<f64>,
     /// RSS per further adapter [KiB].
-    pub adapter_per_plant_kib: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adapter_per_plant_kib: Option<f64>,
     /// RSS per plant of a fleet of idle plants, each past the filling of what it holds [KiB].
-    pub idle_fleet_per_plant_kib: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub idle_fleet_per_plant_kib: Option<f64>,
     /// The process's RSS holding that fleet (10 000 plants in a full run) [MiB].
-    pub idle_fleet_rss_mib: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub idle_fleet_rss_mib: Option<f64>,
     /// RSS growth per plant of one `lifelong-adapter` process holding a fleet of idle plants
     /// registered over Zenoh (10 000 in a full run), its declarations included [KiB].
-    pub registry_per_plant_kib: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub registry_per_plant_kib: Option<f64>,
     /// That process's RSS [MiB].
-    pub registry_rss_mib: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub registry_rss_mib: Option<f64>,
     pub machine: Machine,
     /// Each section's figures under the section's name.
     #[serde(flatten)]
     pub sections: Sections,
 }
 
-/// The figures of every section, in the order they run.
-#[derive(Debug, Clone, Serialize)]
+/// The figures of every section that ran, in the order they run.
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct Sections {
-    pub memory: MemoryFigures,
-    pub mhe: MheFigures,
-    pub recorder: RecorderFigures,
-    pub latency: LatencyFigures,
-    pub fleet: FleetFigures,
-    pub registry: RegistryFigures,
-    pub soak: SoakFigures,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub memory: Option<MemoryFigures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mhe: Option<MheFigures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recorder: Option<RecorderFigures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub latency: Option<LatencyFigures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<FleetFigures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub registry: Option<RegistryFigures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub soak: Option<SoakFigures>,
 }
 
 impl BenchReport {
     pub fn new(run: &'static str, seconds: f64, machine: Machine, sections: Sections) -> Result<Self> {
         let Sections { memory, mhe, recorder, latency, fleet, registry, .. } = &sections;
+        let (mhe_solve_ms_median, mhe_default_solve_ms_median) = match mhe {
+            Some(mhe) => (
+                Some(mhe.lstm_n10_median("paper").context("no LSTM N = 10 row")?),
+                Some(mhe.lstm_n10_median("default").context("no LSTM row for the default setting")?),
+            ),
+            None => (None, None),
+        };
         Ok(Self {
             run,
             seconds,
-            fleet_max_plants: fleet.max_plants,
-            mhe_solve_ms_median: mhe.lstm_n10_median("paper").context("no LSTM N = 10 row")?,
-            mhe_default_solve_ms_median: mhe
-                .lstm_n10_median("default")
-                .context("no LSTM row for the default setting")?,
-            sample_latency_p99_ms: latency.p99_ms,
-            sample_latency_median_ms: latency.median_ms,
-            recorder_msgs_per_s: recorder.in_process.msgs_per_s,
-            recorder_zenoh_msgs_per_s: recorder.zenoh.recorded_msgs_per_s,
-            adapter_rss_ratio: memory.ratio_last_to_first,
-            adapter_per_plant_kib: memory.per_plant_kib,
-            idle_fleet_per_plant_kib: memory.idle_fleet_per_plant_kib,
-            idle_fleet_rss_mib: memory.idle_fleet_rss_mib,
-            registry_per_plant_kib: registry.per_plant_kib,
-            registry_rss_mib: registry.rss_mib,
+            fleet_max_plants: fleet.as_ref().map(|f| f.max_plants),
+            mhe_solve_ms_median,
+            mhe_default_solve_ms_median,
+            sample_latency_p99_ms: latency.as_ref().map(|l| l.p99_ms),
+            sample_latency_median_ms: latency.as_ref().map(|l| l.median_ms),
+            recorder_msgs_per_s: recorder.as_ref().map(|r| r.in_process.msgs_per_s),
+            recorder_zenoh_msgs_per_s: recorder.as_ref().map(|r| r.zenoh.recorded_msgs_per_s),
+            adapter_rss_ratio: memory.as_ref().map(|m| m.ratio_last_to_first),
+            adapter_per_plant_kib: memory.as_ref().map(|m| m.per_plant_kib),
+            idle_fleet_per_plant_kib: memory.as_ref().map(|m| m.idle_fleet_per_plant_kib),
+            idle_fleet_rss_mib: memory.as_ref().map(|m| m.idle_fleet_rss_mib),
+            registry_per_plant_kib: registry.as_ref().map(|r| r.per_plant_kib),
+            registry_rss_mib: registry.as_ref().map(|r| r.rss_mib),
             machine,
             sections,
         })
