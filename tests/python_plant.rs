@@ -2,9 +2,11 @@
 //! Rust, recorded, imported, trained on and adapted to, and a Python subscriber that follows the
 //! adapter's weights with its own numpy forward pass, which must agree with lifelong's.
 //!
-//! The Python is `LIFELONG_PYTHON` (a venv with `examples/python/requirements.txt`), else
-//! `.ci/venv/bin/python`; with neither, the tests say so and pass, unless
-//! `LIFELONG_REQUIRE_PYTHON` is set, as `.ci/run` sets it, so that CI cannot skip them.
+//! They need a Python with the example's pinned packages, which `cargo test` alone does not make,
+//! so they are ignored there, with that reason; `.ci/run`, the project's test command, makes the
+//! venv and runs them with `--include-ignored`. The Python is `LIFELONG_PYTHON` (any venv with
+//! `examples/python/requirements.txt`), else `.ci/venv/bin/python`; a run that asks for these
+//! tests without either fails, saying so, rather than passing without running them.
 
 mod support;
 
@@ -21,30 +23,24 @@ const LONG: Duration = Duration::from_secs(60);
 /// Relative agreement asked of the numpy and Rust error measures.
 const AGREEMENT: f64 = 1e-9;
 
-/// The Python to run the example with, or None (after saying why) when there is none and none
-/// is required.
-fn python() -> Option<PathBuf> {
-    let required = std::env::var_os("LIFELONG_REQUIRE_PYTHON").is_some_and(|v| !v.is_empty());
-    let found = match std::env::var_os("LIFELONG_PYTHON").filter(|v| !v.is_empty()) {
+/// The Python to run the example with; a missing one fails the test, saying how to make it.
+fn python() -> PathBuf {
+    match std::env::var_os("LIFELONG_PYTHON").filter(|v| !v.is_empty()) {
         Some(p) => {
             let p = PathBuf::from(p);
             assert!(p.exists(), "LIFELONG_PYTHON={} does not exist", p.display());
-            Some(p)
+            p
         }
-        None => Some(shipped(".ci/venv/bin/python")).filter(|p| p.exists()),
-    };
-    if found.is_none() {
-        assert!(
-            !required,
-            "LIFELONG_REQUIRE_PYTHON is set but there is no Python: set LIFELONG_PYTHON to a venv's \
-             python with examples/python/requirements.txt installed, or run .ci/run, which makes .ci/venv"
-        );
-        eprintln!(
-            "skipped: no Python for examples/python (set LIFELONG_PYTHON, or make .ci/venv: \
-             python3 -m venv .ci/venv && .ci/venv/bin/pip install -r examples/python/requirements.txt)"
-        );
+        None => {
+            let venv = shipped(".ci/venv/bin/python");
+            assert!(
+                venv.exists(),
+                "no Python for examples/python: run .ci/run, which makes .ci/venv with the pinned \
+                 packages, or set LIFELONG_PYTHON to a python with examples/python/requirements.txt"
+            );
+            venv
+        }
     }
-    found
 }
 
 fn script(name: &str) -> String {
@@ -177,8 +173,9 @@ async fn assert_numpy_matches_rust(python: &Path, model: &str, data: &str, split
 }
 
 #[tokio::test(flavor = "multi_thread")]
+#[ignore = "needs the Python venv: run .ci/run"]
 async fn the_numpy_forward_pass_gives_lifelong_eval_s_errors() {
-    let Some(python) = python() else { return };
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let data = path(&dir.path().join("data"));
     lifelong(&["dataset", "--out", &data, "--seed", "3"]);
@@ -191,8 +188,9 @@ async fn the_numpy_forward_pass_gives_lifelong_eval_s_errors() {
 /// adapted to, and followed by a Python subscriber that fetches the model in force from the
 /// adapter and takes its updates.
 #[tokio::test(flavor = "multi_thread")]
+#[ignore = "needs the Python venv: run .ci/run"]
 async fn a_python_plant_is_recorded_imported_trained_on_adapted_to_and_followed() {
-    let Some(python) = python() else { return };
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let d = |name: &str| path(&dir.path().join(name));
     let signals = path(&shipped("examples/python/plant.toml"));
@@ -280,8 +278,9 @@ async fn a_python_plant_is_recorded_imported_trained_on_adapted_to_and_followed(
 /// the adapter (started from a model of the plant shipped beside the example), and the
 /// subscriber follows the updates from that file's weights when nobody answers its query.
 #[tokio::test(flavor = "multi_thread")]
+#[ignore = "needs the Python venv: run .ci/run"]
 async fn a_python_subscriber_follows_the_adapter_fed_by_a_python_plant() {
-    let Some(python) = python() else { return };
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let model = path(&shipped("examples/python/heater-lstm.json"));
     let (plant_ep, adapter_ep) = (ep(free_port()), ep(free_port()));

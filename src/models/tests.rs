@@ -293,48 +293,6 @@ fn corrupted_models_are_rejected() {
 }
 
 #[test]
-#[ignore = "timing report, run with --ignored --nocapture"]
-fn lstm_timings() {
-    use std::time::Instant;
-    let model = Lstm::new(LstmConfig::default(), 6, 4, 1).expect("lstm");
-    let mut rng = SplitMix64::new(2);
-    let inputs = random_vec(&mut rng, 1000 * 6, 1.0);
-    let targets = random_vec(&mut rng, 1000 * 4, 1.0);
-    let x0 = model.initial_state();
-    let mut ws = Workspace::new();
-    let mut grad = vec![0.0; model.n_params()];
-    let reps = 200;
-    let t = Instant::now();
-    for _ in 0..reps {
-        model.loss_and_gradient_in(&mut ws, &x0, &inputs, &targets, 50, &mut grad).expect("loss");
-    }
-    let per = t.elapsed().as_secs_f64() / reps as f64;
-    println!("loss_and_gradient T=1000: {:.1} us", per * 1e6);
-    let t = Instant::now();
-    for _ in 0..reps {
-        model.simulate(&x0, &inputs).expect("sim");
-    }
-    let per = t.elapsed().as_secs_f64() / reps as f64;
-    println!("simulate T=1000: {:.1} us", per * 1e6);
-    let mut jac = WindowJacobian::empty();
-    let reps = 5000;
-    for window in [6, 11, 21] {
-        let t = Instant::now();
-        for _ in 0..reps {
-            model.window_jacobian_in(&mut ws, &x0, &inputs[..window * 6], &mut jac).expect("jac");
-        }
-        let per = t.elapsed().as_secs_f64() / reps as f64;
-        println!("window_jacobian T={window}: {:.1} us", per * 1e6);
-    }
-    let t = Instant::now();
-    for _ in 0..reps {
-        model.window_jacobian(&x0, &inputs[..11 * 6]).expect("jac");
-    }
-    let per = t.elapsed().as_secs_f64() / reps as f64;
-    println!("window_jacobian (allocating) T=11: {:.1} us", per * 1e6);
-}
-
-#[test]
 fn models_work_as_trait_objects() {
     fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<AnyModel>();

@@ -45,47 +45,6 @@ fn inputs(samples: usize, nu: usize, seed: u64) -> Vec<f64> {
 }
 
 #[test]
-#[ignore = "prints the comparison table"]
-fn print_comparison() {
-    let plants = [shipped_lstm(), shipped_gru(), random_esn(100)];
-    for p in &plants {
-        println!("{} stability residual {:?}", p.family(), p.stability_residual());
-    }
-    let start = std::time::Instant::now();
-    let report = compare_estimators(&plants, &ComparisonConfig::default()).unwrap();
-    println!("{}", report.table());
-    println!("comparison took {:?}", start.elapsed());
-    let lstm = shipped_lstm();
-    for design in [LstmGainDesign::default(), LstmGainDesign::match_kalman()] {
-        let start = std::time::Instant::now();
-        let observer = LstmGateObserver::new(&lstm, &design).unwrap();
-        println!("{:?} design took {:?}: {:?}", design.method, start.elapsed(), observer.bound());
-    }
-    for units in [100, 300] {
-        let esn = random_esn(units);
-        let start = std::time::Instant::now();
-        let k = SteadyStateKalman::design(&esn, &KalmanSettings::default(), &[0.0; 6]).unwrap();
-        println!(
-            "esn {units}: steady-state design took {:?} ({} iterations)",
-            start.elapsed(),
-            k.iterations()
-        );
-        let mut ekf = Ekf::new(&esn, &KalmanSettings::default()).unwrap();
-        let start = std::time::Instant::now();
-        for u in inputs(20, 6, 1).chunks_exact(6) {
-            ekf.update(&esn, u, &[0.1; 4]);
-        }
-        println!("esn {units}: ekf {:?} per sample", start.elapsed() / 20);
-    }
-    let mut ekf = Ekf::new(&lstm, &KalmanSettings::default()).unwrap();
-    let start = std::time::Instant::now();
-    for u in inputs(1000, 6, 1).chunks_exact(6) {
-        ekf.update(&lstm, u, &[0.1; 4]);
-    }
-    println!("lstm: ekf {:?} per sample", start.elapsed() / 1000);
-}
-
-#[test]
 fn open_loop_follows_the_simulation() {
     let model = shipped_gru();
     let u = inputs(200, 6, 1);
