@@ -34,7 +34,8 @@ pub struct SimulateArgs {
     out: PathBuf,
     /// Parameter drift: `benchmark` (the plant's: kA 0.336 -> 0.326 over [100, 200] s for
     /// reactor 2, also called `paper`; k1 3.33 -> 2.83 over [1000, 2000] s for the quadruple
-    /// tank) or a drift TOML file (schemas/drift.schema.json). Replaces the scenario's drift.
+    /// tank) or a drift TOML file (schemas/drift.schema.json), or a scenario file of the same
+    /// plant, whose [[drift]] is taken. Replaces the scenario's drift.
     #[arg(long, value_name = "benchmark|FILE.toml")]
     drift: Option<String>,
     /// Measurement noise standard deviation in physical units: one value for every output, or
@@ -77,7 +78,8 @@ pub fn read_scenario(path: &Path) -> Result<Scenario> {
 }
 
 /// `benchmark` (or `paper`, reactor 2's name for it) or a drift file, checked against the
-/// plant's parameters.
+/// plant's parameters. A scenario file is a drift file too: its `[[drift]]` tables are taken,
+/// once its plant is the one simulated.
 pub fn load_drift(spec: &str, system: System) -> Result<DriftSchedule> {
     let schedule = match spec {
         "benchmark" => system.benchmark_drift(),
@@ -85,8 +87,12 @@ pub fn load_drift(spec: &str, system: System) -> Result<DriftSchedule> {
         "paper" => bail!("`paper` is reactor 2's drift; the {system}'s is `benchmark`"),
         _ => {
             let text = read_text(Path::new(spec))?;
-            let schedule: DriftSchedule =
-                toml::from_str(&text).map_err(|e| anyhow::anyhow!("{spec}: {e}"))?;
+            let schedule = match toml::from_str::<DriftSchedule>(&text) {
+                Ok(schedule) => schedule,
+                Err(_) if is_scenario(&text) => scenario_drift(spec, &text, system)
+                    .with_context(|| format!("{spec} is a scenario file, whose drift --drift takes"))?,
+                Err(e) => bail!("{spec}: {e}"),
+            };
             if let Err(e) = system.check_drift(&schedule) {
                 bail!("{spec}: {}{e}", locate(&text, &format!("\"{}\"", e.name)));
             }
@@ -94,6 +100,36 @@ pub fn load_drift(spec: &str, system: System) -> Result<DriftSchedule> {
         }
     };
     schedule.validate().with_context(|| format!("{spec}: invalid drift schedule"))
+}
+
+/// Whether `text` is a TOML table with a key of a scenario that a drift file has not.
+fn is_scenario(text: &str) -> bool {
+    const SCENARIO_ONLY: [&str; 9] = [
+        "name",
+        "system",
+        "duration_s",
+        "seed",
+        "parameters",
+        "initial_state",
+        "noise",
+        "excitation",
+        "adapt_between_s",
+    ];
+    toml::from_str::<toml::Table>(text).is_ok_and(|t| t.keys().any(|k| SCENARIO_ONLY.contains(&k.as_str())))
+}
+
+/// The drift of a scenario file, refused if the scenario is of another plant.
+fn scenario_drift(spec: &str, text: &str, system: System) -> Result<DriftSchedule> {
+    let scenario: Scenario = toml::from_str(text).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scenario = scenario.validate()?;
+    if scenario.system != system {
+        bail!(
+            "the scenario's plant is the {} and the plant simulated the {system} (--system): \
+             to run the scenario itself, give --scenario {spec}",
+            scenario.system
+        );
+    }
+    Ok(DriftSchedule { drift: scenario.drift })
 }
 
 /// "line L, column C: " of the first occurrence of `needle` in `text`, or nothing.

@@ -137,6 +137,43 @@ fn bad_sequence_files_are_refused_with_line_and_column() {
 }
 
 #[test]
+fn a_scenario_file_is_a_drift_file_of_its_own_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = reference("quadtank/quadtank-k1-drift.csv");
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quadtank-drift.toml");
+    let run_with = |system: &str, drift: &str, out: &Path| {
+        let input = input.to_str().unwrap();
+        lifelong(&[
+            "simulate",
+            "--system",
+            system,
+            "--inputs",
+            input,
+            "--out",
+            out.to_str().unwrap(),
+            "--drift",
+            drift,
+        ])
+    };
+    // The scenario's [[drift]] is the tank's benchmark drift: the same outputs, byte for byte.
+    let (from_scenario, benchmark) = (dir.path().join("scenario.csv"), dir.path().join("benchmark.csv"));
+    for (drift, out) in [(scenario.to_str().unwrap(), &from_scenario), ("benchmark", &benchmark)] {
+        let run = run_with("quadtank", drift, out);
+        assert!(run.status.success(), "{drift}: {}", String::from_utf8_lossy(&run.stderr));
+    }
+    assert_eq!(std::fs::read(&from_scenario).unwrap(), std::fs::read(&benchmark).unwrap());
+    // A scenario of another plant is refused, and the error says what is meant.
+    let refused = dir.path().join("refused.csv");
+    let run = run_with("reactor2", scenario.to_str().unwrap(), &refused);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    for e in ["quadtank-drift.toml is a scenario file", "plant is the quadtank", "--scenario"] {
+        assert!(stderr.contains(e), "'{e}' not in: {stderr}");
+    }
+    assert!(!refused.exists());
+}
+
+#[test]
 fn unknown_drift_parameters_are_refused_with_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
     let drift = dir.path().join("drift.toml");
