@@ -2,6 +2,7 @@
 //!
 //! # Layout
 //! * [`adaptation`]: the moving-horizon weight update: window problems, solver, adapter.
+//! * [`control`]: model predictive control on the model in force, its estimator and its swaps.
 //! * [`convergence`]: Proposition 1 measured on a plant that is the network itself.
 //! * [`plant`]: reactor 2 of the benchmark, its parameter drifts and its sampled simulation.
 //! * [`rng`]: the seeded random generator behind every random choice, stable across versions.
@@ -29,6 +30,7 @@
 //! exception is [`supervisor`], which starts the service binaries for the CLI and the tests.
 
 pub mod adaptation;
+pub mod control;
 pub mod convergence;
 pub mod data;
 pub mod evaluation;
