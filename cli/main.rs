@@ -4,6 +4,7 @@
 mod adapt_offline;
 mod bench;
 mod compare;
+mod control;
 mod convergence;
 mod dataset;
 mod demo;
@@ -75,6 +76,8 @@ enum Command {
     AdaptOffline(adapt_offline::AdaptOfflineArgs),
     /// A finished copy of a recording that was cut off.
     Recover(recover::RecoverArgs),
+    /// The MPC in closed loop on a drifting plant: unadapted, adapted online, retrained, PI.
+    Control(control::ControlArgs),
     /// Every speed figure on this machine: MHE updates, recorder, sample latency, memory, fleet, soak.
     Bench(bench::BenchArgs),
 }
@@ -99,6 +102,7 @@ fn main() -> ExitCode {
         Command::AdaptOffline(args) => adapt_offline::run(args),
         Command::Recover(args) => recover::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Control(args) => control::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -20,7 +20,9 @@
 //! * `stationary`: [`stationary_rows`], the rows again on plants that do not drift.
 //! * `sweep`: [`run_sweep`], all of the sweep's tables.
 //! * `error`: [`SweepError`], why the sweep could not be run.
+//! * `closed_loop`: the MPC in closed loop on a drifting plant, behind `lifelong control`.
 
+pub mod closed_loop;
 mod drift;
 mod error;
 mod forgetting;
