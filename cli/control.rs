@@ -57,16 +57,23 @@ pub fn run(args: ControlArgs) -> Result<()> {
     let system = check_system(&file, args.system)?;
     let retrained_path = args.retrained.clone().unwrap_or_else(|| shipped_model(system, "lstm-retrained"));
     let retrained = if retrained_path.exists() { Some(read_model(&retrained_path)?) } else { None };
-    let scenario_path = args.scenario.clone().unwrap_or_else(|| PathBuf::from(format!("scenarios/control/{system}.toml")));
+    let scenario_path =
+        args.scenario.clone().unwrap_or_else(|| PathBuf::from(format!("scenarios/control/{system}.toml")));
     let scenario = ControlScenario::from_toml(&read_text(&scenario_path)?)
         .with_context(|| format!("{}: refused", scenario_path.display()))?;
     if scenario.plant.system != system {
         anyhow::bail!("{} runs {}, the model is of {system}", scenario_path.display(), scenario.plant.system);
     }
-    let adapters: Vec<(String, _)> = [Preset::Default, Preset::Paper].iter().map(|p| (p.name().to_string(), p.config())).collect();
+    let adapters: Vec<(String, _)> =
+        [Preset::Default, Preset::Paper].iter().map(|p| (p.name().to_string(), p.config())).collect();
     let dither = Dither {
         period_samples: 10,
-        amplitude: scenario.control.manipulated.iter().map(|m| (m.name.clone(), 0.02 * (m.max - m.min))).collect(),
+        amplitude: scenario
+            .control
+            .manipulated
+            .iter()
+            .map(|m| (m.name.clone(), 0.02 * (m.max - m.min)))
+            .collect(),
         seed: scenario.plant.seed,
     };
     let plans = control_plans(&scenario, &file, retrained.as_ref(), &adapters, Some(dither));
@@ -83,7 +90,12 @@ pub fn run(args: ControlArgs) -> Result<()> {
 }
 
 fn cells(map: &std::collections::BTreeMap<String, f64>, names: &[String]) -> String {
-    names.iter().chain(std::iter::once(&"avg".to_string())).map(|n| format!("{:.3}", map[n] * 1e3)).collect::<Vec<_>>().join(" | ")
+    names
+        .iter()
+        .chain(std::iter::once(&"avg".to_string()))
+        .map(|n| format!("{:.3}", map[n] * 1e3))
+        .collect::<Vec<_>>()
+        .join(" | ")
 }
 
 fn print_table(scenario: &ControlScenario, rows: &[(ControlRow, LoopTrace)]) {
@@ -97,7 +109,8 @@ fn print_table(scenario: &ControlScenario, rows: &[(ControlRow, LoopTrace)]) {
         scenario.drift_end()
     );
     println!();
-    let cols = names.iter().chain(std::iter::once(&"avg".to_string())).cloned().collect::<Vec<_>>().join(" | ");
+    let cols =
+        names.iter().chain(std::iter::once(&"avg".to_string())).cloned().collect::<Vec<_>>().join(" | ");
     println!("controller | model | offset-free | before drift {cols} | after drift {cols} | violations | held | solve ms median / p99 | iterations | versions taken / refused | open-loop error after [1e-5]");
     println!("{}", vec!["---"; 3 + 2 * (names.len() + 1) + 6].join(" | "));
     for (row, _) in rows {
@@ -159,7 +172,13 @@ fn figures(dir: &Path, scenario: &ControlScenario, rows: &[(ControlRow, LoopTrac
             });
         }
         let path = dir.join(format!("control-{system}-{}.png", c.name));
-        line_chart(&path, &format!("{system}: {} in closed loop (offset-free)", c.name), "t [s]", &c.name, &curves)?;
+        line_chart(
+            &path,
+            &format!("{system}: {} in closed loop (offset-free)", c.name),
+            "t [s]",
+            &c.name,
+            &curves,
+        )?;
     }
     for (i, m) in scenario.control.manipulated.iter().enumerate() {
         let mut curves: Vec<Curve> = shown
@@ -174,7 +193,12 @@ fn figures(dir: &Path, scenario: &ControlScenario, rows: &[(ControlRow, LoopTrac
         if let Some((_, t, _)) = shown.first() {
             let (t0, t1) = (t.times[0], t.times[t.times.len() - 1]);
             for (name, v) in [("min", m.min), ("max", m.max)] {
-                curves.push(Curve { label: name.into(), color: RGBColor(0, 0, 0), dashed: true, points: vec![(t0, v), (t1, v)] });
+                curves.push(Curve {
+                    label: name.into(),
+                    color: RGBColor(0, 0, 0),
+                    dashed: true,
+                    points: vec![(t0, v), (t1, v)],
+                });
             }
         }
         let path = dir.join(format!("control-{system}-{}.png", m.name));

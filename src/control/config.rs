@@ -287,7 +287,11 @@ fn finite_weight(name: &str, value: f64, strict: bool) -> Result<f64, ControlErr
     if ok {
         Ok(value)
     } else {
-        Err(ControlError::BadWeight { name: name.into(), required: if strict { "> 0" } else { ">= 0" }, value })
+        Err(ControlError::BadWeight {
+            name: name.into(),
+            required: if strict { "> 0" } else { ">= 0" },
+            value,
+        })
     }
 }
 
@@ -314,7 +318,9 @@ impl ControlConfig {
     fn starts(&self) -> Result<Vec<usize>, ControlError> {
         let (np, nc) = (self.horizon, self.moves);
         if np == 0 || nc == 0 || nc > np {
-            return Err(ControlError::BadHorizon(format!("need 1 <= moves <= horizon, found moves {nc}, horizon {np}")));
+            return Err(ControlError::BadHorizon(format!(
+                "need 1 <= moves <= horizon, found moves {nc}, horizon {np}"
+            )));
         }
         let blocks = match &self.blocks {
             Some(b) => b.clone(),
@@ -336,10 +342,18 @@ impl ControlConfig {
     /// # Errors
     /// [`ControlError`] naming the first problem: an unknown or repeated signal, limits
     /// outside the model's input range or inverted, a bad weight, horizon or filter.
-    pub fn validate(&self, signals: &Signals, normalisation: &Normalisation) -> Result<ControlSetup, ControlError> {
+    pub fn validate(
+        &self,
+        signals: &Signals,
+        normalisation: &Normalisation,
+    ) -> Result<ControlSetup, ControlError> {
         let (nu, ny) = (signals.inputs.len(), signals.outputs.len());
         if normalisation.n_inputs() != nu || normalisation.n_outputs() != ny {
-            return Err(ControlError::Dimension { what: "normalisation", expected: nu + ny, found: normalisation.n_inputs() + normalisation.n_outputs() });
+            return Err(ControlError::Dimension {
+                what: "normalisation",
+                expected: nu + ny,
+                found: normalisation.n_inputs() + normalisation.n_outputs(),
+            });
         }
         let starts = self.starts()?;
         if self.manipulated.is_empty() {
@@ -351,14 +365,21 @@ impl ControlConfig {
         unique(self.manipulated.iter().map(|m| m.name.as_str()))?;
         unique(self.controlled.iter().map(|c| c.name.as_str()))?;
         if !(self.disturbance_filter > 0.0 && self.disturbance_filter <= 1.0) {
-            return Err(ControlError::BadSetting(format!("disturbance_filter must be in (0, 1], found {}", self.disturbance_filter)));
+            return Err(ControlError::BadSetting(format!(
+                "disturbance_filter must be in (0, 1], found {}",
+                self.disturbance_filter
+            )));
         }
         let s = &self.solver;
         if s.max_iterations == 0 || s.max_qp_iterations == 0 {
             return Err(ControlError::BadSetting("solver iterations must be at least 1".into()));
         }
-        if !(s.tolerance.is_finite() && s.tolerance >= 0.0) || !(s.initial_damping.is_finite() && s.initial_damping >= 0.0) {
-            return Err(ControlError::BadSetting("solver tolerance and damping must be finite and >= 0".into()));
+        if !(s.tolerance.is_finite() && s.tolerance >= 0.0)
+            || !(s.initial_damping.is_finite() && s.initial_damping >= 0.0)
+        {
+            return Err(ControlError::BadSetting(
+                "solver tolerance and damping must be finite and >= 0".into(),
+            ));
         }
         if s.time_budget_ms.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
             return Err(ControlError::BadSetting("time_budget_ms must be finite and > 0".into()));
@@ -371,13 +392,19 @@ impl ControlConfig {
         let outputs: Vec<Affine> = (0..ny).map(|j| Affine::new(n.output_min[j], n.output_max[j])).collect();
         let mut manipulated = Vec::new();
         for m in &self.manipulated {
-            let index = signals.inputs.iter().position(|s| s.name == m.name).ok_or_else(|| ControlError::UnknownInput(m.name.clone()))?;
+            let index = signals
+                .inputs
+                .iter()
+                .position(|s| s.name == m.name)
+                .ok_or_else(|| ControlError::UnknownInput(m.name.clone()))?;
             let bad = |problem: String| ControlError::BadLimits { name: m.name.clone(), problem };
             if !(m.min.is_finite() && m.max.is_finite() && m.min <= m.max) {
                 return Err(bad(format!("need finite min <= max, found [{}, {}]", m.min, m.max)));
             }
             let rate = match m.max_rate {
-                Some(r) if !(r.is_finite() && r >= 0.0) => return Err(bad(format!("max_rate must be finite and >= 0, found {r}"))),
+                Some(r) if !(r.is_finite() && r >= 0.0) => {
+                    return Err(bad(format!("max_rate must be finite and >= 0, found {r}")))
+                }
                 Some(r) => inputs[index].rate_to_model(r),
                 None => f64::INFINITY,
             };
@@ -392,7 +419,11 @@ impl ControlConfig {
         }
         let mut controlled = Vec::new();
         for c in &self.controlled {
-            let index = signals.outputs.iter().position(|s| s.name == c.name).ok_or_else(|| ControlError::UnknownOutput(c.name.clone()))?;
+            let index = signals
+                .outputs
+                .iter()
+                .position(|s| s.name == c.name)
+                .ok_or_else(|| ControlError::UnknownOutput(c.name.clone()))?;
             controlled.push((index, finite_weight(&c.name, c.weight, false)?));
         }
         let dither = match &self.dither {
@@ -406,10 +437,16 @@ impl ControlConfig {
                         return Err(ControlError::UnknownInput(name.clone()));
                     }
                     if !(a.is_finite() && *a >= 0.0) {
-                        return Err(ControlError::BadSetting(format!("dither amplitude of {name} must be finite and >= 0")));
+                        return Err(ControlError::BadSetting(format!(
+                            "dither amplitude of {name} must be finite and >= 0"
+                        )));
                     }
                 }
-                let amplitude = self.manipulated.iter().map(|m| d.amplitude.get(&m.name).copied().unwrap_or(0.0)).collect();
+                let amplitude = self
+                    .manipulated
+                    .iter()
+                    .map(|m| d.amplitude.get(&m.name).copied().unwrap_or(0.0))
+                    .collect();
                 Some((d.period_samples, amplitude, d.seed))
             }
         };

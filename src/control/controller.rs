@@ -100,7 +100,12 @@ impl Controller {
         for (mv, (min, max, _)) in setup.manipulated.iter().zip(setup.limits()) {
             let value = initial_input[mv.index];
             if !(value >= min && value <= max) {
-                return Err(ControlError::InitialOutOfBounds { name: setup.input_names[mv.index].clone(), value, min, max });
+                return Err(ControlError::InitialOutOfBounds {
+                    name: setup.input_names[mv.index].clone(),
+                    value,
+                    min,
+                    max,
+                });
             }
         }
         let dither_seed = setup.dither.as_ref().map_or(0, |d| d.2);
@@ -129,7 +134,11 @@ impl Controller {
     ///
     /// # Errors
     /// As [`ControlConfig::validate`] and [`new`](Self::new).
-    pub fn for_model_file(file: &ModelFile, config: &ControlConfig, initial_input: &[f64]) -> Result<Self, ControlError> {
+    pub fn for_model_file(
+        file: &ModelFile,
+        config: &ControlConfig,
+        initial_input: &[f64],
+    ) -> Result<Self, ControlError> {
         let setup = config.validate(&file.signals, &file.normalisation)?;
         Self::new(file.model.clone(), setup, initial_input)
     }
@@ -268,7 +277,11 @@ impl Controller {
             let problem = MpcProblem::new(&self.model, setup, &x, &base, target)?;
             let solution = solve(&problem, &self.warm_start(), &setup.solver);
             if !solution.status.holds() {
-                self.plan = problem.inputs(&solution.z).chunks(base.len()).flat_map(|u| setup.manipulated.iter().map(|mv| u[mv.index])).collect();
+                self.plan = problem
+                    .inputs(&solution.z)
+                    .chunks(base.len())
+                    .flat_map(|u| setup.manipulated.iter().map(|mv| u[mv.index]))
+                    .collect();
             }
             Some(solution)
         } else {
@@ -283,9 +296,11 @@ impl Controller {
         for (m, mv) in setup.manipulated.iter().enumerate() {
             let last = self.last_plant[m];
             inputs[mv.index] = match &solution {
-                Some(s) if !status.holds() => {
-                    limit_command(setup.inputs[mv.index].to_plant(self.last[mv.index] + s.z[m]), last, mv.plant)
-                }
+                Some(s) if !status.holds() => limit_command(
+                    setup.inputs[mv.index].to_plant(self.last[mv.index] + s.z[m]),
+                    last,
+                    mv.plant,
+                ),
                 _ => last,
             };
         }
@@ -294,7 +309,9 @@ impl Controller {
         }
         if let Some((period, amplitude, _)) = &setup.dither {
             if self.samples % *period as u64 == 0 {
-                self.signs = (0..amplitude.len()).map(|_| if self.dither_rng.uniform() < 0.5 { -1.0 } else { 1.0 }).collect();
+                self.signs = (0..amplitude.len())
+                    .map(|_| if self.dither_rng.uniform() < 0.5 { -1.0 } else { 1.0 })
+                    .collect();
             }
             for (m, mv) in setup.manipulated.iter().enumerate() {
                 let v = inputs[mv.index] + amplitude[m] * self.signs[m];

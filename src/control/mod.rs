@@ -41,7 +41,9 @@ mod swap;
 #[cfg(test)]
 mod tests;
 
-pub use config::{ControlConfig, Dither, ControlSetup, ControlledOutput, ManipulatedInput, SolverSettings, SwapSettings};
+pub use config::{
+    ControlConfig, ControlSetup, ControlledOutput, Dither, ManipulatedInput, SolverSettings, SwapSettings,
+};
 pub use controller::{limit_command, Command, Controller};
 pub use error::ControlError;
 pub use problem::{Constraints, MpcProblem};

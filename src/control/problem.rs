@@ -129,11 +129,16 @@ impl<'a> MpcProblem<'a> {
         let tracking: f64 = predicted
             .chunks(nc)
             .map(|y| {
-                y.iter().zip(&self.target).zip(&self.setup.controlled).map(|((y, r), c)| c.1 * (y - r).powi(2)).sum::<f64>()
+                y.iter()
+                    .zip(&self.target)
+                    .zip(&self.setup.controlled)
+                    .map(|((y, r), c)| c.1 * (y - r).powi(2))
+                    .sum::<f64>()
             })
             .sum();
         let nmv = self.setup.n_manipulated();
-        let moves: f64 = z.iter().enumerate().map(|(i, v)| self.setup.manipulated[i % nmv].weight * v * v).sum();
+        let moves: f64 =
+            z.iter().enumerate().map(|(i, v)| self.setup.manipulated[i % nmv].weight * v * v).sum();
         tracking + moves
     }
 
@@ -154,8 +159,13 @@ impl<'a> MpcProblem<'a> {
     /// [`ModelError`] if the prediction leaves the finite numbers.
     pub fn sensitivities(&self, z: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>), ModelError> {
         let setup = self.setup;
-        let (np, nx, ncv, nmv, n) =
-            (setup.horizon, self.model.n_states(), setup.n_controlled(), setup.n_manipulated(), setup.n_variables());
+        let (np, nx, ncv, nmv, n) = (
+            setup.horizon,
+            self.model.n_states(),
+            setup.n_controlled(),
+            setup.n_manipulated(),
+            setup.n_variables(),
+        );
         let nu = self.base.len();
         let inputs = self.inputs(z);
         let mut x = self.x0.to_vec();

@@ -97,8 +97,14 @@ pub fn solve(problem: &MpcProblem, start: &[f64], settings: &SolverSettings) -> 
     if hold_cost < cost {
         (z, cost) = (hold, hold_cost);
     }
-    let mut solution =
-        Solution { z: Vec::new(), cost, start_cost: cost, iterations: 0, qp_iterations: 0, status: SolveStatus::IterationBudget };
+    let mut solution = Solution {
+        z: Vec::new(),
+        cost,
+        start_cost: cost,
+        iterations: 0,
+        qp_iterations: 0,
+        status: SolveStatus::IterationBudget,
+    };
     if !cost.is_finite() {
         solution.status = SolveStatus::Failed(Failure::NonFinitePrediction);
         solution.z = z;
@@ -123,14 +129,16 @@ pub fn solve(problem: &MpcProblem, start: &[f64], settings: &SolverSettings) -> 
         let slack: Vec<f64> = (0..constraints.h.len())
             .map(|i| (constraints.h[i] - (0..n).map(|k| constraints.g[(i, k)] * z[k]).sum::<f64>()).max(0.0))
             .collect();
-        let Ok(out) = qp::solve(&h, grad.as_slice(), &constraints.g, &slack, settings.max_qp_iterations) else {
+        let Ok(out) = qp::solve(&h, grad.as_slice(), &constraints.g, &slack, settings.max_qp_iterations)
+        else {
             solution.status = SolveStatus::Failed(Failure::SingularQp);
             break;
         };
         solution.qp_iterations += out.iterations;
         let w: Vec<f64> = z.iter().zip(&out.p).map(|(a, b)| a + b).collect();
         let linear = &e + &s * DVector::from_column_slice(&out.p);
-        let predicted_cost = linear.norm_squared() + w.iter().zip(&move_weight).map(|(v, r)| r * v * v).sum::<f64>();
+        let predicted_cost =
+            linear.norm_squared() + w.iter().zip(&move_weight).map(|(v, r)| r * v * v).sum::<f64>();
         let predicted = j - predicted_cost;
         let actual_cost = problem.cost(&w);
         let actual = j - actual_cost;
@@ -169,7 +177,12 @@ pub fn solve(problem: &MpcProblem, start: &[f64], settings: &SolverSettings) -> 
 /// that move one level or a run of consecutive levels together (which follow the box and rate
 /// constraints' edges), halving the step to `tolerance`. Every trial point is checked against
 /// the constraints before it is evaluated. Slow: for tests and benchmarks.
-pub fn pattern_search(problem: &MpcProblem, start: &[f64], tolerance: f64, max_evaluations: usize) -> Solution {
+pub fn pattern_search(
+    problem: &MpcProblem,
+    start: &[f64],
+    tolerance: f64,
+    max_evaluations: usize,
+) -> Solution {
     let n = problem.n_variables();
     let nmv = problem.setup().n_manipulated();
     let nc = problem.setup().moves();

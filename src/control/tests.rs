@@ -20,7 +20,12 @@ fn plant_signals() -> (Signals, Normalisation) {
         inputs: vec![signal("u0"), signal("u1"), signal("d")],
         outputs: vec![signal("y0"), signal("y1")],
     };
-    let n = Normalisation { input_min: vec![-1.0; 3], input_max: vec![1.0; 3], output_min: vec![-1.0; 2], output_max: vec![1.0; 2] };
+    let n = Normalisation {
+        input_min: vec![-1.0; 3],
+        input_max: vec![1.0; 3],
+        output_min: vec![-1.0; 2],
+        output_max: vec![1.0; 2],
+    };
     (signals, n)
 }
 
@@ -119,8 +124,8 @@ fn cost_gradient_of_the_gauss_newton_model_matches_the_cost() {
     assert!((cost - problem.cost(&z)).abs() < 1e-14);
     let weights = [0.01, 0.02];
     for j in 0..z.len() {
-        let analytic: f64 =
-            2.0 * (0..residual.len()).map(|i| residual[i] * sens[(i, j)]).sum::<f64>() + 2.0 * weights[j % 2] * z[j];
+        let analytic: f64 = 2.0 * (0..residual.len()).map(|i| residual[i] * sens[(i, j)]).sum::<f64>()
+            + 2.0 * weights[j % 2] * z[j];
         let (mut plus, mut minus) = (z, z);
         plus[j] += 1e-6;
         minus[j] -= 1e-6;
@@ -265,12 +270,18 @@ fn offset_free_action_removes_a_steady_output_bias() {
         errors.push([(y[0] - r[0]).abs(), (y[1] - r[1]).abs()]);
         if offset_free {
             let u = &commands.last().unwrap().manipulated;
-            assert!((u[0] - 0.1).abs() < 1e-3 && (u[1] - 0.1).abs() < 1e-3, "the loop should settle at u_b: {u:?}");
+            assert!(
+                (u[0] - 0.1).abs() < 1e-3 && (u[1] - 0.1).abs() < 1e-3,
+                "the loop should settle at u_b: {u:?}"
+            );
         }
     }
     let (with, without) = (errors[0], errors[1]);
     assert!(with[0] < 1e-4 && with[1] < 1e-4, "offset-free error {with:?}");
-    assert!(without[0].max(without[1]) > 0.5 * bias[0].abs().max(bias[1].abs()), "without it the bias should show: {without:?}");
+    assert!(
+        without[0].max(without[1]) > 0.5 * bias[0].abs().max(bias[1].abs()),
+        "without it the bias should show: {without:?}"
+    );
 }
 
 #[test]
@@ -295,7 +306,10 @@ fn weights_are_taken_only_when_accepted_new_and_at_a_step_boundary() {
     nan[3] = f64::NAN;
     assert_eq!(controller.offer(3, &nan, true), Offer::Invalid);
     let counters = controller.counters();
-    assert_eq!((counters.offered, counters.taken, counters.not_accepted, counters.invalid, counters.superseded), (6, 1, 1, 3, 1));
+    assert_eq!(
+        (counters.offered, counters.taken, counters.not_accepted, counters.invalid, counters.superseded),
+        (6, 1, 1, 3, 1)
+    );
 }
 
 #[test]
@@ -345,11 +359,17 @@ fn control_sections_are_checked_by_name_range_and_shape() {
         c.validate(&signals, &n)
     };
     assert!(check(&|_| ()).is_ok());
-    assert_eq!(check(&|c| c.manipulated[0].name = "nope".into()), Err(ControlError::UnknownInput("nope".into())));
+    assert_eq!(
+        check(&|c| c.manipulated[0].name = "nope".into()),
+        Err(ControlError::UnknownInput("nope".into()))
+    );
     assert_eq!(check(&|c| c.controlled[1].name = "y0".into()), Err(ControlError::Duplicate("y0".into())));
     assert!(matches!(check(&|c| c.controlled[0].name = "q".into()), Err(ControlError::UnknownOutput(_))));
     assert!(matches!(check(&|c| c.manipulated[0].min = 2.0), Err(ControlError::BadLimits { .. })));
-    assert!(matches!(check(&|c| c.manipulated[0].max_rate = Some(-1.0)), Err(ControlError::BadLimits { .. })));
+    assert!(matches!(
+        check(&|c| c.manipulated[0].max_rate = Some(-1.0)),
+        Err(ControlError::BadLimits { .. })
+    ));
     assert!(matches!(check(&|c| c.manipulated[1].move_weight = 0.0), Err(ControlError::BadWeight { .. })));
     assert!(matches!(check(&|c| c.moves = 11), Err(ControlError::BadHorizon(_))));
     assert!(matches!(check(&|c| c.blocks = Some(vec![5, 5, 1, 1])), Err(ControlError::BadHorizon(_))));

@@ -35,7 +35,16 @@ pub struct PiTuning {
 
 /// Tunes the loop of `output` by `input` by the SIMC rule from a step test on `plant` (nominal,
 /// no drift) at state `x0` and input `u0`.
-pub fn tune(plant: &SimulatedPlant, x0: &[f64], u0: &[f64], output: usize, input: usize, range: (f64, f64), tau: f64, settle: usize) -> PiTuning {
+pub fn tune(
+    plant: &SimulatedPlant,
+    x0: &[f64],
+    u0: &[f64],
+    output: usize,
+    input: usize,
+    range: (f64, f64),
+    tau: f64,
+    settle: usize,
+) -> PiTuning {
     let simulate = |u: &[f64]| {
         let mut x = x0.to_vec();
         let mut ys = Vec::with_capacity(settle);

@@ -63,7 +63,15 @@ pub struct RowPlan {
     pub scenario: ControlScenario,
 }
 
-fn errors(trace: &LoopTrace, measure: &Normalisation, cv: &[usize], names: &[String], tau: f64, from: f64, until: f64) -> BTreeMap<String, f64> {
+fn errors(
+    trace: &LoopTrace,
+    measure: &Normalisation,
+    cv: &[usize],
+    names: &[String],
+    tau: f64,
+    from: f64,
+    until: f64,
+) -> BTreeMap<String, f64> {
     let mut sums = vec![0.0; cv.len()];
     for (k, &t) in trace.times.iter().enumerate() {
         if t < from || t >= until {
@@ -81,11 +89,17 @@ fn errors(trace: &LoopTrace, measure: &Normalisation, cv: &[usize], names: &[Str
 
 /// Scores a trace; `measure` normalises the errors (the unadapted model's), `after` is the
 /// adapted model's open-loop error after the run, if measured.
-pub fn score(plan: &RowPlan, trace: &LoopTrace, measure: &Normalisation, open_loop_error_after: Option<f64>) -> ControlRow {
+pub fn score(
+    plan: &RowPlan,
+    trace: &LoopTrace,
+    measure: &Normalisation,
+    open_loop_error_after: Option<f64>,
+) -> ControlRow {
     let scenario = &plan.scenario;
     let signals = scenario.plant.system.signals();
     let names: Vec<String> = scenario.control.controlled.iter().map(|c| c.name.clone()).collect();
-    let cv: Vec<usize> = names.iter().filter_map(|n| signals.outputs.iter().position(|s| &s.name == n)).collect();
+    let cv: Vec<usize> =
+        names.iter().filter_map(|n| signals.outputs.iter().position(|s| &s.name == n)).collect();
     let tau = signals.tau;
     let end = f64::INFINITY;
     let (warmup, start, stop) = (scenario.warmup_s, scenario.drift_start(), scenario.drift_end());
@@ -135,7 +149,8 @@ pub fn control_plans(
         offset_free,
     };
     for offset_free in [true, false] {
-        let plan = |model: String, run| RowPlan { controller: "mpc".into(), model, run, scenario: scenario.clone() };
+        let plan =
+            |model: String, run| RowPlan { controller: "mpc".into(), model, run, scenario: scenario.clone() };
         plans.push(plan("unadapted".into(), mpc(unadapted, None, offset_free)));
         for (name, config) in adapters {
             plans.push(plan(format!("adapted ({name})"), mpc(unadapted, Some(config), offset_free)));
@@ -147,11 +162,22 @@ pub fn control_plans(
     if let (Some(dither), Some((name, config))) = (dither, adapters.first()) {
         let mut dithered = scenario.clone();
         dithered.control.dither = Some(dither);
-        for (model, adapter) in [("unadapted".to_string(), None), (format!("adapted ({name})"), Some(config))] {
-            plans.push(RowPlan { controller: "mpc dither".into(), model, run: mpc(unadapted, adapter, true), scenario: dithered.clone() });
+        for (model, adapter) in [("unadapted".to_string(), None), (format!("adapted ({name})"), Some(config))]
+        {
+            plans.push(RowPlan {
+                controller: "mpc dither".into(),
+                model,
+                run: mpc(unadapted, adapter, true),
+                scenario: dithered.clone(),
+            });
         }
     }
-    plans.push(RowPlan { controller: "pi".into(), model: "none".into(), run: LoopController::Pi, scenario: scenario.clone() });
+    plans.push(RowPlan {
+        controller: "pi".into(),
+        model: "none".into(),
+        run: LoopController::Pi,
+        scenario: scenario.clone(),
+    });
     plans
 }
 
@@ -160,7 +186,10 @@ pub fn control_plans(
 ///
 /// # Errors
 /// [`ClosedLoopError`] from the first run that cannot be made.
-pub fn run_plans(plans: &[RowPlan], unadapted: &ModelFile) -> Result<Vec<(ControlRow, LoopTrace)>, ClosedLoopError> {
+pub fn run_plans(
+    plans: &[RowPlan],
+    unadapted: &ModelFile,
+) -> Result<Vec<(ControlRow, LoopTrace)>, ClosedLoopError> {
     let Some(first) = plans.first() else {
         return Ok(Vec::new());
     };

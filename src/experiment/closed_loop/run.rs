@@ -80,7 +80,10 @@ pub enum ClosedLoopError {
 ///
 /// # Errors
 /// [`ClosedLoopError`] for a control section, a model or adapter settings that do not fit.
-pub fn run_loop(scenario: &ControlScenario, controller: &LoopController) -> Result<LoopTrace, ClosedLoopError> {
+pub fn run_loop(
+    scenario: &ControlScenario,
+    controller: &LoopController,
+) -> Result<LoopTrace, ClosedLoopError> {
     let system = scenario.plant.system;
     let signals = system.signals();
     let plant = scenario.plant.plant();
@@ -110,13 +113,19 @@ pub fn run_loop(scenario: &ControlScenario, controller: &LoopController) -> Resu
     match controller {
         LoopController::Mpc { file, adapter: settings, offset_free } => {
             if file.signals.name != signals.name {
-                return Err(ClosedLoopError::OtherPlant { model: file.signals.name.clone(), scenario: signals.name.clone() });
+                return Err(ClosedLoopError::OtherPlant {
+                    model: file.signals.name.clone(),
+                    scenario: signals.name.clone(),
+                });
             }
             let mut config = scenario.control.clone();
             config.offset_free = *offset_free;
             mpc = Some(Controller::for_model_file(file, &config, &initial_input)?);
             if let Some(settings) = settings {
-                let config = AdapterConfig { adapt_between_s: Some(scenario.plant.adaptation_interval()), ..(**settings).clone() };
+                let config = AdapterConfig {
+                    adapt_between_s: Some(scenario.plant.adaptation_interval()),
+                    ..(**settings).clone()
+                };
                 adapter = Some(
                     Adapter::for_model_file(file, config)
                         .map_err(|e| ClosedLoopError::Adapter(e.to_string()))?
@@ -131,10 +140,17 @@ pub fn run_loop(scenario: &ControlScenario, controller: &LoopController) -> Resu
                 .iter()
                 .zip(&mv)
                 .zip(&limits)
-                .map(|((&o, &i), l)| tune(&nominal, &x0, &initial_input, o, i, (l.0, l.1), tau, (200.0 / tau).ceil() as usize))
+                .map(|((&o, &i), l)| {
+                    tune(&nominal, &x0, &initial_input, o, i, (l.0, l.1), tau, (200.0 / tau).ceil() as usize)
+                })
                 .collect();
             trace.pi = loops.clone();
-            pi = Some(PiController::new(loops, limits.clone(), tau, mv.iter().map(|&i| initial_input[i]).collect()));
+            pi = Some(PiController::new(
+                loops,
+                limits.clone(),
+                tau,
+                mv.iter().map(|&i| initial_input[i]).collect(),
+            ));
         }
     }
     let sigma = scenario.plant.noise_sigma();

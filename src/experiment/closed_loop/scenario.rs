@@ -81,7 +81,8 @@ impl ControlScenario {
     /// # Errors
     /// [`ControlScenarioError`] naming the first problem.
     pub fn from_toml(text: &str) -> Result<Self, ControlScenarioError> {
-        let mut s: ControlScenario = toml::from_str(text).map_err(|e| ControlScenarioError::Format(e.to_string()))?;
+        let mut s: ControlScenario =
+            toml::from_str(text).map_err(|e| ControlScenarioError::Format(e.to_string()))?;
         s.plant = s.plant.validate().map_err(|e| ControlScenarioError::Plant(e.to_string()))?;
         let signals = s.plant.system.signals();
         let inputs: Vec<&str> = signals.inputs.iter().map(|x| x.name.as_str()).collect();
@@ -99,13 +100,22 @@ impl ControlScenario {
         if s.setpoint.first().is_none_or(|p| p.t != 0.0) {
             return invalid("the first setpoint must be at t = 0".into());
         }
-        for (what, list, allowed) in [("setpoint", &s.setpoint, &controlled), ("disturbance", &s.disturbance, &inputs)] {
+        for (what, list, allowed) in
+            [("setpoint", &s.setpoint, &controlled), ("disturbance", &s.disturbance, &inputs)]
+        {
             if list.windows(2).any(|w| !(w[0].t < w[1].t)) {
                 return invalid(format!("{what} times must increase"));
             }
             for entry in list {
-                if let Some(name) = entry.values.keys().find(|k| !allowed.contains(&k.as_str()) || (what == "disturbance" && manipulated.contains(&k.as_str()))) {
-                    return invalid(format!("{what} at t = {}: {name} is not a {}", entry.t, if what == "setpoint" { "controlled output" } else { "measured input" }));
+                if let Some(name) = entry.values.keys().find(|k| {
+                    !allowed.contains(&k.as_str())
+                        || (what == "disturbance" && manipulated.contains(&k.as_str()))
+                }) {
+                    return invalid(format!(
+                        "{what} at t = {}: {name} is not a {}",
+                        entry.t,
+                        if what == "setpoint" { "controlled output" } else { "measured input" }
+                    ));
                 }
             }
         }
