@@ -374,9 +374,8 @@ impl ControlConfig {
         if s.max_iterations == 0 || s.max_qp_iterations == 0 {
             return Err(ControlError::BadSetting("solver iterations must be at least 1".into()));
         }
-        if !(s.tolerance.is_finite() && s.tolerance >= 0.0)
-            || !(s.initial_damping.is_finite() && s.initial_damping >= 0.0)
-        {
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        if !(non_negative(s.tolerance) && non_negative(s.initial_damping)) {
             return Err(ControlError::BadSetting(
                 "solver tolerance and damping must be finite and >= 0".into(),
             ));

@@ -205,7 +205,8 @@ impl Controller {
             let outputs = self.setup.controlled_indices();
             let old = history_error(&self.model, &self.history, &outputs);
             let new = history_error(&candidate, &self.history, &outputs);
-            if !(new <= old) {
+            // A non-finite error of the new version counts as worse.
+            if new.partial_cmp(&old).is_none_or(|o| o == std::cmp::Ordering::Greater) {
                 self.counters.worse += 1;
                 return;
             }

@@ -83,13 +83,13 @@ pub(crate) fn solve(
         // Longest feasible fraction of the step, and the constraint that stops it.
         let mut alpha = 1.0;
         let mut blocking = None;
-        for i in 0..b.len() {
+        for (i, &bi) in b.iter().enumerate() {
             if working.contains(&i) {
                 continue;
             }
             let gs = dot_row(a, i, &s);
             if gs > DIRECTION_EPSILON {
-                let slack = (b[i] - dot_row(a, i, &p)).max(0.0);
+                let slack = (bi - dot_row(a, i, &p)).max(0.0);
                 let ratio = slack / gs;
                 if ratio < alpha {
                     alpha = ratio;

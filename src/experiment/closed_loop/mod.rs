@@ -16,7 +16,7 @@ mod rows;
 mod run;
 mod scenario;
 
-pub use pi::{tune, PiController, PiTuning};
+pub use pi::{tune, PiController, PiTuning, StepTest};
 pub use rows::{control_plans, run_plans, score, ControlRow, RowPlan};
 pub use run::{run_loop, ClosedLoopError, LoopController, LoopTrace};
 pub use scenario::{ControlScenario, ControlScenarioError, Schedule};

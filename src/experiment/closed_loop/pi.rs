@@ -33,18 +33,26 @@ pub struct PiTuning {
     pub ti: f64,
 }
 
-/// Tunes the loop of `output` by `input` by the SIMC rule from a step test on `plant` (nominal,
-/// no drift) at state `x0` and input `u0`.
-pub fn tune(
-    plant: &SimulatedPlant,
-    x0: &[f64],
-    u0: &[f64],
-    output: usize,
-    input: usize,
-    range: (f64, f64),
-    tau: f64,
-    settle: usize,
-) -> PiTuning {
+/// Where a step test is made: the plant (nominal, no drift), its state and input there, the
+/// sampling time and the samples the response is followed for.
+#[derive(Debug, Clone, Copy)]
+pub struct StepTest<'a> {
+    /// The plant stepped.
+    pub plant: &'a SimulatedPlant,
+    /// Its state at the operating point.
+    pub x0: &'a [f64],
+    /// Its input there.
+    pub u0: &'a [f64],
+    /// τ [s].
+    pub tau: f64,
+    /// Samples of the response.
+    pub samples: usize,
+}
+
+/// Tunes the loop of `output` by `input` (whose range is `range`) by the SIMC rule from a step
+/// test.
+pub fn tune(test: &StepTest, output: usize, input: usize, range: (f64, f64)) -> PiTuning {
+    let StepTest { plant, x0, u0, tau, samples: settle } = *test;
     let simulate = |u: &[f64]| {
         let mut x = x0.to_vec();
         let mut ys = Vec::with_capacity(settle);

@@ -7,7 +7,7 @@ use crate::control::{ControlError, Controller, SwapCounters};
 use crate::model_file::ModelFile;
 use crate::rng::Rng;
 
-use super::pi::{tune, PiController, PiTuning};
+use super::pi::{tune, PiController, PiTuning, StepTest};
 use super::scenario::{at, ControlScenario};
 
 /// The controller of a run.
@@ -136,14 +136,10 @@ pub fn run_loop(
         LoopController::Pi => {
             let nominal = plant.frozen(scenario.plant.base_parameters());
             let x0 = scenario.plant.initial_state();
-            let loops: Vec<PiTuning> = cv
-                .iter()
-                .zip(&mv)
-                .zip(&limits)
-                .map(|((&o, &i), l)| {
-                    tune(&nominal, &x0, &initial_input, o, i, (l.0, l.1), tau, (200.0 / tau).ceil() as usize)
-                })
-                .collect();
+            let samples = (200.0 / tau).ceil() as usize;
+            let test = StepTest { plant: &nominal, x0: &x0, u0: &initial_input, tau, samples };
+            let loops: Vec<PiTuning> =
+                cv.iter().zip(&mv).zip(&limits).map(|((&o, &i), l)| tune(&test, o, i, (l.0, l.1))).collect();
             trace.pi = loops.clone();
             pi = Some(PiController::new(
                 loops,

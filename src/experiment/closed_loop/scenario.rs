@@ -103,7 +103,7 @@ impl ControlScenario {
         for (what, list, allowed) in
             [("setpoint", &s.setpoint, &controlled), ("disturbance", &s.disturbance, &inputs)]
         {
-            if list.windows(2).any(|w| !(w[0].t < w[1].t)) {
+            if list.windows(2).any(|w| w[0].t.partial_cmp(&w[1].t) != Some(std::cmp::Ordering::Less)) {
                 return invalid(format!("{what} times must increase"));
             }
             for entry in list {
