@@ -18,6 +18,7 @@ mod observers;
 mod plants;
 mod plot;
 mod recover;
+mod retrained;
 mod schemas;
 mod simulate;
 mod stationary;

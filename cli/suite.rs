@@ -5,6 +5,7 @@
 
 use crate::eval::read_model;
 use crate::plants::{shipped_model, simulated_system};
+use crate::retrained::Retrained;
 use crate::simulate::{read_scenario, read_toml};
 use crate::suite_tables::{print_setting_summaries, print_table, print_worst_seeds};
 use crate::sweep::SweepArgs;
@@ -76,6 +77,16 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
             slot.insert(SuitePlant::new(file, Some(path.display().to_string())));
         }
     }
+    // Each scenario's retrained model, trained now if the cache lacks it, before the first run.
+    let mut cache = args.retrained_cache()?;
+    let mut retrained: HashMap<String, Retrained> = HashMap::new();
+    if !args.no_retrained {
+        for (name, scenario) in &scenarios {
+            let data_seed = models[&scenario.system].file().provenance.data_seed;
+            let model = cache.model(scenario, data_seed).with_context(|| format!("{name}: retrained model"))?;
+            retrained.insert(name.clone(), model);
+        }
+    }
     let runs = seeded(&scenarios, &args.seeds);
     let bar = ProgressBar::new(runs.len() as u64);
     bar.set_style(
@@ -88,8 +99,13 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
         let label = seed.map_or_else(|| name.clone(), |seed| format!("{name}, seed {seed}"));
         bar.set_message(label.clone());
         let plant = &models[&scenario.system];
-        let scored = plant.score(name, scenario, &settings).with_context(|| label.clone())?;
-        rows.extend(scored.into_iter().map(|row| SuiteRow { seed: *seed, ..row }));
+        let baseline = retrained.get(name);
+        let scored =
+            plant.score(name, scenario, &settings, baseline.map(|r| &r.file)).with_context(|| label.clone())?;
+        let retrained_model = baseline.map(|r| r.path.display().to_string());
+        rows.extend(
+            scored.into_iter().map(|row| SuiteRow { seed: *seed, retrained_model: retrained_model.clone(), ..row }),
+        );
         bar.inc(1);
     }
     bar.finish_and_clear();

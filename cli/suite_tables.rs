@@ -8,21 +8,30 @@ use lifelong::experiment::{summarise, RunFigure, ScenarioKind, SuiteRow, REDUCTI
 pub(crate) fn print_table(report: &SuiteReport) {
     println!("Scenario suite ({}): average MSE [1e-5] against the noise-free plant", report.model);
     println!(
-        "| scenario | setting | before drift | after, unadapted | after, adapted | reduction | × before | solve median [ms] | harm ratio (at) | accepted |"
+        "(after: at the run's end; × before: over the unadapted error before the drift; × retrained: over the model retrained on the plant at the scenario's end; drift's end: the weights in force then)"
     );
-    println!("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    println!(
+        "| scenario | setting | before drift | after, unadapted | after, retrained | after, adapted | reduction | × before | × retrained | drift's end [s] | drift's end: × before | drift's end: × retrained | solve median [ms] | harm ratio (at) | accepted |"
+    );
+    println!("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    let optional = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v:.2}"));
     for row in &report.rows {
         let s = &row.score;
         let scenario =
             row.seed.map_or_else(|| row.scenario.clone(), |seed| format!("{} (seed {seed})", row.scenario));
         println!(
-            "| {scenario} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} | {:.3} | {:.2} ({:.0} s) | {}/{} |",
+            "| {scenario} | {} | {:.2} | {:.2} | {} | {:.2} | {:.1} % | {:.2} | {} | {} | {:.2} | {} | {:.3} | {:.2} ({:.0} s) | {}/{} |",
             row.setting,
             s.unadapted_before.avg * 1e5,
             s.unadapted_after.avg * 1e5,
+            optional(s.retrained_after.as_ref().map(|r| r.avg * 1e5)),
             s.adapted_after.avg * 1e5,
             s.reduction * 100.0,
             s.ratio_to_before,
+            optional(s.ends.ratio_to_retrained),
+            s.ends.drift_end_s,
+            s.ends.ratio_to_before_at_drift_end,
+            optional(s.ends.ratio_to_retrained_at_drift_end),
             s.solve_ms_median,
             s.harm_ratio,
             s.harm_at_s,

@@ -5,15 +5,18 @@
 use crate::error_table::{cells, header, rule};
 use crate::eval::read_model;
 use crate::plants::{check_system, shipped_model};
+use crate::retrained::{Retrained, RetrainedCache};
 use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
-use crate::simulate::read_scenario;
+use crate::simulate::{read_scenario, read_toml};
 use crate::suite::run_suite;
 use anyhow::{Context, Result};
 use clap::Args;
 use lifelong::adaptation::PriorWeighting;
+use lifelong::model_file::ModelFile;
+use lifelong::training::TrainingConfig;
 use lifelong::experiment::{
-    run_sweep, DriftExperiment, RowSettings, SweepOutcome, SweepPlan, SweepReport, TrackedRun, Tracking,
-    PAPER_GRID,
+    run_sweep, DriftExperiment, RowSettings, SweepOutcome, SweepPlan, SweepReport, SweepRow, TrackedRun,
+    Tracking, PAPER_GRID,
 };
 use lifelong::observer::EstimatorConfig;
 use lifelong::plant::{NamedParameters, System};
@@ -39,10 +42,30 @@ pub struct SweepArgs {
     /// models/quadtank/lstm.json].
     #[arg(long, value_name = "FILE")]
     model: Option<PathBuf>,
-    /// A model trained from scratch on the drifted plant, for the baseline row [default:
-    /// models/lstm-retrained.json; models/quadtank/lstm-retrained.json].
-    #[arg(long, value_name = "FILE")]
+    /// A model trained from scratch on the plant at the scenario's end, for the baseline row
+    /// and every row's ratio to it [default: for the plant's benchmark drift
+    /// models/lstm-retrained.json (models/quadtank/lstm-retrained.json), trained on its end;
+    /// with `--scenario`, the retrained model of the scenario's end parameters from
+    /// `--retrained-cache`].
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["suite", "no_retrained"])]
     retrained: Option<PathBuf>,
+    /// Where the retrained models of `--scenario` and `--suite` are kept: an LSTM trained from
+    /// scratch, as `lifelong train --model lstm` does, on the benchmark dataset of the model's
+    /// data seed simulated at the scenario's end parameters (its parameters and every drift's
+    /// final value). Each is kept under a key of its plant, end parameters and training
+    /// settings (KEY.json, with its recipe in KEY.recipe.json), trained on first use with a
+    /// progress bar (minutes each) and read back after.
+    #[arg(long, value_name = "DIR", default_value = crate::retrained::DEFAULT_CACHE)]
+    pub(crate) retrained_cache: PathBuf,
+    /// Training settings of the retrained models (TOML, the fields of TrainingConfig in
+    /// schemas/model.schema.json) instead of `lifelong train`'s defaults; other settings train
+    /// and keep other models.
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "no_retrained")]
+    pub(crate) retrain_config: Option<PathBuf>,
+    /// No retrained baseline: nothing is trained or read, and the ratios to the retrained model
+    /// are left out.
+    #[arg(long)]
+    pub(crate) no_retrained: bool,
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub(crate) json: bool,
@@ -147,9 +170,38 @@ impl SweepArgs {
         self.model.clone().unwrap_or_else(|| shipped_model(self.system.unwrap_or_default(), "lstm"))
     }
 
-    /// The retrained baseline's file.
-    fn retrained_path(&self, system: System) -> PathBuf {
-        self.retrained.clone().unwrap_or_else(|| shipped_model(system, "lstm-retrained"))
+    /// The cache of retrained models, training with `--retrain-config`'s settings.
+    pub(crate) fn retrained_cache(&self) -> Result<RetrainedCache> {
+        let training = match &self.retrain_config {
+            Some(path) => {
+                let config: TrainingConfig = read_toml(path)?;
+                config.validate().with_context(|| format!("{}: invalid training settings", path.display()))?;
+                config
+            }
+            None => TrainingConfig::default(),
+        };
+        Ok(RetrainedCache::new(&self.retrained_cache, training))
+    }
+
+    /// The retrained baseline of `scenario` (`--scenario`'s, or the benchmark's when there is
+    /// none): the file given, the shipped one for the benchmark, the cache's otherwise.
+    fn retrained(&self, file: &ModelFile, system: System, scenario: &Scenario) -> Result<Option<Retrained>> {
+        if self.no_retrained {
+            return Ok(None);
+        }
+        let given = self.retrained.clone().or_else(|| {
+            self.scenario.is_none().then(|| shipped_model(system, "lstm-retrained"))
+        });
+        match given {
+            Some(path) if path.exists() || self.retrained.is_some() => {
+                Ok(Some(Retrained { file: read_model(&path)?, path }))
+            }
+            Some(path) => {
+                eprintln!("note: {} not found, no retrained baseline", path.display());
+                Ok(None)
+            }
+            None => Ok(Some(self.retrained_cache()?.model(scenario, file.provenance.data_seed)?)),
+        }
     }
 
     /// The settings every row shares.
@@ -206,6 +258,9 @@ struct Report<'a> {
     /// The scenario's name, when it is not the paper's.
     #[serde(skip_serializing_if = "Option::is_none")]
     scenario: Option<String>,
+    /// The retrained model's file, when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    retrained_model: Option<String>,
     #[serde(flatten)]
     tables: &'a SweepReport,
 }
@@ -220,21 +275,19 @@ pub fn run(args: SweepArgs) -> Result<()> {
         Some(path) => read_scenario(path)?,
         None => Scenario::benchmark(system),
     };
-    let experiment = DriftExperiment::new(&file, system, scenario, args.adapt_until, args.row_settings())?;
-    let retrained_path = args.retrained_path(system);
-    let retrained = if retrained_path.exists() {
-        Some(read_model(&retrained_path)?)
-    } else {
-        eprintln!("note: {} not found, no retrained baseline", retrained_path.display());
-        None
-    };
-    let outcome = run_sweep(&experiment, &args.plan(), retrained.as_ref())?;
+    let retrained = args.retrained(&file, system, &scenario)?;
+    let mut experiment = DriftExperiment::new(&file, system, scenario, args.adapt_until, args.row_settings())?;
+    if let Some(retrained) = &retrained {
+        experiment = experiment.with_retrained(&retrained.file)?;
+    }
+    let outcome = run_sweep(&experiment, &args.plan())?;
     if let Some(dir) = &args.figures {
         write_figures(dir, &experiment, &outcome)?;
     }
     let report = Report {
         model: args.model_path().display().to_string(),
         scenario: args.scenario.is_some().then(|| experiment.scenario().name.clone()),
+        retrained_model: retrained.map(|r| r.path.display().to_string()),
         tables: &outcome.report,
     };
     if args.json {
@@ -255,11 +308,18 @@ fn print_tables(report: &Report) {
     println!(
         "\nTable III: adapted during the drift, evaluated on the drift-validation sequences (MSE [1e-5])"
     );
-    println!("| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | guarded | {} |", header(e));
-    println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | {} |", rule(e));
+    let drift_end = r.rows.first().and_then(|row| row.ends.as_ref()).map_or(0.0, |ends| ends.drift_end_s);
+    println!(
+        "(at the run's end; × before: over the unadapted error before the drift, × retrained: over the retrained model's; the same at the drift's end, {drift_end} s)"
+    );
+    println!(
+        "| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | guarded | {} | × before | × retrained | drift's end: avg | × before | × retrained |",
+        header(e)
+    );
+    println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | {} | ---: | ---: | ---: | ---: | ---: |", rule(e));
     for row in r.rows.iter().chain([&r.naive]) {
         println!(
-            "| {} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} |",
+            "| {} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} | {} |",
             row.label(),
             row.mu,
             row.n,
@@ -268,11 +328,12 @@ fn print_tables(report: &Report) {
             row.accepted,
             row.updates,
             row.guarded,
-            cells(&row.mse)
+            cells(&row.mse),
+            end_cells(row)
         );
     }
     if let Some(e) = &r.retrained {
-        println!("| retrained from scratch on drifted data | | | | | | | {} |", cells(e));
+        println!("| retrained from scratch on the plant at the scenario's end | | | | | | | {} | | | | | |", cells(e));
     }
     println!("\nForgetting: adaptation fed only inputs within 20 % of their range, evaluated on the full range (N = 10)");
     println!("| μ | data | {} |\n| ---: | --- | {} |", header(e), rule(e));
@@ -283,6 +344,20 @@ fn print_tables(report: &Report) {
     if !r.stationary.is_empty() {
         crate::stationary::print_table(&r.stationary, &r.unadapted.before);
     }
+}
+
+/// A row's ratios at the run's end and at the drift's end; empty where there is no figure.
+fn end_cells(row: &SweepRow) -> String {
+    let ratio = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v:.2}"));
+    let Some(ends) = &row.ends else { return " | | | |".into() };
+    format!(
+        "{} | {} | {:.2} | {:.2} | {}",
+        ratio(row.ratio_to_before),
+        ratio(ends.ratio_to_retrained),
+        ends.adapted_at_drift_end.avg * 1e5,
+        ends.ratio_to_before_at_drift_end,
+        ratio(ends.ratio_to_retrained_at_drift_end)
+    )
 }
 
 /// Figures 5 and 6 of the tuned run, the drift of kA and the tracking figure, into `dir`.

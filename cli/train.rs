@@ -87,9 +87,21 @@ impl From<FamilyArg> for Family {
     }
 }
 
-struct Bar {
-    bar: Option<ProgressBar>,
-    interrupted: Arc<AtomicBool>,
+/// Training's progress: a bar (or, without one, a log line every 25 epochs), and a flag that
+/// stops training when set.
+pub(crate) struct Bar {
+    pub(crate) bar: Option<ProgressBar>,
+    pub(crate) interrupted: Arc<AtomicBool>,
+}
+
+/// The bar of a training of `epochs` Adam epochs.
+pub(crate) fn training_bar(epochs: usize) -> ProgressBar {
+    let bar = ProgressBar::new(epochs as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>6} {pos:>4}/{len} [{elapsed_precise}] {wide_bar} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
 }
 
 impl Observer for Bar {
@@ -199,14 +211,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let flag = interrupted.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
         .context("cannot install the Ctrl-C handler")?;
-    let bar = (!args.quiet).then(|| {
-        let bar = ProgressBar::new(config.epochs as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{prefix:>6} {pos:>4}/{len} [{elapsed_precise}] {wide_bar} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        bar
-    });
+    let bar = (!args.quiet).then(|| training_bar(config.epochs));
     let outcome = match model.as_esn_mut() {
         Some(esn) => {
             let (outcome, ridge) = fit_esn_readout(esn, &training, &validation, config.washout)?;

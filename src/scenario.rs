@@ -64,6 +64,11 @@ pub struct Scenario {
     /// over the drift (see [`Scenario::adaptation_interval`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub adapt_between_s: Option<[f64; 2]>,
+    /// When the drift counts as over, for the score at the drift's end [s]: at or after the
+    /// last change's end, at most the run's end. Absent: the end of the span updates run over
+    /// by default (see [`Scenario::drift_end`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift_end_s: Option<f64>,
 }
 
 fn default_name() -> String {
@@ -100,6 +105,7 @@ impl Scenario {
             excitation: None,
             drift: DriftSchedule::paper().drift,
             adapt_between_s: None,
+            drift_end_s: None,
         }
     }
 
@@ -190,12 +196,25 @@ impl Scenario {
                 "excitation needs 1 <= hold_min <= hold_max and input_min <= input_max".into(),
             ));
         }
-        DriftSchedule { drift: self.drift.clone() }.validate()?;
+        let schedule = DriftSchedule { drift: self.drift.clone() };
+        let last_change = schedule.breakpoints().last().copied().unwrap_or(0.0);
+        schedule.validate()?;
         if let Some([from, until]) = self.adapt_between_s {
             if !(from.is_finite() && from >= 0.0 && from < until) {
                 return Err(ScenarioError::Invalid(format!(
                     "adapt_between_s needs 0 <= from < until, got [{from}, {until}]"
                 )));
+            }
+        }
+        if let Some(end) = self.drift_end_s {
+            // After the last change the plant is the run's end's, which the drift's end is
+            // scored against.
+            let last = last_change;
+            if !(end.is_finite() && end >= last && end <= self.duration_s) {
+                return invalid(format!(
+                    "drift_end_s needs the last change's end ({last}) <= drift_end_s <= duration_s ({}), got {end}",
+                    self.duration_s
+                ));
             }
         }
         Ok(self)
@@ -206,9 +225,21 @@ impl Scenario {
     /// one's end, as the paper adapts during its ramp), running on to the end of the run when
     /// that span is empty (a drift of steps only), and the whole run without a drift.
     pub fn adaptation_interval(&self) -> [f64; 2] {
-        if let Some(interval) = self.adapt_between_s {
-            return interval;
-        }
+        self.adapt_between_s.unwrap_or_else(|| self.drift_interval())
+    }
+
+    /// When the drift counts as over [s], the time the score at the drift's end is taken: the
+    /// file's `drift_end_s`, else the end of the span updates run over by default (the last
+    /// change's end; for a drift of steps at one time, and without a drift, the run's end; a
+    /// run cut before its drift ends is scored at its end), whatever the file's
+    /// `adapt_between_s`. A suite scenario, whose updates stop there, is
+    /// scored at its drift's end and its run's end alike; one whose updates go on is not.
+    pub fn drift_end(&self) -> f64 {
+        self.drift_end_s.unwrap_or_else(|| self.drift_interval()[1].min(self.duration_s))
+    }
+
+    /// The span updates run over by default: the drift's, as the paper adapts during its ramp.
+    fn drift_interval(&self) -> [f64; 2] {
         let breakpoints = DriftSchedule { drift: self.drift.clone() }.breakpoints();
         match (breakpoints.first(), breakpoints.last()) {
             (Some(&from), Some(&until)) if until > from => [from, until],
@@ -351,6 +382,60 @@ mod tests {
             };
             assert_eq!(renamed, over_the_drift);
         }
+    }
+
+    #[test]
+    fn every_settle_drift_is_a_suite_drift_adapted_on_to_the_run_s_end_and_scored_where_the_suite_ends() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+        let read_dir = |dir: &str| -> Vec<Scenario> {
+            let mut files: Vec<_> =
+                std::fs::read_dir(root.join(dir)).unwrap().map(|e| e.unwrap().path()).collect();
+            files.sort();
+            files
+                .iter()
+                .map(|path| {
+                    let text = std::fs::read_to_string(path).unwrap();
+                    let scenario: Scenario =
+                        toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                    scenario.validate().unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+                })
+                .collect()
+        };
+        let (suite, settle) = (read_dir("suite"), read_dir("settle"));
+        assert_eq!(settle.len(), 13);
+        for s in &settle {
+            let more = match s.system {
+                System::Reactor2 => 300.0,
+                System::Quadtank => 2000.0,
+            };
+            // Updates run to the run's end, with the suite's 0.1 % noise.
+            assert_eq!(s.adaptation_interval()[1], s.duration_s, "{}", s.name);
+            let noisy = suite.iter().find(|t| t.system == s.system && t.name.contains("noise-0.1")).unwrap();
+            assert_eq!(s.noise, noisy.noise, "{}", s.name);
+            // The suite's file of the same drift (and, without one, its still plant) is the run
+            // cut `more` seconds earlier; its updates stop where the settle run scores its
+            // drift's end, which is the suite file's drift's end too.
+            let twin = suite
+                .iter()
+                .find(|t| t.system == s.system && t.drift == s.drift && t.duration_s + more == s.duration_s)
+                .unwrap_or_else(|| panic!("{}: no suite file of its drift", s.name));
+            assert_eq!(s.adaptation_interval()[0], twin.adaptation_interval()[0], "{}", s.name);
+            if !s.drift.is_empty() {
+                let suite_end = twin.adaptation_interval()[1];
+                assert_eq!((s.drift_end(), twin.drift_end()), (suite_end, suite_end), "{}", s.name);
+            }
+        }
+    }
+
+    #[test]
+    fn a_drift_end_before_the_last_change_or_after_the_run_is_refused() {
+        let step = "duration_s = 600.0\n[[drift]]\nparameter = \"kA\"\nshape = \"step\"\nt = 150.0\nto = 0.326\n";
+        let with = |end: f64| toml::from_str::<Scenario>(&format!("drift_end_s = {end:?}\n{step}")).unwrap();
+        assert_eq!(toml::from_str::<Scenario>(step).unwrap().drift_end(), 600.0);
+        assert_eq!(with(300.0).validate().unwrap().drift_end(), 300.0);
+        assert!(with(100.0).validate().unwrap_err().to_string().contains("drift_end_s"));
+        assert!(with(700.0).validate().is_err());
+        assert!(with(f64::NAN).validate().is_err());
     }
 
     #[test]

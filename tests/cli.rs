@@ -268,6 +268,65 @@ fn bench_writes_every_figure_finite() {
     assert_eq!(registry["windows_solved"].as_u64().unwrap(), 20 * windows);
 }
 
+/// A cache directory for retrained models and training settings of one epoch and no polish:
+/// the path of a retraining without its minutes.
+fn tiny_retraining(dir: &Path) -> (PathBuf, PathBuf) {
+    let tiny = dir.join("tiny-training.toml");
+    std::fs::write(&tiny, "epochs = 1\npolish_iterations = 0\n").unwrap();
+    (dir.join("retrained"), tiny)
+}
+
+#[test]
+fn a_scenario_is_compared_with_the_model_retrained_on_its_own_end() {
+    let dir = tempfile::tempdir().unwrap();
+    // kB drifts over [100, 110] s and updates go on to 130 s.
+    let scenario = dir.path().join("kB.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"kB\"\nduration_s = 130.0\nseed = 7\nadapt_between_s = [100.0, 130.0]\n[[drift]]\n\
+         parameter = \"kB\"\nshape = \"ramp\"\nt_start = 100.0\nt_end = 110.0\nto = 0.084\n",
+    )
+    .unwrap();
+    let (cache, tiny) = tiny_retraining(dir.path());
+    let run = lifelong(&[
+        "sweep",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--rows",
+        "0.1:10",
+        "--retrained-cache",
+        cache.to_str().unwrap(),
+        "--retrain-config",
+        tiny.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    // Not the shipped model retrained on kA's drift: one trained on kB's end, in the cache.
+    let path = report["retrained_model"].as_str().unwrap();
+    assert!(path.starts_with(cache.to_str().unwrap()) && path.contains("reactor2-"), "{path}");
+    let recipe = std::fs::read_to_string(path.replace(".json", ".recipe.json")).unwrap();
+    assert!(recipe.contains("\"kB\":0.084"), "{recipe}");
+    let retrained = report["retrained"]["avg"].as_f64().unwrap();
+    let before = report["unadapted"]["before"]["avg"].as_f64().unwrap();
+    for row in report["rows"].as_array().unwrap().iter().chain([&report["naive"]]) {
+        let (end, drift_end) = (row["mse"]["avg"].as_f64().unwrap(), row["adapted_at_drift_end"]["avg"].as_f64().unwrap());
+        assert_eq!(row["drift_end_s"].as_f64().unwrap(), 110.0);
+        assert_eq!(row["ratio_to_before"].as_f64().unwrap(), end / before);
+        assert_eq!(row["ratio_to_before_at_drift_end"].as_f64().unwrap(), drift_end / before);
+        assert_eq!(row["ratio_to_retrained"].as_f64().unwrap(), end / retrained);
+        assert_eq!(row["ratio_to_retrained_at_drift_end"].as_f64().unwrap(), drift_end / retrained);
+        // Updates after the drift's end: the model there is not the run's last.
+        assert_ne!(end, drift_end, "{row}");
+    }
+    // Without a retrained model the ratios to it are left out.
+    let run = lifelong(&["sweep", "--scenario", scenario.to_str().unwrap(), "--rows", "0.1:10", "--no-retrained", "--json"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert!(report.get("retrained").is_none() && report["rows"][0].get("ratio_to_retrained").is_none());
+    assert!(report["rows"][0]["ratio_to_before_at_drift_end"].as_f64().is_some());
+}
+
 #[test]
 fn the_suite_scores_every_scenario_and_setting_and_refuses_a_bad_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -284,15 +343,28 @@ fn the_suite_scores_every_scenario_and_setting_and_refuses_a_bad_file() {
     std::fs::write(suite.join("notes.txt"), "not a scenario").unwrap();
     let setting = dir.path().join("mu10.toml");
     std::fs::write(&setting, "mu = 10.0\n").unwrap();
-    let run = lifelong(&[
-        "sweep",
-        "--suite",
-        suite.to_str().unwrap(),
-        "--setting",
-        setting.to_str().unwrap(),
-        "--json",
-    ]);
+    let (cache, tiny) = tiny_retraining(dir.path());
+    let sweep = || {
+        lifelong(&[
+            "sweep",
+            "--suite",
+            suite.to_str().unwrap(),
+            "--setting",
+            setting.to_str().unwrap(),
+            "--retrained-cache",
+            cache.to_str().unwrap(),
+            "--retrain-config",
+            tiny.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let run = sweep();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    // Two scenarios, two plants at their end: kA drifted and the nominal one, each trained once.
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(stderr.matches("training the retrained LSTM").count(), 2, "{stderr}");
+    let cached: Vec<_> = std::fs::read_dir(&cache).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(cached.len(), 4, "two models and their recipes: {cached:?}");
     let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     let rows = report["rows"].as_array().unwrap();
     let names: Vec<(String, String)> = rows
@@ -310,7 +382,23 @@ fn the_suite_scores_every_scenario_and_setting_and_refuses_a_bad_file() {
         assert!((r["reduction"].as_f64().unwrap() - (1.0 - adapted / after)).abs() < 1e-12);
         assert!(r["harm_ratio"].as_f64().unwrap() >= 1.0, "{r}");
         assert_eq!(r["updates"].as_u64().unwrap(), 30, "updates for t in [100, 130) s");
+        // Updates stop at the run's end, which is where both runs end their drift's scoring.
+        assert_eq!(r["drift_end_s"].as_f64().unwrap(), 130.0);
+        assert_eq!(r["adapted_at_drift_end"], r["adapted_after"]);
+        let retrained = r["retrained_after"]["avg"].as_f64().unwrap();
+        let ratio = r["ratio_to_retrained"].as_f64().unwrap();
+        assert!((ratio - adapted / retrained).abs() <= 1e-12 * ratio, "{r}");
+        assert_eq!(r["ratio_to_retrained_at_drift_end"], r["ratio_to_retrained"]);
+        assert!(r["retrained_model"].as_str().unwrap().starts_with(cache.to_str().unwrap()));
     }
+    // The drift's plant and the still one have different retrained models.
+    assert_ne!(rows[0]["retrained_model"], rows[3]["retrained_model"]);
+    assert_ne!(rows[0]["retrained_after"], rows[3]["retrained_after"]);
+    // A second run reads the cache instead of training, and scores the same.
+    let again = sweep();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    assert!(!String::from_utf8_lossy(&again.stderr).contains("training the retrained"));
+    assert_eq!(again.stdout, run.stdout);
     // The paper's first windows of the drift harm the model; the default's do less.
     let harm = |i: usize| rows[i]["harm_ratio"].as_f64().unwrap();
     assert!(harm(1) > 2.0, "paper: {}", harm(1));
@@ -332,13 +420,14 @@ fn the_suite_runs_every_scenario_once_per_seed_and_reports_the_worst() {
     std::fs::write(dir.path().join("still.toml"), still).unwrap();
     let suite = dir.path().to_str().unwrap();
     let rows = |extra: &[&str]| -> Vec<serde_json::Value> {
-        let run = lifelong(&[&["sweep", "--suite", suite, "--json"], extra].concat());
+        let run = lifelong(&[&["sweep", "--suite", suite, "--json", "--no-retrained"], extra].concat());
         assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
         let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
         report["rows"].as_array().unwrap().clone()
     };
     let own = rows(&[]);
     assert!(own.iter().all(|r| r.get("seed").is_none()), "no seed field without --seeds");
+    assert!(own.iter().all(|r| r.get("ratio_to_retrained").is_none() && r.get("retrained_model").is_none()));
     let seeded = rows(&["--seeds", "7,8"]);
     let labels: Vec<(u64, &str)> =
         seeded.iter().map(|r| (r["seed"].as_u64().unwrap(), r["setting"].as_str().unwrap())).collect();
@@ -348,7 +437,7 @@ fn the_suite_runs_every_scenario_once_per_seed_and_reports_the_worst() {
     assert_eq!(adapted(&seeded[1]), adapted(&own[1]));
     assert_ne!(adapted(&seeded[3]), adapted(&seeded[1]));
     // The table of worst seeds gives the paper's larger harm ratio of the two.
-    let run = lifelong(&["sweep", "--suite", suite, "--seeds", "7,8"]);
+    let run = lifelong(&["sweep", "--suite", suite, "--seeds", "7,8", "--no-retrained"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let table = String::from_utf8_lossy(&run.stdout);
     let worst = seeded[1]["harm_ratio"].as_f64().unwrap().max(seeded[3]["harm_ratio"].as_f64().unwrap());

@@ -7,7 +7,7 @@ use super::error::SweepError;
 use super::row::{prior_label, SweepRow};
 use super::run::{run_adaptation, AdaptationRun};
 use super::samples::scenario_samples;
-use super::scoring::ScenarioValidation;
+use super::scoring::{EndRatios, ScenarioValidation};
 use super::settings::RowSettings;
 use super::tracking::{track, TrackedRun, Tracking};
 use crate::adaptation::{AdapterConfig, PriorWeighting, Sample, SettingsError, WindowLoss};
@@ -45,6 +45,9 @@ pub struct DriftExperiment<'a> {
     samples: Vec<Sample>,
     adapt_between_s: [f64; 2],
     settings: RowSettings,
+    unadapted: Unadapted,
+    /// The retrained model's error after the drift, which the rows are compared with.
+    retrained: Option<OutputErrors>,
 }
 
 impl<'a> DriftExperiment<'a> {
@@ -53,7 +56,8 @@ impl<'a> DriftExperiment<'a> {
     /// validation sequences are the dataset's test and drift splits.
     ///
     /// # Errors
-    /// [`SweepError::OtherPlant`] if the scenario runs another plant.
+    /// [`SweepError::OtherPlant`] if the scenario runs another plant; [`SweepError::Model`] if
+    /// the model cannot run on its data.
     pub fn new(
         file: &'a ModelFile,
         system: System,
@@ -72,7 +76,35 @@ impl<'a> DriftExperiment<'a> {
         let [from, until] = validation.adapt_between_s;
         let adapt_between_s = [from, adapt_until.unwrap_or(until)];
         let samples = scenario_samples(&scenario);
-        Ok(Self { file, system, scenario, data, validation, samples, adapt_between_s, settings })
+        let [before, after] = validation.errors(file)?;
+        let unadapted = Unadapted { before, after };
+        Ok(Self {
+            file,
+            system,
+            scenario,
+            data,
+            validation,
+            samples,
+            adapt_between_s,
+            settings,
+            unadapted,
+            retrained: None,
+        })
+    }
+
+    /// The experiment with `retrained` (a model trained from scratch on the plant at the
+    /// scenario's end) as the baseline every row is compared with.
+    ///
+    /// # Errors
+    /// [`ModelError`] if the model cannot run on the data.
+    pub fn with_retrained(self, retrained: &ModelFile) -> Result<Self, ModelError> {
+        let retrained = Some(self.after_drift(retrained)?);
+        Ok(Self { retrained, ..self })
+    }
+
+    /// The retrained model's error after the drift, if there is one.
+    pub fn retrained(&self) -> Option<&OutputErrors> {
+        self.retrained.as_ref()
     }
 
     /// The model adapted.
@@ -111,8 +143,7 @@ impl<'a> DriftExperiment<'a> {
     /// # Errors
     /// [`ModelError`] if the model cannot run on the data.
     pub fn unadapted(&self) -> Result<Unadapted, ModelError> {
-        let [before, after] = self.validation.errors(self.file)?;
-        Ok(Unadapted { before, after })
+        Ok(self.unadapted.clone())
     }
 
     /// `file`'s error on the drift-validation sequences.
@@ -153,7 +184,9 @@ impl<'a> DriftExperiment<'a> {
         self.scored(label, self.config(mu, n, prior, loss))
     }
 
-    /// The row of `config` run on the scenario's samples, labelled `label`, and its run.
+    /// The row of `config` run on the scenario's samples, labelled `label`, and its run; its
+    /// error at the drift's end and the run's end over the before-drift error and the retrained
+    /// model's.
     ///
     /// # Errors
     /// [`SweepError`] if the settings are invalid or the model cannot run.
@@ -164,7 +197,13 @@ impl<'a> DriftExperiment<'a> {
     ) -> Result<(SweepRow, AdaptationRun), SweepError> {
         let run = self.adapt(&self.samples, &config)?;
         let mse = self.after_drift(&run.adapted)?;
-        Ok((SweepRow::new(label, config, &run, mse), run))
+        let before = &self.unadapted.before;
+        let at_drift_end = self.validation.at_drift_end(self.file, &run, &mse)?;
+        let drift_end_s = self.validation.drift_end_s;
+        let ends = EndRatios::new(drift_end_s, at_drift_end, &mse, before, self.retrained.as_ref());
+        let ratio_to_before = Some(mse.avg / before.avg);
+        let row = SweepRow { ratio_to_before, ends: Some(ends), ..SweepRow::new(label, config, &run, mse) };
+        Ok((row, run))
     }
 
     /// The error of the unadapted model and of each run's weights in force, from 90 s to the

@@ -10,7 +10,10 @@
 //! * `tracking`: [`track`], the error of the weights in force at each time against the plant
 //!   as it is then.
 //! * `scoring`: [`ScenarioValidation`] and [`score_scenario`], a scenario's before / after
-//!   errors, its reduction and its harm ratio.
+//!   errors, its reduction, its harm ratio, and its errors at the drift's end and the run's
+//!   end as ratios to the before-drift error and to the retrained model ([`EndRatios`]).
+//! * `retrained`: [`RetrainRecipe`], the retrained baseline of a scenario: an LSTM trained
+//!   from scratch on the plant at its end, and the key a cache keeps it under.
 //! * `suite`: [`SuitePlant`], a directory's scenarios scored with several settings.
 //! * `suite_summary`: [`summarise`], each setting over a whole suite, many seeds included.
 //! * `settings`: [`RowSettings`], the adapter settings of the sweep's rows.
@@ -24,6 +27,7 @@
 mod drift;
 mod error;
 mod forgetting;
+mod retrained;
 mod row;
 mod run;
 mod samples;
@@ -39,10 +43,13 @@ mod window;
 pub use drift::{DriftExperiment, Unadapted};
 pub use error::SweepError;
 pub use forgetting::{forgetting_rows, Forgetting, FORGETTING_MU};
+pub use retrained::{RetrainError, RetrainRecipe};
 pub use row::{prior_label, SweepRow, DEFAULT_LABEL};
 pub use run::{run_adaptation, AdaptationRun};
 pub use samples::scenario_samples;
-pub use scoring::{score_scenario, ScenarioScore, ScenarioValidation, ScoringError, TRACKING_EVERY_S};
+pub use scoring::{
+    score_scenario, EndRatios, ScenarioScore, ScenarioValidation, ScoringError, TRACKING_EVERY_S,
+};
 pub use settings::{RowSettings, PAPER_GRID, TUNED};
 pub use stationary::{stationary_rows, StationaryRow};
 pub use suite::{SuitePlant, SuiteRow, SuiteSetting};

@@ -2,6 +2,7 @@
 //! counts, and the adapted model's error on the drift-validation sequences.
 
 use super::run::AdaptationRun;
+use super::scoring::EndRatios;
 use crate::adaptation::{AdapterConfig, PriorWeighting, WindowLoss};
 use crate::data::OutputErrors;
 use crate::stats::percentiles;
@@ -34,6 +35,13 @@ pub struct SweepRow {
     pub guarded: usize,
     /// After adaptation, on the drift-validation sequences.
     pub mse: OutputErrors,
+    /// Its average over the unadapted error before the drift (rows of the scenario's runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio_to_before: Option<f64>,
+    /// The adapted model at the drift's end and at the run's end, as ratios (rows of the
+    /// scenario's runs).
+    #[serde(flatten)]
+    pub ends: Option<EndRatios>,
     /// The settings it ran with.
     #[serde(skip)]
     pub config: AdapterConfig,
@@ -56,6 +64,8 @@ impl SweepRow {
             accepted: run.updates.iter().filter(|u| u.accepted).count(),
             guarded: run.updates.iter().filter(|u| u.guarded).count(),
             mse,
+            ratio_to_before: None,
+            ends: None,
             config,
         }
     }

@@ -27,6 +27,9 @@ pub struct SuiteRow {
     pub model: Option<String>,
     /// The setting's label: `default`, `paper` or a settings file's name.
     pub setting: String,
+    /// The retrained model compared with, when there is one: its file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub retrained_model: Option<String>,
     /// How the setting did.
     #[serde(flatten)]
     pub score: ScenarioScore,
@@ -72,20 +75,27 @@ impl SuitePlant {
         Self { file, label, data, measure, washout }
     }
 
-    /// The rows of `scenario`, named `name`, one per setting in order.
+    /// The model adapted.
+    pub fn file(&self) -> &ModelFile {
+        &self.file
+    }
+
+    /// The rows of `scenario`, named `name`, one per setting in order, each compared with
+    /// `retrained` too if given (a model trained on the plant at the scenario's end).
     ///
     /// # Errors
-    /// [`ScoringError`] if a setting is invalid or the model cannot run.
+    /// [`ScoringError`] if a setting is invalid or a model cannot run.
     pub fn score(
         &self,
         name: &str,
         scenario: &Scenario,
         settings: &[SuiteSetting],
+        retrained: Option<&ModelFile>,
     ) -> Result<Vec<SuiteRow>, ScoringError> {
         let validation = ScenarioValidation::new(scenario, &self.data, &self.measure, self.washout);
         let samples = scenario_samples(scenario);
         let configs: Vec<AdapterConfig> = settings.iter().map(|s| s.config.clone()).collect();
-        let scores = score_scenario(&self.file, &configs, &samples, &validation)?;
+        let scores = score_scenario(&self.file, &configs, &samples, &validation, retrained)?;
         Ok(settings
             .iter()
             .zip(scores)
@@ -94,6 +104,7 @@ impl SuitePlant {
                 seed: None,
                 model: self.label.clone(),
                 setting: setting.label.clone(),
+                retrained_model: None,
                 score,
             })
             .collect())

@@ -128,7 +128,7 @@ fn keep_lowest(slot: &mut Option<RunFigure>, figure: RunFigure) {
 mod tests {
     use super::*;
     use crate::data::OutputErrors;
-    use crate::experiment::ScenarioScore;
+    use crate::experiment::{EndRatios, ScenarioScore};
 
     fn errors(avg: f64) -> OutputErrors {
         OutputErrors::new(&["y"], vec![avg])
@@ -140,6 +140,7 @@ mod tests {
             seed: Some(seed),
             model: None,
             setting: setting.into(),
+            retrained_model: None,
             score: ScenarioScore {
                 unadapted_before: errors(1.0),
                 unadapted_after: errors(unadapted),
@@ -152,6 +153,8 @@ mod tests {
                 accepted: if adapted > unadapted { 3 } else { 0 },
                 harm_ratio: harm,
                 harm_at_s: 110.0,
+                retrained_after: None,
+                ends: EndRatios::new(200.0, errors(adapted), &errors(adapted), &errors(1.0), None),
             },
         }
     }

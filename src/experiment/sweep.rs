@@ -11,7 +11,6 @@ use super::settings::TUNED;
 use super::stationary::{has_stationary_plants, stationary_rows, StationaryRow};
 use crate::adaptation::{AdapterConfig, PriorWeighting, WindowLoss};
 use crate::data::OutputErrors;
-use crate::model_file::ModelFile;
 use serde::Serialize;
 
 /// μ of the naive row: re-tuning with (almost) no prior.
@@ -78,7 +77,7 @@ impl Best {
     }
 }
 
-/// Runs `plan` on `experiment`; `retrained`, if given, is scored beside the rows.
+/// Runs `plan` on `experiment`; its retrained model, if it has one, is scored beside the rows.
 ///
 /// # Errors
 /// [`SweepError`] if a setting is invalid, the model cannot run, or the stationary plants are
@@ -86,7 +85,6 @@ impl Best {
 pub fn run_sweep(
     experiment: &DriftExperiment,
     plan: &SweepPlan,
-    retrained: Option<&ModelFile>,
 ) -> Result<SweepOutcome, SweepError> {
     if plan.stationary {
         // Refused before the long runs rather than after them.
@@ -126,7 +124,7 @@ pub fn run_sweep(
     best.keep(&row, &run, false);
     rows.push(row);
     let naive = experiment.row(NAIVE_MU, 10, PriorWeighting::Scalar, WindowLoss::Squared)?.0;
-    let retrained = retrained.map(|file| experiment.after_drift(file)).transpose()?;
+    let retrained = experiment.retrained().cloned();
     let forgetting = forgetting_rows(experiment)?;
     let stationary = if plan.stationary { stationary_rows(experiment, &rows)? } else { Vec::new() };
     let report = SweepReport { unadapted, rows, naive, retrained, forgetting, stationary };
