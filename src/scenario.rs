@@ -435,7 +435,7 @@ mod tests {
         assert_eq!(with(300.0).validate().unwrap().drift_end(), 300.0);
         assert!(with(100.0).validate().unwrap_err().to_string().contains("drift_end_s"));
         assert!(with(700.0).validate().is_err());
-        assert!(with(f64::NAN).validate().is_err());
+        assert!(Scenario { drift_end_s: Some(f64::NAN), ..with(300.0) }.validate().is_err());
     }
 
     #[test]

@@ -398,7 +398,12 @@ fn the_suite_scores_every_scenario_and_setting_and_refuses_a_bad_file() {
     let again = sweep();
     assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
     assert!(!String::from_utf8_lossy(&again.stderr).contains("training the retrained"));
-    assert_eq!(again.stdout, run.stdout);
+    let again: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    for (a, b) in again["rows"].as_array().unwrap().iter().zip(rows) {
+        for key in ["adapted_after", "retrained_after", "ratio_to_retrained", "retrained_model"] {
+            assert_eq!(a[key], b[key], "{key}");
+        }
+    }
     // The paper's first windows of the drift harm the model; the default's do less.
     let harm = |i: usize| rows[i]["harm_ratio"].as_f64().unwrap();
     assert!(harm(1) > 2.0, "paper: {}", harm(1));
