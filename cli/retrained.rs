@@ -85,12 +85,17 @@ fn train(
     let end: Vec<String> = scenario
         .drift
         .iter()
-        .map(|c| format!("{} = {}", c.parameter, recipe.parameters.get_named(&c.parameter).unwrap_or(f64::NAN)))
+        .map(|c| {
+            format!("{} = {}", c.parameter, recipe.parameters.get_named(&c.parameter).unwrap_or(f64::NAN))
+        })
         .collect();
     let plant = if end.is_empty() { "its plant, which does not drift".into() } else { end.join(", ") };
     eprintln!("training the retrained LSTM of {} ({plant}) into {}", scenario.name, path.display());
     let start = Instant::now();
-    let mut bar = Bar { bar: Some(training_bar(recipe.training.epochs)), interrupted: Arc::new(AtomicBool::new(false)) };
+    let mut bar = Bar {
+        bar: Some(training_bar(recipe.training.epochs)),
+        interrupted: Arc::new(AtomicBool::new(false)),
+    };
     let file = recipe.train(&mut bar).with_context(|| format!("retraining for {}", scenario.name))?;
     if let Some(bar) = &bar.bar {
         bar.finish_and_clear();

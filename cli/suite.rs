@@ -83,7 +83,8 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
     if !args.no_retrained {
         for (name, scenario) in &scenarios {
             let data_seed = models[&scenario.system].file().provenance.data_seed;
-            let model = cache.model(scenario, data_seed).with_context(|| format!("{name}: retrained model"))?;
+            let model =
+                cache.model(scenario, data_seed).with_context(|| format!("{name}: retrained model"))?;
             retrained.insert(name.clone(), model);
         }
     }
@@ -100,12 +101,15 @@ pub fn run_suite(args: &SweepArgs, file: &ModelFile, dir: &Path) -> Result<()> {
         bar.set_message(label.clone());
         let plant = &models[&scenario.system];
         let baseline = retrained.get(name);
-        let scored =
-            plant.score(name, scenario, &settings, baseline.map(|r| &r.file)).with_context(|| label.clone())?;
+        let scored = plant
+            .score(name, scenario, &settings, baseline.map(|r| &r.file))
+            .with_context(|| label.clone())?;
         let retrained_model = baseline.map(|r| r.path.display().to_string());
-        rows.extend(
-            scored.into_iter().map(|row| SuiteRow { seed: *seed, retrained_model: retrained_model.clone(), ..row }),
-        );
+        rows.extend(scored.into_iter().map(|row| SuiteRow {
+            seed: *seed,
+            retrained_model: retrained_model.clone(),
+            ..row
+        }));
         bar.inc(1);
     }
     bar.finish_and_clear();

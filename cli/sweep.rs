@@ -5,29 +5,30 @@
 use crate::error_table::{cells, header, rule};
 use crate::eval::read_model;
 use crate::plants::{check_system, shipped_model};
-use crate::retrained::{Retrained, RetrainedCache};
 use crate::plot::{adaptation_figures, line_chart, log_line_chart, Curve, BEST, MODEL, TUNED};
+use crate::retrained::{Retrained, RetrainedCache};
 use crate::simulate::{read_scenario, read_toml};
 use crate::suite::run_suite;
 use anyhow::{Context, Result};
 use clap::Args;
 use lifelong::adaptation::PriorWeighting;
-use lifelong::model_file::ModelFile;
-use lifelong::training::TrainingConfig;
 use lifelong::experiment::{
     run_sweep, DriftExperiment, RowSettings, SweepOutcome, SweepPlan, SweepReport, SweepRow, TrackedRun,
     Tracking, PAPER_GRID,
 };
+use lifelong::model_file::ModelFile;
 use lifelong::observer::EstimatorConfig;
 use lifelong::plant::{NamedParameters, System};
 use lifelong::scenario::Scenario;
+use lifelong::training::TrainingConfig;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// Run the paper's drift scenario (300 s of the excitation protocol, seed 7, kA 0.336 -> 0.326
 /// over t in [100, 200] s) with the adapter updating during the drift, for each (μ, N) of
-/// Table III, and evaluate each adapted model on the 35 drift-validation sequences. Also: naive
-/// re-tuning (μ ≈ 0), a model retrained from scratch on drifted data, and the forgetting
+/// Table III, and evaluate each adapted model on the 35 drift-validation sequences, at the
+/// drift's end and at the run's end, each also over the before-drift error and the retrained
+/// model's. Also: naive re-tuning (μ ≈ 0), a model retrained from scratch on drifted data, and the forgetting
 /// experiment (adaptation fed only a narrow band of inputs, evaluated on the full range).
 /// The dataset is regenerated in memory from the model's data seed. With `--scenario`, any
 /// other drift scenario instead of the paper's; with `--suite`, a directory of them, each run
@@ -77,7 +78,8 @@ pub struct SweepArgs {
     scenario: Option<PathBuf>,
     /// Score every scenario file of DIR (sorted by name) with the default setting, the
     /// paper's and each `--setting`: one row per scenario and setting, with the unadapted and
-    /// adapted error after the drift, the reduction, the ratio to the before-drift error, the
+    /// adapted error after the drift, the reduction, the ratio to the before-drift error and
+    /// to the retrained model, both again at the drift's end (the weights in force then), the
     /// solve median and the harm ratio (the worst, over the run scored every 5 s, of the
     /// adapted model's error over the unadapted model's). A last table gives each setting
     /// over the whole suite: its drift runs at 95 %, the geometric mean of their adapted over
@@ -175,7 +177,9 @@ impl SweepArgs {
         let training = match &self.retrain_config {
             Some(path) => {
                 let config: TrainingConfig = read_toml(path)?;
-                config.validate().with_context(|| format!("{}: invalid training settings", path.display()))?;
+                config
+                    .validate()
+                    .with_context(|| format!("{}: invalid training settings", path.display()))?;
                 config
             }
             None => TrainingConfig::default(),
@@ -189,9 +193,10 @@ impl SweepArgs {
         if self.no_retrained {
             return Ok(None);
         }
-        let given = self.retrained.clone().or_else(|| {
-            self.scenario.is_none().then(|| shipped_model(system, "lstm-retrained"))
-        });
+        let given = self
+            .retrained
+            .clone()
+            .or_else(|| self.scenario.is_none().then(|| shipped_model(system, "lstm-retrained")));
         match given {
             Some(path) if path.exists() || self.retrained.is_some() => {
                 Ok(Some(Retrained { file: read_model(&path)?, path }))
@@ -276,7 +281,8 @@ pub fn run(args: SweepArgs) -> Result<()> {
         None => Scenario::benchmark(system),
     };
     let retrained = args.retrained(&file, system, &scenario)?;
-    let mut experiment = DriftExperiment::new(&file, system, scenario, args.adapt_until, args.row_settings())?;
+    let mut experiment =
+        DriftExperiment::new(&file, system, scenario, args.adapt_until, args.row_settings())?;
     if let Some(retrained) = &retrained {
         experiment = experiment.with_retrained(&retrained.file)?;
     }
@@ -316,7 +322,10 @@ fn print_tables(report: &Report) {
         "| prior | μ | N | solve median [ms] | solve p99 [ms] | accepted | guarded | {} | × before | × retrained | drift's end: avg | × before | × retrained |",
         header(e)
     );
-    println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | {} | ---: | ---: | ---: | ---: | ---: |", rule(e));
+    println!(
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | {} | ---: | ---: | ---: | ---: | ---: |",
+        rule(e)
+    );
     for row in r.rows.iter().chain([&r.naive]) {
         println!(
             "| {} | {} | {} | {:.3} | {:.3} | {}/{} | {} | {} | {} |",
@@ -333,7 +342,10 @@ fn print_tables(report: &Report) {
         );
     }
     if let Some(e) = &r.retrained {
-        println!("| retrained from scratch on the plant at the scenario's end | | | | | | | {} | | | | | |", cells(e));
+        println!(
+            "| retrained from scratch on the plant at the scenario's end | | | | | | | {} | | | | | |",
+            cells(e)
+        );
     }
     println!("\nForgetting: adaptation fed only inputs within 20 % of their range, evaluated on the full range (N = 10)");
     println!("| μ | data | {} |\n| ---: | --- | {} |", header(e), rule(e));

@@ -429,7 +429,8 @@ mod tests {
 
     #[test]
     fn a_drift_end_before_the_last_change_or_after_the_run_is_refused() {
-        let step = "duration_s = 600.0\n[[drift]]\nparameter = \"kA\"\nshape = \"step\"\nt = 150.0\nto = 0.326\n";
+        let step =
+            "duration_s = 600.0\n[[drift]]\nparameter = \"kA\"\nshape = \"step\"\nt = 150.0\nto = 0.326\n";
         let with = |end: f64| toml::from_str::<Scenario>(&format!("drift_end_s = {end:?}\n{step}")).unwrap();
         assert_eq!(toml::from_str::<Scenario>(step).unwrap().drift_end(), 600.0);
         assert_eq!(with(300.0).validate().unwrap().drift_end(), 300.0);

@@ -310,7 +310,8 @@ fn a_scenario_is_compared_with_the_model_retrained_on_its_own_end() {
     let retrained = report["retrained"]["avg"].as_f64().unwrap();
     let before = report["unadapted"]["before"]["avg"].as_f64().unwrap();
     for row in report["rows"].as_array().unwrap().iter().chain([&report["naive"]]) {
-        let (end, drift_end) = (row["mse"]["avg"].as_f64().unwrap(), row["adapted_at_drift_end"]["avg"].as_f64().unwrap());
+        let (end, drift_end) =
+            (row["mse"]["avg"].as_f64().unwrap(), row["adapted_at_drift_end"]["avg"].as_f64().unwrap());
         assert_eq!(row["drift_end_s"].as_f64().unwrap(), 110.0);
         assert_eq!(row["ratio_to_before"].as_f64().unwrap(), end / before);
         assert_eq!(row["ratio_to_before_at_drift_end"].as_f64().unwrap(), drift_end / before);
@@ -320,7 +321,15 @@ fn a_scenario_is_compared_with_the_model_retrained_on_its_own_end() {
         assert_ne!(end, drift_end, "{row}");
     }
     // Without a retrained model the ratios to it are left out.
-    let run = lifelong(&["sweep", "--scenario", scenario.to_str().unwrap(), "--rows", "0.1:10", "--no-retrained", "--json"]);
+    let run = lifelong(&[
+        "sweep",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--rows",
+        "0.1:10",
+        "--no-retrained",
+        "--json",
+    ]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert!(report.get("retrained").is_none() && report["rows"][0].get("ratio_to_retrained").is_none());

@@ -139,14 +139,17 @@ mod tests {
 
     #[test]
     fn the_recipe_is_of_the_end_parameters_and_its_key_tells_recipes_apart() {
-        let ka = "[[drift]]\nparameter = \"kA\"\nshape = \"ramp\"\nt_start = 100.0\nt_end = 200.0\nto = 0.326\n";
+        let ka =
+            "[[drift]]\nparameter = \"kA\"\nshape = \"ramp\"\nt_start = 100.0\nt_end = 200.0\nto = 0.326\n";
         let recipe = RetrainRecipe::for_scenario(&scenario(ka), 1, TrainingConfig::default());
         assert_eq!(recipe.parameters.get_named("kA"), Some(0.326));
         // The paper's drift ends at the benchmark's drifted plant, the shipped retrained model's.
         assert_eq!(recipe.parameters, System::Reactor2.drifted());
-        let kb = RetrainRecipe::for_scenario(&scenario(&ka.replace("kA", "kB")), 1, TrainingConfig::default());
+        let kb =
+            RetrainRecipe::for_scenario(&scenario(&ka.replace("kA", "kB")), 1, TrainingConfig::default());
         let seed = RetrainRecipe { data_seed: 2, ..recipe.clone() };
-        let short = RetrainRecipe { training: TrainingConfig { epochs: 1, ..Default::default() }, ..recipe.clone() };
+        let short =
+            RetrainRecipe { training: TrainingConfig { epochs: 1, ..Default::default() }, ..recipe.clone() };
         let keys: Vec<String> = [&recipe, &kb, &seed, &short].iter().map(|r| r.key().unwrap()).collect();
         assert!(keys[0].starts_with("reactor2-") && keys[0].len() == "reactor2-".len() + 16);
         for (i, a) in keys.iter().enumerate() {

@@ -354,6 +354,9 @@ mod tests {
         assert_ne!(score.ends.adapted_at_drift_end, score.adapted_after);
         let before = score.unadapted_before.avg;
         assert_eq!(score.ends.ratio_to_before_at_drift_end, expected.avg / before);
-        assert_eq!(score.ends.ratio_to_retrained_at_drift_end, Some(expected.avg / score.unadapted_after.avg));
+        assert_eq!(
+            score.ends.ratio_to_retrained_at_drift_end,
+            Some(expected.avg / score.unadapted_after.avg)
+        );
     }
 }

@@ -82,10 +82,7 @@ impl Best {
 /// # Errors
 /// [`SweepError`] if a setting is invalid, the model cannot run, or the stationary plants are
 /// asked of a plant that has none.
-pub fn run_sweep(
-    experiment: &DriftExperiment,
-    plan: &SweepPlan,
-) -> Result<SweepOutcome, SweepError> {
+pub fn run_sweep(experiment: &DriftExperiment, plan: &SweepPlan) -> Result<SweepOutcome, SweepError> {
     if plan.stationary {
         // Refused before the long runs rather than after them.
         has_stationary_plants(experiment.system())?;
