@@ -19,6 +19,7 @@ mod observers;
 mod plants;
 mod plot;
 mod recover;
+mod retrained;
 mod schemas;
 mod simulate;
 mod stationary;
