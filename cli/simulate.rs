@@ -104,7 +104,7 @@ pub fn load_drift(spec: &str, system: System) -> Result<DriftSchedule> {
 
 /// Whether `text` is a TOML table with a key of a scenario that a drift file has not.
 fn is_scenario(text: &str) -> bool {
-    const SCENARIO_ONLY: [&str; 9] = [
+    const SCENARIO_ONLY: [&str; 10] = [
         "name",
         "system",
         "duration_s",
@@ -114,6 +114,7 @@ fn is_scenario(text: &str) -> bool {
         "noise",
         "excitation",
         "adapt_between_s",
+        "drift_end_s",
     ];
     toml::from_str::<toml::Table>(text).is_ok_and(|t| t.keys().any(|k| SCENARIO_ONLY.contains(&k.as_str())))
 }
