@@ -153,16 +153,15 @@ fn figures(dir: &Path, scenario: &ControlScenario, rows: &[(ControlRow, LoopTrac
         .map(|((r, t), c)| (r, t, c))
         .collect();
     let label = |r: &ControlRow| format!("{} {}", r.controller, r.model);
-    for (i, c) in scenario.control.controlled.iter().enumerate() {
-        let mut curves: Vec<Curve> = shown
+    // One curve per row shown of the signal `series` picks from a trace.
+    let rows_of = |series: &dyn Fn(&LoopTrace) -> Vec<(f64, f64)>| -> Vec<Curve> {
+        shown
             .iter()
-            .map(|(r, t, color)| Curve {
-                label: label(r),
-                color: *color,
-                dashed: false,
-                points: t.times.iter().zip(&t.outputs).map(|(&x, y)| (x, y[i])).collect(),
-            })
-            .collect();
+            .map(|(r, t, color)| Curve { label: label(r), color: *color, dashed: false, points: series(t) })
+            .collect()
+    };
+    for (i, c) in scenario.control.controlled.iter().enumerate() {
+        let mut curves = rows_of(&|t| t.times.iter().zip(&t.outputs).map(|(&x, y)| (x, y[i])).collect());
         if let Some((_, t, _)) = shown.first() {
             curves.push(Curve {
                 label: "setpoint".into(),
@@ -181,15 +180,7 @@ fn figures(dir: &Path, scenario: &ControlScenario, rows: &[(ControlRow, LoopTrac
         )?;
     }
     for (i, m) in scenario.control.manipulated.iter().enumerate() {
-        let mut curves: Vec<Curve> = shown
-            .iter()
-            .map(|(r, t, color)| Curve {
-                label: label(r),
-                color: *color,
-                dashed: false,
-                points: t.times.iter().zip(&t.manipulated).map(|(&x, u)| (x, u[i])).collect(),
-            })
-            .collect();
+        let mut curves = rows_of(&|t| t.times.iter().zip(&t.manipulated).map(|(&x, u)| (x, u[i])).collect());
         if let Some((_, t, _)) = shown.first() {
             let (t0, t1) = (t.times[0], t.times[t.times.len() - 1]);
             for (name, v) in [("min", m.min), ("max", m.max)] {
