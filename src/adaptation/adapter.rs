@@ -12,6 +12,7 @@ use super::gate::{DeadZone, ValidationGate};
 use super::prior::{self, WindowPrior};
 use super::probation::{Probation, Verdict};
 use super::problem::{ProblemError, WindowProblem};
+use super::refit::{self, RecentMemory};
 use super::robust::WindowLoss;
 use super::solver::{LevenbergMarquardt, SolveOutcome, TerminationReason};
 use crate::data::Normalisation;
@@ -113,6 +114,18 @@ pub struct AdapterCounters {
     pub gated: u64,
 }
 
+/// What the refits on the memory of recent samples did (see `refit`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RefitRecord {
+    /// Refits run.
+    pub runs: u64,
+    /// Seconds they took in all (wall clock, on the thread that pushed the samples).
+    pub seconds: f64,
+    /// The last refit's objective over the memory before and after, `None` before the first or
+    /// when it found nothing better.
+    pub last_loss: Option<[f64; 2]>,
+}
+
 /// The adapter; see the module documentation.
 #[derive(Debug)]
 pub struct Adapter {
@@ -148,6 +161,12 @@ pub struct Adapter {
     pub(super) gate: Option<ValidationGate>,
     /// Probation's line and trials, when it is on.
     pub(super) probation: Option<Probation>,
+    /// The memory of the last samples the windows left, when a refit is configured.
+    pub(super) memory: Option<RecentMemory>,
+    /// Windows solved since the last refit.
+    pub(super) since_refit: usize,
+    /// What the refits did so far.
+    pub(super) refits: RefitRecord,
     /// The observer, when one is configured (never for the NNARX, whose state is measured).
     pub(super) estimator: Option<AnyEstimator>,
     /// The last window problem, while `keep_problem`.
@@ -199,7 +218,11 @@ impl Adapter {
             return Err(invalid("probation", "probation needs the open-loop state estimate"));
         }
         let probation = config.probation.map(|p| Probation::new(p, &model));
+        let memory = config.refit.map(|r| RecentMemory::new(r.memory));
         Ok(Self {
+            memory,
+            since_refit: 0,
+            refits: RefitRecord::default(),
             probation,
             prior,
             residual_scale: None,
@@ -432,6 +455,9 @@ impl Adapter {
         if let Some(probation) = self.probation.as_mut() {
             probation.clear();
         }
+        if let Some(memory) = self.memory.as_mut() {
+            memory.clear();
+        }
     }
 
     fn window_problem(&self) -> Result<WindowProblem, ProblemError> {
@@ -613,15 +639,49 @@ impl Adapter {
         let dead_zone =
             self.dead_zone().map(|zone| (zone, (self.config.window_len() + 1) * self.model.n_outputs()));
         let Some(probation) = self.probation.as_mut() else { return (step, None) };
-        match probation.conclude(step, &self.theta_star, dead_zone) {
+        let verdict = probation.conclude(step, &self.theta_star, dead_zone);
+        self.refit_line();
+        match verdict {
             Verdict::InForce { theta, state } => {
                 if !state.is_empty() {
                     self.start_state = state;
                 }
                 (Some(theta), None)
             }
-            Verdict::Pending | Verdict::LineReset => (None, Some(probation.line().to_vec())),
+            Verdict::Pending | Verdict::LineReset => {
+                (None, self.probation.as_ref().map(|p| p.line().to_vec()))
+            }
         }
+    }
+
+    /// Every `refit.every` windows, the refit of probation's line on the memory, which then
+    /// becomes the line, with its state estimate at the window's start.
+    fn refit_line(&mut self) {
+        let (Some(settings), Some(memory), Some(probation)) =
+            (self.config.refit, self.memory.as_ref(), self.probation.as_mut())
+        else {
+            return;
+        };
+        self.since_refit += 1;
+        if self.since_refit < settings.every || memory.len() < settings.segment {
+            return;
+        }
+        self.since_refit = 0;
+        let clock = Instant::now();
+        let line = probation.line().to_vec();
+        let found = refit::refit(&mut self.model, memory, &settings, &line);
+        self.refits.last_loss = found.as_ref().map(|f| [f.loss_before, f.loss_after]);
+        if let Some(found) = found {
+            probation.take_refit(found.theta, found.state);
+        }
+        let _ = self.model.set_params(&self.theta_star);
+        self.refits.runs += 1;
+        self.refits.seconds += clock.elapsed().as_secs_f64();
+    }
+
+    /// What the refits on the memory of recent samples did so far.
+    pub fn refits(&self) -> RefitRecord {
+        self.refits
     }
 
     /// The stability guard: Θ itself, a shrunk step from `base` towards it, or `None`; and
@@ -659,7 +719,8 @@ impl Adapter {
         let keep = lag + self.config.window_len() + 1 - self.config.horizon;
         let dropped = self.recent.len().saturating_sub(keep);
         // What the gate or probation takes from the samples that leave the window.
-        let left: Vec<(Vec<f64>, Vec<f64>)> = match self.gate.is_some() || self.probation.is_some() {
+        let keeps_left = self.gate.is_some() || self.probation.is_some() || self.memory.is_some();
+        let left: Vec<(Vec<f64>, Vec<f64>)> = match keeps_left {
             true => self.recent.iter().take(dropped).cloned().collect(),
             false => Vec::new(),
         };
@@ -668,6 +729,9 @@ impl Adapter {
         }
         if let Some(probation) = self.probation.as_mut() {
             let _ = probation.advance(&mut self.model, &left, &self.start_state, &self.theta_star);
+        }
+        if let Some(memory) = self.memory.as_mut() {
+            memory.extend(&left);
         }
         if lag == 0 {
             let mut x = self.start_state.clone();

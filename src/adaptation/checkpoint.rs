@@ -4,6 +4,7 @@
 use super::adapter::Adapter;
 use super::gate::GateState;
 use super::probation::ProbationState;
+use super::refit::MemoryState;
 use crate::models::RecurrentModel;
 use crate::observer::StateEstimator;
 
@@ -48,6 +49,9 @@ pub struct AdapterCheckpoint {
     /// Probation's line and trials, when it is on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probation: Option<ProbationState>,
+    /// The memory of recent samples, when a refit is configured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub memory: Option<MemoryState>,
 }
 
 /// Why a checkpoint does not fit an adapter.
@@ -73,6 +77,7 @@ impl Adapter {
             noise_variance: self.noise_variance,
             gate: self.gate.as_ref().map(|g| g.snapshot()),
             probation: self.probation.as_ref().map(|p| p.snapshot()),
+            memory: self.memory.as_ref().map(|m| m.snapshot(self.since_refit)),
         };
         self.prior.save(&mut checkpoint);
         checkpoint
@@ -132,6 +137,13 @@ impl Adapter {
             |probation, state| probation.restore(state, &self.model),
             ["probation's line and trials are missing", "probation's state without probation"],
         )?;
+        let (n_u, n_y) = (self.model.n_inputs(), self.model.n_outputs());
+        let memory = restored_part(
+            &self.memory,
+            &checkpoint.memory,
+            |memory, state| memory.restore(state, n_u, n_y),
+            ["the memory of recent samples is missing", "a memory of recent samples without a refit"],
+        )?;
         self.prior.check(checkpoint)?;
         self.model.set_params(&checkpoint.theta).map_err(|e| CheckpointMismatch(e.to_string()))?;
         if let (Some(estimator), Some(x)) = (self.estimator.as_mut(), &checkpoint.estimator_state) {
@@ -148,6 +160,8 @@ impl Adapter {
         self.noise_variance = checkpoint.noise_variance;
         self.gate = gate;
         self.probation = probation;
+        self.since_refit = checkpoint.memory.as_ref().map_or(0, |m| m.since_refit);
+        self.memory = memory;
         self.prior.restore(checkpoint);
         Ok(())
     }

@@ -2,6 +2,7 @@
 
 use super::noise::NoiseFollowing;
 use super::probation::ProbationSettings;
+use super::refit::RefitSettings;
 use super::robust::WindowLoss;
 use super::solver::SolverSettings;
 use crate::observer::EstimatorConfig;
@@ -217,6 +218,10 @@ pub struct AdapterConfig {
     #[serde(with = "super::switch")]
     #[schemars(with = "super::switch::Switch<ProbationSettings>")]
     pub probation: Option<ProbationSettings>,
+    /// A memory of the last samples and, every few windows, a refit of probation's line on
+    /// it (see `refit`); needs probation. Absent: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refit: Option<RefitSettings>,
     /// Samples the state estimate runs before the first window (and after a gap), so that it
     /// forgets its arbitrary start: the 10 s washout.
     pub warmup: usize,
@@ -280,6 +285,7 @@ impl AdapterConfig {
             noise_following: None,
             gate: None,
             probation: None,
+            refit: None,
             warmup: crate::data::WASHOUT_SAMPLES,
             stability_guard: true,
             adapt_between_s: None,
@@ -334,6 +340,15 @@ impl AdapterConfig {
                 return Err(invalid(
                     "probation",
                     "the validation gate and probation cannot both be on, and probation is on by default: set probation = false to use the gate, or gate = false to keep probation",
+                ));
+            }
+        }
+        if let Some(refit) = &self.refit {
+            refit.validate()?;
+            if self.probation.is_none() {
+                return Err(invalid(
+                    "refit",
+                    "a refit goes into force through probation's trials: it needs probation",
                 ));
             }
         }

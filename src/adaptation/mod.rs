@@ -21,6 +21,8 @@
 //! * `probation`: the default's alternative to the gate: updates follow the plant on a line of
 //!   their own, and a copy of it goes into force once it predicted the windows after it
 //!   significantly better than the weights in force.
+//! * `refit`: [`RefitSettings`], a memory of the last samples and a refit on it, handed to
+//!   probation's line every few windows.
 //! * `reference`: [`reference_solve`], a general-purpose L-BFGS solve to compare against.
 
 mod adapter;
@@ -36,11 +38,12 @@ mod problem;
 mod problem_file;
 mod readout;
 mod reference;
+mod refit;
 mod robust;
 mod solver;
 mod switch;
 
-pub use adapter::{Adapter, AdapterCounters, Sample, SampleRejection, Update};
+pub use adapter::{Adapter, AdapterCounters, RefitRecord, Sample, SampleRejection, Update};
 pub use arrival::{solve_with_arrival_cost, ArrivalCost};
 pub use checkpoint::{AdapterCheckpoint, CheckpointMismatch};
 pub use config::{AdapterConfig, GateSettings, Preset, PriorWeighting, SettingsError};
@@ -51,6 +54,7 @@ pub use problem::{ProblemError, WindowProblem};
 pub use problem_file::{ProblemFileError, WindowProblemFile, PROBLEM_FORMAT_VERSION};
 pub use readout::{reservoir_features, solve_readout, solve_readout_with_information};
 pub use reference::reference_solve;
+pub use refit::{MemoryState, RefitPart, RefitSettings};
 pub use robust::WindowLoss;
 pub use solver::{LevenbergMarquardt, SolveOutcome, SolverSettings, TerminationReason};
 
@@ -62,6 +66,8 @@ mod tests_arrival;
 mod tests_gate;
 #[cfg(test)]
 mod tests_probation;
+#[cfg(test)]
+mod tests_refit;
 #[cfg(test)]
 mod tests_robust;
 #[cfg(test)]

@@ -394,6 +394,15 @@ impl Probation {
         }
     }
 
+    /// A refit becomes the line: its weights, and their state estimate at the current window's
+    /// start (unused for the NNARX, whose state is measured).
+    pub(super) fn take_refit(&mut self, theta: Vec<f64>, state: Vec<f64>) {
+        self.state.line = theta;
+        if self.lag == 0 {
+            self.state.line_state = Some(state);
+        }
+    }
+
     /// Takes the weights in force's cost on the window just scored, per each of its `values`
     /// residuals, into the zone's running mean, with a dead zone and a memory set.
     fn follow_zone_cost(&mut self, values: Option<usize>) {

@@ -137,6 +137,65 @@ impl AnyModel {
         }
     }
 
+    /// Where Θ holds the recurrent matrices U of a gated family (the LSTM's and GRU's
+    /// hidden-to-gate weights), one range per gate; `None` for the other families. What is left
+    /// are the weights on the inputs, the biases and the readout: the part of the model that
+    /// carries a change of how the inputs act and of what the state means for the outputs.
+    pub fn recurrent_ranges(&self) -> Option<Vec<std::ops::Range<usize>>> {
+        use super::gated::GatedLayout;
+        fn ranges<M: GatedLayout>(model: &M) -> Vec<std::ops::Range<usize>> {
+            let [_, hidden, _] = model.sizes();
+            (0..M::GATES).map(|gate| model.u(gate)..model.u(gate) + hidden * hidden).collect()
+        }
+        match self {
+            Self::Lstm(m) => Some(ranges(m)),
+            Self::Gru(m) => Some(ranges(m)),
+            _ => None,
+        }
+    }
+
+    /// The directions in Θ of an affine correction of the inputs and outputs, at the current
+    /// weights of a gated family (`None` for the others): the model on `a ⊙ u + b` with its
+    /// outputs taken `c ⊙ y + d` is Θ + Σ_k z_k P_k with z = (a − 1, b, c − 1, d), exactly,
+    /// since the inputs enter only through the gates' W and the outputs only through the
+    /// readout. In that order: per input its scale and its shift, then per output its scale
+    /// and its shift. A drift that changes how strongly an input acts (a pump that wears) is
+    /// one such correction at every operating point.
+    pub fn affine_directions(&self) -> Option<Vec<Vec<f64>>> {
+        use super::gated::GatedLayout;
+        fn directions<M: GatedLayout>(model: &M, theta: &[f64]) -> Vec<Vec<f64>> {
+            let [nu, nh, ny] = model.sizes();
+            let mut all = Vec::with_capacity(2 * (nu + ny));
+            for j in 0..nu {
+                let (mut scale, mut shift) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
+                for gate in 0..M::GATES {
+                    for row in 0..nh {
+                        let w = model.w(gate) + row * nu + j;
+                        scale[w] = theta[w];
+                        shift[model.b(gate) + row] = theta[w];
+                    }
+                }
+                all.extend([scale, shift]);
+            }
+            for i in 0..ny {
+                let (mut scale, mut shift) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
+                for column in 0..nh {
+                    let u = model.uy() + i * nh + column;
+                    scale[u] = theta[u];
+                }
+                scale[model.by() + i] = theta[model.by() + i];
+                shift[model.by() + i] = 1.0;
+                all.extend([scale, shift]);
+            }
+            all
+        }
+        match self {
+            Self::Lstm(m) => Some(directions(m, self.params())),
+            Self::Gru(m) => Some(directions(m, self.params())),
+            _ => None,
+        }
+    }
+
     /// The ESN inside, if that is the family (for the ridge readout fit).
     pub fn as_esn_mut(&mut self) -> Option<&mut Esn> {
         match self {

@@ -16,6 +16,7 @@ mod trainer;
 
 pub use config::{TrainingConfig, TrainingSettingsError};
 pub use objective::{loss_and_gradient, simulation_loss, whole, Series, Window};
+pub(crate) use optimisers::{axpy, dot};
 pub use optimisers::{wolfe_line_search, Adam, Lbfgs, LineSearchStep};
 pub use readout::{fit_esn_readout, RIDGE_GRID};
 pub use trainer::{
