@@ -39,9 +39,13 @@ fn all() -> Vec<(&'static str, Schema)> {
         ("metrics.schema.json", schema_for!(lifelong::messages::Metrics)),
         ("fleet.schema.json", schema_for!(lifelong::messages::FleetStatus)),
         ("model-in-force.schema.json", schema_for!(lifelong::messages::ModelInForce)),
+        ("command.schema.json", schema_for!(lifelong::messages::PlantCommand)),
+        ("mpc-metrics.schema.json", schema_for!(lifelong::messages::ControllerMetrics)),
+        ("loop-metrics.schema.json", schema_for!(lifelong::messages::LoopMetrics)),
         ("adapter-checkpoint.schema.json", schema_for!(lifelong::service::ServiceCheckpoint)),
         ("adapter-service.schema.json", schema_for!(lifelong::service::AdapterServiceConfig)),
         ("sim-service.schema.json", schema_for!(lifelong::service::SimConfig)),
+        ("mpc-service.schema.json", schema_for!(lifelong::service::MpcServiceConfig)),
     ]
 }
 

@@ -1,10 +1,13 @@
 //! `lifelong-sim`: runs reactor 2 through a drift scenario and publishes one io sample per
 //! sampling period on `lifelong/<plant>/io`, and the true drifting parameters on
 //! `lifelong/<plant>/truth`; with `--plants M`, a fleet of M such plants, each with its own
-//! seed (and drift, with `--drift-spread`), in lockstep.
+//! seed (and drift, with `--drift-spread`), in lockstep. With `--control external`, one plant
+//! in closed loop: its manipulated inputs from the controller's `lifelong/<plant>/command`.
 
 #[path = "sim/args.rs"]
 mod args;
+#[path = "sim/external.rs"]
+mod external;
 
 use anyhow::{anyhow, Result};
 use args::Args;
@@ -204,7 +207,10 @@ async fn run(config: SimConfig, scenario: Scenario, zenoh: ZenohArgs) -> Result<
 fn main() -> ExitCode {
     process::start();
     match settings::from_command_line::<Args>() {
-        Ok((args, (config, scenario))) => process::serve(run(config, scenario, args.common.zenoh)),
+        Ok((args, (config, _, Some(control)))) => {
+            process::serve(external::run(config, control, args.common.zenoh))
+        }
+        Ok((args, (config, scenario, None))) => process::serve(run(config, scenario, args.common.zenoh)),
         Err(e) => exit::refused(&e),
     }
 }

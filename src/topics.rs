@@ -8,6 +8,10 @@
 //! | `lifelong/<plant>/weights` | [`Weights`](crate::messages::Weights) | `schemas/weights.schema.json` |
 //! | `lifelong/<plant>/weights/latest` | queryable answering [`Weights`](crate::messages::Weights) | same |
 //! | `lifelong/<plant>/metrics` | [`Metrics`](crate::messages::Metrics) | `schemas/metrics.schema.json` |
+//! | `lifelong/<plant>/command` | [`PlantCommand`](crate::messages::PlantCommand) | `schemas/command.schema.json` |
+//! | `lifelong/<plant>/command/latest` | queryable answering [`PlantCommand`](crate::messages::PlantCommand) | same |
+//! | `lifelong/<plant>/mpc/metrics` | [`ControllerMetrics`](crate::messages::ControllerMetrics) | `schemas/mpc-metrics.schema.json` |
+//! | `lifelong/<plant>/sim/metrics` | [`LoopMetrics`](crate::messages::LoopMetrics) | `schemas/loop-metrics.schema.json` |
 //! | `lifelong/<adapter>/fleet` | [`FleetStatus`](crate::messages::FleetStatus) of an adapter process | `schemas/fleet.schema.json` |
 //! | `lifelong/<plant>/alive/<service>` | liveliness token of a service | none |
 
@@ -84,11 +88,19 @@ pub enum Topic {
     Fleet,
     /// The whole model in force, on query.
     Model,
+    /// The controller's commands.
+    Command,
+    /// The last command, on query.
+    CommandLatest,
+    /// Controller health.
+    ControllerMetrics,
+    /// The simulator's record of the commands, in closed loop.
+    LoopMetrics,
 }
 
 impl Topic {
     /// Every topic.
-    pub const ALL: [Topic; 7] = [
+    pub const ALL: [Topic; 11] = [
         Topic::Io,
         Topic::Truth,
         Topic::Weights,
@@ -96,6 +108,10 @@ impl Topic {
         Topic::Metrics,
         Topic::Fleet,
         Topic::Model,
+        Topic::Command,
+        Topic::CommandLatest,
+        Topic::ControllerMetrics,
+        Topic::LoopMetrics,
     ];
 
     fn suffix(self) -> &'static str {
@@ -107,6 +123,10 @@ impl Topic {
             Topic::Metrics => "metrics",
             Topic::Fleet => "fleet",
             Topic::Model => "model",
+            Topic::Command => "command",
+            Topic::CommandLatest => "command/latest",
+            Topic::ControllerMetrics => "mpc/metrics",
+            Topic::LoopMetrics => "sim/metrics",
         }
     }
 
@@ -127,6 +147,9 @@ impl Topic {
             Topic::Metrics => schema_for!(messages::Metrics),
             Topic::Fleet => schema_for!(messages::FleetStatus),
             Topic::Model => schema_for!(messages::ModelInForce),
+            Topic::Command | Topic::CommandLatest => schema_for!(messages::PlantCommand),
+            Topic::ControllerMetrics => schema_for!(messages::ControllerMetrics),
+            Topic::LoopMetrics => schema_for!(messages::LoopMetrics),
         }
     }
 
@@ -139,6 +162,9 @@ impl Topic {
             Topic::Metrics => "metrics.schema.json",
             Topic::Fleet => "fleet.schema.json",
             Topic::Model => "model-in-force.schema.json",
+            Topic::Command | Topic::CommandLatest => "command.schema.json",
+            Topic::ControllerMetrics => "mpc-metrics.schema.json",
+            Topic::LoopMetrics => "loop-metrics.schema.json",
         }
     }
 
@@ -151,6 +177,9 @@ impl Topic {
             Topic::Metrics => "lifelong.Metrics",
             Topic::Fleet => "lifelong.FleetStatus",
             Topic::Model => "lifelong.ModelInForce",
+            Topic::Command | Topic::CommandLatest => "lifelong.PlantCommand",
+            Topic::ControllerMetrics => "lifelong.ControllerMetrics",
+            Topic::LoopMetrics => "lifelong.LoopMetrics",
         }
     }
 
@@ -194,6 +223,26 @@ pub fn metrics_key(plant: &PlantId) -> String {
     Topic::Metrics.key(plant)
 }
 
+/// `lifelong/<plant>/command`.
+pub fn command_key(plant: &PlantId) -> String {
+    Topic::Command.key(plant)
+}
+
+/// `lifelong/<plant>/command/latest`.
+pub fn command_latest_key(plant: &PlantId) -> String {
+    Topic::CommandLatest.key(plant)
+}
+
+/// `lifelong/<plant>/mpc/metrics`.
+pub fn controller_metrics_key(plant: &PlantId) -> String {
+    Topic::ControllerMetrics.key(plant)
+}
+
+/// `lifelong/<plant>/sim/metrics`.
+pub fn loop_metrics_key(plant: &PlantId) -> String {
+    Topic::LoopMetrics.key(plant)
+}
+
 /// `lifelong/<adapter>/fleet`.
 pub fn fleet_key(adapter: &PlantId) -> String {
     Topic::Fleet.key(adapter)
@@ -215,11 +264,14 @@ pub enum Service {
     Recorder,
     /// The MCAP replay.
     Replay,
+    /// The model predictive controller.
+    Mpc,
 }
 
 impl Service {
     /// Every service.
-    pub const ALL: [Service; 4] = [Service::Sim, Service::Adapter, Service::Recorder, Service::Replay];
+    pub const ALL: [Service; 5] =
+        [Service::Sim, Service::Adapter, Service::Recorder, Service::Replay, Service::Mpc];
 
     /// Its name in keys and on the command line.
     pub fn as_str(self) -> &'static str {
@@ -228,6 +280,7 @@ impl Service {
             Service::Adapter => "adapter",
             Service::Recorder => "recorder",
             Service::Replay => "replay",
+            Service::Mpc => "mpc",
         }
     }
 }
@@ -238,7 +291,7 @@ impl std::str::FromStr for Service {
         Service::ALL
             .into_iter()
             .find(|x| x.as_str() == s)
-            .ok_or_else(|| format!("unknown service '{s}' (known: sim, adapter, recorder, replay)"))
+            .ok_or_else(|| format!("unknown service '{s}' (known: sim, adapter, recorder, replay, mpc)"))
     }
 }
 
@@ -374,6 +427,10 @@ mod tests {
         }
         assert_eq!(io_key(&plant), "lifelong/reactor2/io");
         assert_eq!(weights_latest_key(&plant), "lifelong/reactor2/weights/latest");
+        assert_eq!(command_latest_key(&plant), "lifelong/reactor2/command/latest");
+        // The adapter's metrics wildcard (`lifelong/*/metrics`) is one chunk: it does not
+        // reach the controller's or the simulator's.
+        assert_eq!(controller_metrics_key(&plant), "lifelong/reactor2/mpc/metrics");
         assert_eq!(Topic::parse("lifelong/reactor2/alive/sim"), None);
         assert_eq!(Topic::parse("other/reactor2/io"), None);
         assert_eq!(Topic::parse("lifelong/reactor2/io/extra"), None);

@@ -75,6 +75,7 @@ pub struct Controller {
     samples: u64,
     signs: Vec<f64>,
     dither_rng: Rng,
+    last_problem: Option<StepProblem>,
 }
 
 fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), ControlError> {
@@ -127,6 +128,7 @@ impl Controller {
             samples: 0,
             signs: Vec::new(),
             dither_rng: Rng::for_stream(dither_seed, &[3]),
+            last_problem: None,
         })
     }
 
@@ -244,10 +246,7 @@ impl Controller {
     /// [`ControlError::Dimension`] for slices of the wrong length; numerical trouble is not an
     /// error but a held command with a [`SolveStatus::Failed`].
     pub fn step(&mut self, measured: &[f64], y: &[f64], reference: &[f64]) -> Result<Command, ControlError> {
-        let setup = &self.setup;
-        check_len("measured inputs", setup.inputs.len(), measured.len())?;
-        check_len("outputs", setup.outputs.len(), y.len())?;
-        check_len("reference", setup.n_controlled(), reference.len())?;
+        self.check_step(measured, y, reference)?;
         self.take_pending();
         let began = Instant::now();
         let setup = &self.setup;
@@ -257,8 +256,70 @@ impl Controller {
         }
         let y_model: Vec<f64> = y.iter().zip(&setup.outputs).map(|(v, a)| a.to_model(*v)).collect();
         let x = self.estimator.state().to_vec();
+        self.update_disturbance(&x, &base, &y_model);
+        let (inputs, status, iterations, cost) = self.decide(&x, &base, measured, reference)?;
+        let setup = &self.setup;
+        let mut applied = base;
+        for mv in &setup.manipulated {
+            applied[mv.index] = setup.inputs[mv.index].to_model(inputs[mv.index]);
+        }
+        let solve_ms = began.elapsed().as_secs_f64() * 1e3;
+        self.measured(x, applied, y_model);
+        self.last_plant = self.setup.manipulated.iter().map(|mv| inputs[mv.index]).collect();
+        let manipulated = self.setup.manipulated.iter().map(|mv| inputs[mv.index]).collect();
+        Ok(Command { inputs, manipulated, status, iterations, cost, solve_ms, version: self.version })
+    }
+
+    /// One sample of a loop with a sample of computation delay, as over a network: `applied`
+    /// is the plant's full input vector in plant units as it acted at sample k (the manipulated
+    /// entries what the plant really applied, which may be a held command), `y` the outputs
+    /// measured at k (NaN for a missing one), `reference` the setpoint of each controlled
+    /// output at k + 1. The estimator takes (u_k, y_k) to x̂_{k+1}, and the command returned is
+    /// u_{k+1}, solved from x̂_{k+1} with the measured inputs held at their values at k and
+    /// limited against u_k. A waiting version of the weights goes into force first.
+    ///
+    /// # Errors
+    /// As [`step`](Self::step).
+    pub fn step_ahead(
+        &mut self,
+        applied: &[f64],
+        y: &[f64],
+        reference: &[f64],
+    ) -> Result<Command, ControlError> {
+        self.check_step(applied, y, reference)?;
+        self.take_pending();
+        let began = Instant::now();
+        let setup = &self.setup;
+        let u: Vec<f64> = applied.iter().zip(&setup.inputs).map(|(v, a)| a.to_model(*v)).collect();
+        let y_model: Vec<f64> = y.iter().zip(&setup.outputs).map(|(v, a)| a.to_model(*v)).collect();
+        let x = self.estimator.state().to_vec();
+        self.update_disturbance(&x, &u, &y_model);
+        self.last_plant = self.setup.manipulated.iter().map(|mv| applied[mv.index]).collect();
+        self.measured(x, u.clone(), y_model);
+        let next = self.estimator.state().to_vec();
+        let (inputs, status, iterations, cost) = self.decide(&next, &u, applied, reference)?;
+        let solve_ms = began.elapsed().as_secs_f64() * 1e3;
+        let manipulated = self.setup.manipulated.iter().map(|mv| inputs[mv.index]).collect();
+        Ok(Command { inputs, manipulated, status, iterations, cost, solve_ms, version: self.version })
+    }
+
+    /// The problem the last step solved (for checking it against another solver).
+    pub fn last_problem(&self) -> Option<&StepProblem> {
+        self.last_problem.as_ref()
+    }
+
+    fn check_step(&self, inputs: &[f64], y: &[f64], reference: &[f64]) -> Result<(), ControlError> {
+        let setup = &self.setup;
+        check_len("measured inputs", setup.inputs.len(), inputs.len())?;
+        check_len("outputs", setup.outputs.len(), y.len())?;
+        check_len("reference", setup.n_controlled(), reference.len())
+    }
+
+    /// d̂ from the output measured at the state estimate `x` under inputs `u` (model units).
+    fn update_disturbance(&mut self, x: &[f64], u: &[f64], y_model: &[f64]) {
+        let setup = &self.setup;
         let mut estimate = vec![0.0; self.model.n_outputs()];
-        self.model.output(&x, &base, &mut estimate);
+        self.model.output(x, u, &mut estimate);
         if setup.offset_free {
             for (d, c) in self.disturbance.iter_mut().zip(&setup.controlled) {
                 let e = y_model[c.0] - estimate[c.0];
@@ -267,16 +328,43 @@ impl Controller {
                 }
             }
         }
+    }
+
+    /// The estimator and the check window take the sample (x̂_k, u_k, y_k), model units.
+    fn measured(&mut self, x: Vec<f64>, u: Vec<f64>, y_model: Vec<f64>) {
+        self.estimator.update(&self.model, &u, &y_model);
+        if let Some(w) = self.setup.swap.check_samples {
+            self.history.push_back(Past { x, u: u.clone(), y: y_model });
+            while self.history.len() > w {
+                self.history.pop_front();
+            }
+        }
+        self.last = u;
+    }
+
+    /// The command from the state estimate `x` with the inputs `base` (model units, the
+    /// manipulated entries the last command) held: the full input vector in plant units
+    /// (`measured`'s entries but the manipulated ones), how the solve ended, its iterations
+    /// and cost.
+    fn decide(
+        &mut self,
+        x: &[f64],
+        base: &[f64],
+        measured: &[f64],
+        reference: &[f64],
+    ) -> Result<(Vec<f64>, SolveStatus, usize, f64), ControlError> {
+        let setup = &self.setup;
         let target: Vec<f64> = reference
             .iter()
             .zip(&setup.controlled)
             .zip(&self.disturbance)
             .map(|((r, c), d)| setup.outputs[c.0].to_model(*r) - if setup.offset_free { *d } else { 0.0 })
             .collect();
-        let finite = x.iter().chain(&target).chain(&base).all(|v| v.is_finite());
+        let finite = x.iter().chain(&target).chain(base).all(|v| v.is_finite());
         let solution = if finite {
-            let problem = MpcProblem::new(&self.model, setup, &x, &base, target)?;
-            let solution = solve(&problem, &self.warm_start(), &setup.solver);
+            let problem = MpcProblem::new(&self.model, setup, x, base, target.clone())?;
+            let start = self.warm_start();
+            let solution = solve(&problem, &start, &setup.solver);
             if !solution.status.holds() {
                 self.plan = problem
                     .inputs(&solution.z)
@@ -284,6 +372,13 @@ impl Controller {
                     .flat_map(|u| setup.manipulated.iter().map(|mv| u[mv.index]))
                     .collect();
             }
+            self.last_problem = Some(StepProblem {
+                x: x.to_vec(),
+                base: base.to_vec(),
+                target,
+                start,
+                z: solution.z.clone(),
+            });
             Some(solution)
         } else {
             None
@@ -320,21 +415,21 @@ impl Controller {
             }
         }
         self.samples += 1;
-        let mut applied = base;
-        for mv in &setup.manipulated {
-            applied[mv.index] = setup.inputs[mv.index].to_model(inputs[mv.index]);
-        }
-        let solve_ms = began.elapsed().as_secs_f64() * 1e3;
-        self.estimator.update(&self.model, &applied, &y_model);
-        if let Some(w) = setup.swap.check_samples {
-            self.history.push_back(Past { x, u: applied.clone(), y: y_model });
-            while self.history.len() > w {
-                self.history.pop_front();
-            }
-        }
-        self.last = applied;
-        self.last_plant = setup.manipulated.iter().map(|mv| inputs[mv.index]).collect();
-        let manipulated = setup.manipulated.iter().map(|mv| inputs[mv.index]).collect();
-        Ok(Command { inputs, manipulated, status, iterations, cost, solve_ms, version: self.version })
+        Ok((inputs, status, iterations, cost))
     }
+}
+
+/// One step's problem as solved, model units: enough to build its [`MpcProblem`] again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepProblem {
+    /// The state estimate the horizon starts from.
+    pub x: Vec<f64>,
+    /// The inputs held (the manipulated entries the last command).
+    pub base: Vec<f64>,
+    /// r − d̂ for each controlled output.
+    pub target: Vec<f64>,
+    /// The warm start the solver was given.
+    pub start: Vec<f64>,
+    /// The moves it found.
+    pub z: Vec<f64>,
 }

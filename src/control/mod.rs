@@ -44,7 +44,7 @@ mod tests;
 pub use config::{
     ControlConfig, ControlSetup, ControlledOutput, Dither, ManipulatedInput, SolverSettings, SwapSettings,
 };
-pub use controller::{limit_command, Command, Controller};
+pub use controller::{limit_command, Command, Controller, StepProblem};
 pub use error::ControlError;
 pub use problem::{Constraints, MpcProblem};
 pub use solver::{pattern_search, solve, Failure, Solution, SolveStatus};

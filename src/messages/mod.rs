@@ -6,6 +6,10 @@
 //!   (`lifelong/<plant>/truth`), published by the simulator (or a real plant).
 //! * `adapter_to_subscribers`: [`Weights`] (`lifelong/<plant>/weights` and the
 //!   `weights/latest` queryable) and [`Metrics`] (`lifelong/<plant>/metrics`).
+//! * `controller_to_plant`: [`PlantCommand`] (`lifelong/<plant>/command` and the
+//!   `command/latest` queryable) and [`ControllerMetrics`] (`lifelong/<plant>/mpc/metrics`),
+//!   published by the controller; [`LoopMetrics`] (`lifelong/<plant>/sim/metrics`), the
+//!   simulator's record of the commands it took.
 //! * `fleet_status`: [`FleetStatus`] (`lifelong/<adapter>/fleet`), an adapter process's view of
 //!   every plant it serves.
 //! * `json`: tolerant number reading, so a NaN or an infinity is reported as such and not as
@@ -16,12 +20,16 @@
 //! counter a service increments. Encoding checks the same, so nothing invalid is ever sent.
 
 mod adapter_to_subscribers;
+mod controller_to_plant;
 mod fleet_status;
 mod json;
 mod model_in_force;
 mod plant_to_adapter;
 
 pub use adapter_to_subscribers::{Metrics, Rejections, Termination, Weights};
+pub use controller_to_plant::{
+    CommandRefusals, ControllerMetrics, LoopMetrics, PlantCommand, WeightsRefusals,
+};
 pub use fleet_status::FleetStatus;
 pub use model_in_force::ModelInForce;
 pub use plant_to_adapter::{IoSample, Truth};

@@ -174,6 +174,47 @@ pub struct SimConfig {
     pub wait_for: Vec<String>,
     /// Longest wait for them [s]; past it the simulator fails.
     pub wait_timeout_s: f64,
+    /// Where the manipulated inputs come from: `scenario` (the scenario's excitation, open
+    /// loop) or `external` (the controller's `command` topic, closed loop; the scenario file
+    /// is then a closed-loop scenario, `scenarios/control/<system>.toml` by default).
+    pub control: ControlSource,
+    /// With `control = "external"`: how long after publishing a sample the simulator waits at
+    /// most for the command answering it [s] (paced, it also waits until the next sample is
+    /// due); past it, it holds the last command and counts the sample missing.
+    pub command_timeout_s: f64,
+    /// With `control = "external"`: period of the loop metrics on `sim/metrics` [s].
+    pub metrics_interval_s: f64,
+}
+
+/// Where the simulator's manipulated inputs come from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ControlSource {
+    /// The scenario's excitation, open loop.
+    #[default]
+    Scenario,
+    /// The `command` topic, closed loop.
+    External,
+}
+
+impl std::str::FromStr for ControlSource {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "scenario" => Ok(Self::Scenario),
+            "external" => Ok(Self::External),
+            _ => Err(format!("unknown control source '{s}' (known: scenario, external)")),
+        }
+    }
+}
+
+impl std::fmt::Display for ControlSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Scenario => "scenario",
+            Self::External => "external",
+        })
+    }
 }
 
 impl Default for SimConfig {
@@ -189,6 +230,9 @@ impl Default for SimConfig {
             truth_every: 1,
             wait_for: Vec::new(),
             wait_timeout_s: 30.0,
+            control: ControlSource::Scenario,
+            command_timeout_s: 1.0,
+            metrics_interval_s: 0.5,
         }
     }
 }
@@ -233,6 +277,11 @@ impl SimConfig {
             return Err(ConfigError::Invalid("truth_every must be at least 1".into()));
         }
         positive("wait_timeout_s", self.wait_timeout_s)?;
+        positive("command_timeout_s", self.command_timeout_s)?;
+        positive("metrics_interval_s", self.metrics_interval_s)?;
+        if self.control == ControlSource::External && self.plants.is_some() {
+            return Err(ConfigError::Invalid("control = \"external\" runs one plant, not a fleet".into()));
+        }
         for name in &self.wait_for {
             name.parse::<Service>().map_err(ConfigError::Invalid)?;
         }
@@ -252,6 +301,55 @@ impl SimConfig {
             None => Ok(vec![prefix]),
             Some(m) => (0..m).map(|i| fleet_member(&prefix, i).map_err(invalid)).collect(),
         }
+    }
+}
+
+/// `lifelong-mpc`'s file (schema: `schemas/mpc-service.schema.json`).
+///
+/// ```toml
+/// plant = "reactor2"
+/// model = "models/lstm.json"
+/// scenario = "scenarios/control/reactor2.toml"
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct MpcServiceConfig {
+    /// Plant id of the keys.
+    pub plant: String,
+    /// The model file the controller predicts with until the adapter's weights come.
+    pub model: PathBuf,
+    /// The closed-loop scenario whose control section, setpoints and initial inputs the
+    /// controller runs; none: `scenarios/control/<system>.toml` of the model's plant.
+    pub scenario: Option<PathBuf>,
+    /// Period of the metrics on `mpc/metrics` [s].
+    pub metrics_interval_s: f64,
+    /// At start, how long to wait for the adapter's answer on `weights/latest` [s]; without
+    /// one the controller starts from the model file.
+    pub latest_timeout_s: f64,
+}
+
+impl Default for MpcServiceConfig {
+    fn default() -> Self {
+        Self {
+            plant: crate::topics::DEFAULT_PLANT.into(),
+            model: PathBuf::from("models/lstm.json"),
+            scenario: None,
+            metrics_interval_s: 1.0,
+            latest_timeout_s: 2.0,
+        }
+    }
+}
+
+impl MpcServiceConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming the field.
+    pub fn validate(self) -> Result<Self, ConfigError> {
+        PlantId::new(&self.plant).map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        positive("metrics_interval_s", self.metrics_interval_s)?;
+        positive("latest_timeout_s", self.latest_timeout_s)?;
+        Ok(self)
     }
 }
 

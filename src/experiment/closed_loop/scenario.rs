@@ -134,6 +134,28 @@ impl ControlScenario {
         b.last().copied().unwrap_or(self.plant.duration_s)
     }
 
+    /// Every input at t = 0, in the order of the plant's signals.
+    pub fn initial_inputs(&self) -> Vec<f64> {
+        let signals = self.plant.system.signals();
+        signals.inputs.iter().map(|s| self.initial_input.get(&s.name).copied().unwrap_or(f64::NAN)).collect()
+    }
+
+    /// Every input in force at `t` by the disturbance schedule, in the order of the plant's
+    /// signals (the manipulated ones at their initial values).
+    pub fn inputs_at(&self, t: f64) -> Vec<f64> {
+        let signals = self.plant.system.signals();
+        let names: Vec<&str> = signals.inputs.iter().map(|s| s.name.as_str()).collect();
+        at(&self.disturbance, t, &names, &self.initial_inputs())
+    }
+
+    /// The setpoint of each controlled output (in the control section's order) at `t`.
+    pub fn setpoint_at(&self, t: f64) -> Vec<f64> {
+        let names: Vec<&str> = self.control.controlled.iter().map(|c| c.name.as_str()).collect();
+        let initial: Vec<f64> =
+            names.iter().map(|n| self.setpoint[0].values.get(*n).copied().unwrap_or(f64::NAN)).collect();
+        at(&self.setpoint, t, &names, &initial)
+    }
+
     /// The time the drift starts; the run's end if it has none.
     pub fn drift_start(&self) -> f64 {
         let b = DriftSchedule { drift: self.plant.drift.clone() }.breakpoints();
