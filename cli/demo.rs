@@ -1,7 +1,8 @@
 //! `lifelong demo`: the whole system on this machine. Starts the simulator, the adapter daemon
 //! and the recorder as separate processes talking Zenoh on loopback, runs the paper's drift
 //! scenario as fast as they take it, fetches the final weights from `weights/latest`, and
-//! prints the drift table of the adapted model; writes the recording and plots.
+//! prints the drift table of the adapted model; writes the recording and plots. With
+//! `--closed-loop`, the controller too (see `demo_closed_loop`).
 
 use crate::bench::procs::{bin_dir, endpoint, free_port, peer_config, spawn_service};
 use crate::error_table::{cells, header, rule};
@@ -65,6 +66,14 @@ pub struct DemoArgs {
     /// Give up after this many seconds.
     #[arg(long, default_value_t = 110.0)]
     timeout: f64,
+    /// Close the loop: the simulator in closed loop (lifelong-sim --control external), the
+    /// adapter, the controller (lifelong-mpc) and the recorder as four processes, through a
+    /// closed-loop scenario (--scenario, default scenarios/control/<system>.toml: setpoint
+    /// and disturbance steps, the drift, measurement noise); prints the tracking table of the
+    /// run, the commands recorded by weights version, and whether the recording reproduces
+    /// the adapter's weights as `lifelong adapt-offline` does.
+    #[arg(long)]
+    closed_loop: bool,
 }
 
 /// The final weights, after the adapter has taken all `samples`.
@@ -108,6 +117,18 @@ async fn final_weights(
 const STOP_TIMEOUT: Duration = Duration::from_secs(10);
 
 pub fn run(args: DemoArgs) -> Result<()> {
+    if args.closed_loop {
+        return crate::demo_closed_loop::run(crate::demo_closed_loop::ClosedLoopDemo {
+            system: args.system,
+            scenario: args.scenario,
+            model: args.model,
+            out: args.out,
+            duration: args.duration,
+            preset: args.preset,
+            speed: args.speed,
+            timeout: args.timeout,
+        });
+    }
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(demo(args))
 }

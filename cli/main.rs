@@ -8,6 +8,7 @@ mod control;
 mod convergence;
 mod dataset;
 mod demo;
+mod demo_closed_loop;
 mod error_table;
 mod eval;
 mod figures;

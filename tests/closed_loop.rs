@@ -2,7 +2,8 @@
 //! processes, the test playing the adapter (it answers `weights/latest` and publishes weight
 //! updates) and a faulty peer (bad weights to the controller, bad commands to the simulator).
 //! Bad messages are refused and counted; a controller killed with SIGKILL leaves the plant
-//! holding its last command, and a restarted one resumes from the latest weights.
+//! holding its last command, and a restarted one resumes from the latest weights. And
+//! `lifelong demo --closed-loop`, its four processes: every command recorded with its version.
 
 mod support;
 
@@ -16,6 +17,7 @@ use support::{ep, free_port, shipped, wait_token, Proc, Signal};
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::sample::Sample;
 
+const LIFELONG: &str = env!("CARGO_BIN_EXE_lifelong");
 const SIM: &str = env!("CARGO_BIN_EXE_lifelong-sim");
 const MPC: &str = env!("CARGO_BIN_EXE_lifelong-mpc");
 /// Longest wait for anything the test expects.
@@ -242,4 +244,51 @@ async fn a_killed_controller_leaves_the_plant_holding_and_a_restarted_one_resume
         missing.commands_missing,
         resumed.seq
     );
+}
+
+#[test]
+fn the_closed_loop_demo_records_every_command_with_the_version_that_made_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("loop.mcap");
+    // 120 s: the adapter updates from 100 s on; with the paper's setting every update goes
+    // into force (the default's probation keeps the first ones out).
+    let run = std::process::Command::new(LIFELONG)
+        .args([
+            "demo",
+            "--closed-loop",
+            "--duration",
+            "120",
+            "--preset",
+            "paper",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&run.stderr));
+    assert!(stdout.contains("| before drift xA2 | T2 | avg |"), "{stdout}");
+    assert!(stdout.contains("mpc over zenoh | adapted (paper) | yes |"), "{stdout}");
+    let recording = lifelong::recording::Recording::from_bytes(&std::fs::read(&out).unwrap()).unwrap();
+    let plant = PlantId::default();
+    let io: Vec<IoSample> =
+        recording.on_topic(&topics::io_key(&plant)).map(|m| decode(&m.data).unwrap()).collect();
+    let commands: Vec<PlantCommand> =
+        recording.on_topic(&topics::command_key(&plant)).map(|m| decode(&m.data).unwrap()).collect();
+    let weights: Vec<Weights> =
+        recording.on_topic(&topics::weights_key(&plant)).map(|m| decode(&m.data).unwrap()).collect();
+    assert_eq!(io.len(), 1200);
+    let answered: Vec<u64> = commands.iter().map(|c| c.seq).collect();
+    assert_eq!(answered, (0..1200).collect::<Vec<u64>>(), "one command per sample, in order");
+    // Every command names a version the adapter put in force (or the model file's), and the
+    // adapter's updates reached the controller.
+    let in_force: Vec<u64> = weights.iter().filter(|w| w.accepted).map(|w| w.version).collect();
+    assert!(commands.iter().all(|c| c.version == 0 || in_force.contains(&c.version)));
+    assert!(commands.iter().any(|c| c.version > 0), "no command used adapted weights");
+    // Each sample's manipulated inputs are the command that answered the one before.
+    for (c, s) in commands.iter().zip(io.iter().skip(1)) {
+        assert_eq!((s.u[F20], s.u[Q2]), (c.inputs["F20"], c.inputs["Q2"]), "seq {}", s.seq);
+    }
+    assert!(stdout.contains("recorded versions reproduced bit for bit ("), "{stdout}");
 }
