@@ -258,6 +258,8 @@ fn bench_writes_every_figure_finite() {
         "Adapter resident memory",
         "fleet:",
         "A fleet registered over Zenoh",
+        "MPC step",
+        "MPC over Zenoh",
     ];
     for table in tables {
         assert!(stdout.contains(table), "no {table} table in:\n{stdout}");
@@ -279,6 +281,9 @@ fn bench_writes_every_figure_finite() {
         "adapter_per_plant_kib",
         "registry_per_plant_kib",
         "registry_rss_mib",
+        "mpc_step_ms_median",
+        "mpc_step_ms_p99",
+        "mpc_command_latency_p99_ms",
     ] {
         let v = report[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", report[key]));
         assert!(v.is_finite() && v >= 0.0, "{key} = {v}");

@@ -15,6 +15,7 @@ mod latest;
 mod machine;
 mod memory;
 mod mhe;
+mod mpc;
 pub mod procs;
 mod recorder;
 mod registry;
@@ -33,7 +34,10 @@ pub use report::{BenchReport, Sections};
 /// Measure the project's speed on this machine: MHE update latency per model family, MCAP
 /// recorder throughput (in process and through Zenoh), pub/sub sample latency on loopback, the
 /// adapter's resident memory, the largest fleet one adapter process keeps up with, a fleet of
-/// 10 000 idle plants registered with one adapter process over Zenoh, and a soak of 10^6 samples. The service binaries must sit beside this one.
+/// 10 000 idle plants registered with one adapter process over Zenoh, a soak of 10^6 samples,
+/// and the MPC step (reactor 2 LSTM, Np = 50, Nc = 10) beside a general-purpose solve of the
+/// same problems, with its io-to-command latency over Zenoh. The service binaries must sit
+/// beside this one.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Fewer windows and smaller counts: about two minutes instead of 6 to 8.
@@ -69,11 +73,12 @@ pub enum Section {
     Fleet,
     Registry,
     Soak,
+    Mpc,
 }
 
 impl Section {
     /// Every section, in the order they run.
-    const ALL: [Section; 7] = [
+    const ALL: [Section; 8] = [
         Section::Memory,
         Section::Mhe,
         Section::Recorder,
@@ -81,6 +86,7 @@ impl Section {
         Section::Fleet,
         Section::Registry,
         Section::Soak,
+        Section::Mpc,
     ];
 }
 
@@ -118,6 +124,11 @@ pub struct Sizes {
     /// Samples of the soak at which the adapter process is read; the second ends the warm-up,
     /// the last is the run.
     pub soak_points: &'static [u64],
+    /// The MPC's closed-loop run [s], every how many steps one is solved again by the
+    /// general-purpose method, and that method's budget of cost evaluations.
+    pub mpc: (f64, u64, usize),
+    /// Plant time of the MPC's loop over Zenoh [s] (10 samples a second).
+    pub mpc_zenoh_s: f64,
 }
 
 /// The run sizes: the default, `--quick` and `--smoke`.
@@ -162,6 +173,8 @@ impl Sizes {
                 &[10_000, 20_000, 100_000],
                 &[500, 1_000, 2_000],
             ]),
+            mpc: run.pick([(400.0, 400, 100_000), (100.0, 200, 30_000), (3.0, 10, 300)]),
+            mpc_zenoh_s: run.pick([300.0, 100.0, 5.0]),
         }
     }
 }
@@ -221,6 +234,7 @@ fn run_sections(
                 sections.registry = Some(registry::run(sizes, bin_dir).context("registry section")?)
             }
             Section::Soak => sections.soak = Some(soak::run(soak, bin_dir).context("soak section")?),
+            Section::Mpc => sections.mpc = Some(mpc::run(sizes, bin_dir).context("MPC section")?),
         }
     }
     Ok(sections)

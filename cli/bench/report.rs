@@ -9,6 +9,7 @@ use super::latency::LatencyFigures;
 use super::machine::Machine;
 use super::memory::MemoryFigures;
 use super::mhe::MheFigures;
+use super::mpc::MpcFigures;
 use super::recorder::RecorderFigures;
 use super::registry::RegistryFigures;
 use super::soak::SoakFigures;
@@ -61,6 +62,15 @@ pub struct BenchReport {
     /// That process's RSS [MiB].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub registry_rss_mib: Option<f64>,
+    /// The MPC step, reactor 2 LSTM, Np = 50, Nc = 10, median [ms].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc_step_ms_median: Option<f64>,
+    /// Its 99th percentile [ms].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc_step_ms_p99: Option<f64>,
+    /// io sample reaching lifelong-mpc to its command published, over Zenoh, p99 [ms].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc_command_latency_p99_ms: Option<f64>,
     pub machine: Machine,
     /// Each section's figures under the section's name.
     #[serde(flatten)]
@@ -84,11 +94,13 @@ pub struct Sections {
     pub registry: Option<RegistryFigures>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub soak: Option<SoakFigures>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc: Option<MpcFigures>,
 }
 
 impl BenchReport {
     pub fn new(run: &'static str, seconds: f64, machine: Machine, sections: Sections) -> Result<Self> {
-        let Sections { memory, mhe, recorder, latency, fleet, registry, .. } = &sections;
+        let Sections { memory, mhe, recorder, latency, fleet, registry, mpc, .. } = &sections;
         let (mhe_solve_ms_median, mhe_default_solve_ms_median) = match mhe {
             Some(mhe) => (
                 Some(mhe.lstm_n10_median("paper").context("no LSTM N = 10 row")?),
@@ -112,6 +124,9 @@ impl BenchReport {
             idle_fleet_rss_mib: memory.as_ref().map(|m| m.idle_fleet_rss_mib),
             registry_per_plant_kib: registry.as_ref().map(|r| r.per_plant_kib),
             registry_rss_mib: registry.as_ref().map(|r| r.rss_mib),
+            mpc_step_ms_median: mpc.as_ref().map(|m| m.step_ms_median),
+            mpc_step_ms_p99: mpc.as_ref().map(|m| m.step_ms_p99),
+            mpc_command_latency_p99_ms: mpc.as_ref().map(|m| m.zenoh.latency_ms_p99),
             machine,
             sections,
         })
