@@ -1,8 +1,8 @@
-//! What every service binary (`lifelong-sim`, `lifelong-adapter`, `lifelong-recorder`,
-//! `lifelong-replay`) shares: the process around a service's logic.
+//! What every service binary (`lifelong-sim`, `lifelong-adapter`, `lifelong-mpc`,
+//! `lifelong-recorder`, `lifelong-replay`) shares: the process around a service's logic.
 //!
 //! It is a crate of its own, a member of the workspace and a path dependency of `lifelong`'s
-//! binaries, so that it is compiled once for all four, not once per binary; and so that the
+//! binaries, so that it is compiled once for all of them, not once per binary; and so that the
 //! library `lifelong` stays free of what only a process does (signals, malloc tunables, the
 //! logger, exit statuses, Zenoh sessions and their readiness). A feature of the library would
 //! have compiled the same code once too, but would have put it in the library's API and made the
