@@ -10,6 +10,7 @@ mod dataset;
 mod demo;
 mod error_table;
 mod eval;
+mod export;
 mod figures;
 mod files;
 mod import;
@@ -54,6 +55,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Evaluate a model on a split of a dataset (the table error measure).
     Eval(eval::EvalArgs),
+    /// Write a model's one-step function in an interchange format (ONNX) for other runtimes.
+    Export(export::ExportArgs),
     /// Table II: several models before and after the drift, unadapted.
     Compare(compare::CompareArgs),
     /// Proposition 1: weight error over windows on a plant that is the network itself.
@@ -91,6 +94,7 @@ fn main() -> ExitCode {
         Command::Import(args) => import::run(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Export(args) => export::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Convergence(args) => convergence::run(args),
         Command::Figures(args) => figures::run(args),

@@ -11,6 +11,8 @@
 //! * [`models`]: the recurrent model families behind one trait, with exact derivatives.
 //! * [`training`]: offline training (Adam on subsequences, early stopping, L-BFGS polish).
 //! * [`model_file`]: the trained-model file format (the training settings kept as data).
+//! * [`export`]: a model in an interchange format (ONNX) for other runtimes, and the check
+//!   vector to verify them with.
 //! * [`evaluation`]: open-loop prediction and the table error measure.
 //! * [`scenario`]: plant runs described in TOML.
 //! * [`signals`]: a plant's inputs and outputs by name, unit and range, and its sampling time.
@@ -35,6 +37,7 @@ pub mod convergence;
 pub mod data;
 pub mod evaluation;
 pub mod experiment;
+pub mod export;
 pub mod messages;
 pub mod model_file;
 pub mod models;

@@ -537,3 +537,94 @@ fn the_suite_runs_every_scenario_once_per_seed_and_reports_the_worst() {
     let line = summary.lines().find(|l| l.starts_with("| reactor2 | paper |")).unwrap_or_default();
     assert!(line.contains(&format!("| {worst:.2} (still, seed {worst_seed}) | {in_force} |")), "{table}");
 }
+
+fn shipped_model(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(name).display().to_string()
+}
+
+/// The files of a directory, by name.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn export_writes_an_onnx_graph_that_decodes_with_its_inputs_outputs_and_metadata() {
+    use lifelong::export::onnx::proto::ModelProto;
+    use prost::Message;
+    let dir = tempfile::tempdir().unwrap();
+    let (out, check) = (dir.path().join("lstm.onnx"), dir.path().join("check.json"));
+    let model = shipped_model("lstm.json");
+    let run = lifelong(&[
+        "export",
+        "--model",
+        &model,
+        "--format",
+        "onnx",
+        "--out",
+        out.to_str().unwrap(),
+        "--check-vector",
+        check.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert_eq!(listing(dir.path()), ["check.json", "lstm.onnx"]);
+    let onnx = ModelProto::decode(std::fs::read(&out).unwrap().as_slice()).unwrap();
+    let graph = onnx.graph.as_ref().unwrap();
+    let names = |v: &[lifelong::export::onnx::proto::ValueInfoProto]| {
+        v.iter().map(|v| v.name.clone()).collect::<Vec<_>>()
+    };
+    assert_eq!(
+        (names(&graph.input), names(&graph.output)),
+        (vec!["x".to_string(), "u".into()], vec!["x_next".to_string(), "y".into()])
+    );
+    let meta =
+        |key: &str| onnx.metadata_props.iter().find(|e| e.key == key).map(|e| e.value.clone()).unwrap();
+    assert_eq!(meta("input_names"), r#"["H1","xA1","xB1","T1","F20","Q2"]"#);
+    assert_eq!(meta("output_names"), r#"["H2","xA2","xB2","T2"]"#);
+    assert_eq!(
+        (meta("tau"), meta("weights_version"), meta("io_scaling")),
+        ("0.1".into(), "0".into(), "physical".into())
+    );
+    let x0: Vec<f64> = serde_json::from_str(&meta("initial_state")).unwrap();
+    assert_eq!(x0, vec![0.0; 20]);
+    let vector: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&check).unwrap()).unwrap();
+    let sequences = vector["sequences"].as_array().unwrap();
+    assert_eq!(sequences.len(), 2);
+    assert_eq!(sequences[0]["outputs"].as_array().unwrap().len(), 200);
+    assert_eq!(sequences[1]["x0"], sequences[0]["final_state"]);
+}
+
+#[test]
+fn export_refuses_an_unknown_format_an_unwritable_path_and_a_bad_model_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = shipped_model("gru.json");
+    let export = |model: &str, format: &str, out: &Path| {
+        let run = lifelong(&["export", "--model", model, "--format", format, "--out", out.to_str().unwrap()]);
+        assert!(!run.status.success(), "{format} to {} succeeded", out.display());
+        String::from_utf8_lossy(&run.stderr).into_owned()
+    };
+    let out = dir.path().join("gru.onnx");
+    let err = export(&model, "tflite", &out);
+    assert!(err.contains("unknown export format 'tflite' (known: onnx)"), "{err}");
+    // A directory that does not exist, and a path that is a directory.
+    let missing = dir.path().join("no-such-dir").join("gru.onnx");
+    let err = export(&model, "onnx", &missing);
+    assert!(err.contains(&format!("cannot write the onnx model to {}", missing.display())), "{err}");
+    std::fs::create_dir(dir.path().join("taken")).unwrap();
+    let taken = dir.path().join("taken");
+    let err = export(&model, "onnx", &taken);
+    assert!(err.contains(&format!("cannot write the onnx model to {}", taken.display())), "{err}");
+    // A model file cut short: named, and the file already at the output left as it was.
+    let broken = dir.path().join("broken.json");
+    std::fs::write(&broken, &std::fs::read_to_string(&model).unwrap()[..500]).unwrap();
+    std::fs::write(&out, "old").unwrap();
+    let err = export(broken.to_str().unwrap(), "onnx", &out);
+    assert!(err.contains(&broken.display().to_string()), "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "old");
+    assert_eq!(listing(dir.path()), ["broken.json", "gru.onnx", "taken"]);
+    assert!(listing(&taken).is_empty());
+}

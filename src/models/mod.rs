@@ -59,6 +59,10 @@ pub use gru::{Gru, GruConfig};
 pub use init::SplitMix64;
 pub use lstm::{Lstm, LstmConfig};
 pub use nnarx::{Nnarx, NnarxConfig};
+// Where each weight sits, for writing a model in another format (`crate::export`).
+pub(crate) use gated::GatedLayout;
+pub(crate) use gru::{FG as GRU_RESET, R as GRU_CANDIDATE, Z as GRU_UPDATE};
+pub(crate) use lstm::{C as LSTM_CANDIDATE, F as LSTM_FORGET, I as LSTM_INPUT, O as LSTM_OUTPUT};
 pub use traits::{
     Family, RecurrentModel, SequenceData, Simulation, StateJacobians, WindowJacobian, Workspace,
 };
