@@ -383,11 +383,15 @@ async fn recorder_and_replay_read_their_settings_files_and_refuse_bad_ones() {
 
 /// The quadruple tank through the services: the simulator runs it under its own plant id, the
 /// adapter serves it with a quadruple-tank model, and the `model` queryable answers the whole
-/// model file in force, its weights those of the last update.
+/// model file in force, its weights those of the last update, and with `format=onnx` its ONNX
+/// export.
 #[tokio::test(flavor = "multi_thread")]
 async fn a_quadruple_tank_is_served_and_its_model_in_force_answers_queries() {
+    use lifelong::export::onnx::proto::ModelProto;
+    use lifelong::export::{export, ExportFormat};
     use lifelong::messages::{decode, ModelInForce};
     use lifelong::models::RecurrentModel;
+    use prost::Message;
     let dir = tempfile::tempdir().unwrap();
     let plant = PlantId::new("tank1").unwrap();
     let (sim_ep, adapter_ep) = (ep(free_port()), ep(free_port()));
@@ -424,5 +428,27 @@ async fn a_quadruple_tank_is_served_and_its_model_in_force_answers_queries() {
     assert_eq!(in_force.file.signals.output_names(), ["h1", "h2"]);
     assert_eq!(in_force.file.signals.tau, 2.0);
     assert_eq!(in_force.file.model.params(), &last.theta[..]);
+    // The same model as ONNX: the export of the file in force, its version in the metadata.
+    let onnx_key = format!("{}?format=onnx", topics::model_key(&plant));
+    let replies = zs.get(&onnx_key).timeout(Duration::from_secs(5)).await.unwrap();
+    let reply = replies.recv_async().await.expect("an answer on model?format=onnx");
+    let bytes = reply.result().unwrap().payload().to_bytes().into_owned();
+    assert_eq!(bytes, export(&in_force.file, ExportFormat::Onnx, false, 10).unwrap());
+    let onnx = ModelProto::decode(bytes.as_slice()).unwrap();
+    let version = onnx.metadata_props.iter().find(|e| e.key == "weights_version").unwrap();
+    assert_eq!(version.value, "10");
+    assert_eq!(onnx.graph.unwrap().output[1].name, "y");
+    // A format the adapter does not know is an error reply that names it.
+    let bad_key = format!("{}?format=tflite", topics::model_key(&plant));
+    let replies = zs.get(&bad_key).timeout(Duration::from_secs(5)).await.unwrap();
+    let reply = replies.recv_async().await.expect("an answer on model?format=tflite");
+    let refusal = reply
+        .result()
+        .expect_err("an unknown format is refused")
+        .payload()
+        .try_to_string()
+        .unwrap()
+        .into_owned();
+    assert!(refusal.contains("unknown export format 'tflite'"), "{refusal}");
     adapter.stop().await;
 }

@@ -2,6 +2,7 @@
 //! with each event of the fleet, each query and each metrics period.
 
 use anyhow::{anyhow, Result};
+use lifelong::export::{export, ExportError, ExportFormat};
 use lifelong::messages::{
     encode, FleetStatus, MessageError, ModelInForce, RejectReason, Weights, PROTOCOL_VERSION,
 };
@@ -175,14 +176,25 @@ impl Daemon {
         Ok(())
     }
 
-    /// Answers a `weights/latest` or a `model` query for every plant it names.
+    /// Answers a `weights/latest` or a `model` query for every plant it names; a `model` query
+    /// with `format=onnx` is answered with the ONNX graph of the model in force, one with an
+    /// unknown format with an error reply naming it.
     pub async fn answer(&self, query: zenoh::query::Query) {
         for (plant, outlet) in &self.outlets {
             let (key, bytes) = if query.key_expr().intersects(&outlet.latest_key) {
                 (&outlet.latest_key, self.fleet.with_core(plant, |core| encode(&core.latest())))
             } else if query.key_expr().intersects(&outlet.model_key) {
+                let format = match model_format(query.parameters().get("format")) {
+                    Ok(format) => format,
+                    Err(e) => {
+                        if let Err(e) = query.reply_err(e.to_string()).await {
+                            tracing::warn!("{plant}: refusal of a model query not sent: {e}");
+                        }
+                        return;
+                    }
+                };
                 let in_force = self.fleet.with_core(plant, |core| self.model_in_force(&core.latest()));
-                (&outlet.model_key, in_force.map(|m| m.and_then(|m| encode(&m))))
+                (&outlet.model_key, in_force.map(|m| m.and_then(|m| model_bytes(&m, format))))
             } else {
                 continue;
             };
@@ -244,6 +256,25 @@ impl Daemon {
             }
         }
         self.free_pages.after_period(stats.windows, stats.backlog);
+    }
+}
+
+/// The format a `model` query asks for with its `format` parameter: `None` for the JSON
+/// message (no parameter, or `format=json`), else an export format (`format=onnx`).
+fn model_format(parameter: Option<&str>) -> Result<Option<ExportFormat>, ExportError> {
+    match parameter {
+        None | Some("json") => Ok(None),
+        Some(name) => name.parse().map(Some),
+    }
+}
+
+/// The answer to a `model` query: the JSON message, or the model file in force exported, its
+/// version in the export's metadata; the export is in physical units.
+fn model_bytes(in_force: &ModelInForce, format: Option<ExportFormat>) -> Result<Vec<u8>, MessageError> {
+    match format {
+        None => encode(in_force),
+        Some(format) => export(&in_force.file, format, false, in_force.version)
+            .map_err(|e| MessageError::Invalid { field: "format", reason: e.to_string() }),
     }
 }
 
