@@ -11,13 +11,7 @@ use std::path::PathBuf;
 /// Seed of the check vector's inputs: fixed, so that the same model gives the same vector.
 const CHECK_SEED: u64 = 33;
 
-/// Write a model's one-step function (x, u) -> (x_next, y) in an interchange format.
-///
-/// ONNX (opset 17, every tensor DOUBLE): graph inputs x [N, n_x] (the model's state, in its
-/// normalised units) and u [N, n_u], outputs x_next [N, n_x] and y [N, n_y], N the number of
-/// states stepped at once. u and y are in physical units, the model file's normalisation part
-/// of the graph, unless --normalised. The metadata name the signals and their units, tau, the
-/// weights version and the initial state. See docs/export.md.
+// The command's help is its doc comment in `main.rs`.
 #[derive(Debug, Args)]
 pub struct ExportArgs {
     /// Model file (from `lifelong train`).

@@ -56,6 +56,12 @@ enum Command {
     /// Evaluate a model on a split of a dataset (the table error measure).
     Eval(eval::EvalArgs),
     /// Write a model's one-step function in an interchange format (ONNX) for other runtimes.
+    ///
+    /// ONNX (opset 17, every tensor DOUBLE): graph inputs x [N, n_x] (the model's state, in its
+    /// normalised units) and u [N, n_u], outputs x_next [N, n_x] and y [N, n_y], N the number of
+    /// states stepped at once. u and y are in physical units, the model file's normalisation part
+    /// of the graph, unless --normalised. The metadata name the signals and their units, tau,
+    /// the weights version and the initial state. See docs/export.md.
     Export(export::ExportArgs),
     /// Table II: several models before and after the drift, unadapted.
     Compare(compare::CompareArgs),
