@@ -20,6 +20,7 @@ use lifelong::plant::System;
 use lifelong::recording::Recording;
 use lifelong::scenario::Scenario;
 use lifelong::stats::median_p99;
+use lifelong::adaptation::Preset;
 use lifelong::topics::{self, PlantId};
 use services_common::session::{close, open};
 use std::collections::HashMap;
@@ -59,7 +60,7 @@ pub struct DemoArgs {
     /// The adapter's settings: `default` (the setting the scenario suite chose) or `paper`
     /// (μ = 0.1, N = 10).
     #[arg(long, default_value = "default", value_name = "NAME")]
-    preset: lifelong::adaptation::Preset,
+    preset: Preset,
     /// Simulator speed: 0 as fast as the subscribers take the samples, 1 real time.
     #[arg(long, default_value_t = 0.0)]
     speed: f64,
@@ -77,6 +78,46 @@ pub struct DemoArgs {
 }
 
 /// The final weights, after the adapter has taken all `samples`.
+/// The plant id a demo runs under: the default one for reactor 2, the plant's name for others.
+pub(crate) fn demo_plant(system: System) -> Result<PlantId> {
+    match system {
+        System::Reactor2 => Ok(PlantId::default()),
+        other => PlantId::new(other.name()).map_err(|e| anyhow!("{e}")),
+    }
+}
+
+/// The adapter's command line in a demo: `model` for `plant`, its checkpoints under `work`,
+/// listening on the first of `ports` and connected to the simulator's, the second, with its
+/// updates over `adapt_between` ("FROM:UNTIL") in the setting `preset`.
+pub(crate) fn adapter_args(
+    model: &Path,
+    plant: &PlantId,
+    work: &Path,
+    [port, sim_port]: [u16; 2],
+    adapt_between: String,
+    preset: Preset,
+) -> Vec<String> {
+    [
+        "--model".into(),
+        model.display().to_string(),
+        "--plant".into(),
+        plant.to_string(),
+        "--checkpoint-dir".into(),
+        work.join("checkpoint").display().to_string(),
+        "--listen".into(),
+        endpoint(port),
+        "--connect".into(),
+        endpoint(sim_port),
+        "--metrics-interval".into(),
+        "0.25".into(),
+        "--adapt-between".into(),
+        adapt_between,
+        "--preset".into(),
+        preset.name().to_string(),
+    ]
+    .into()
+}
+
 async fn final_weights(
     session: &zenoh::Session,
     plant: &PlantId,
@@ -150,10 +191,7 @@ async fn demo(args: DemoArgs) -> Result<()> {
     let [from, until] = scenario.adaptation_interval();
     let adapt_between = args.adapt_between.clone().unwrap_or_else(|| format!("{from}:{until}"));
     // Reactor 2 keeps the default id of every service; another plant is named after itself.
-    let plant = match system {
-        System::Reactor2 => PlantId::default(),
-        other => PlantId::new(other.name()).map_err(|e| anyhow!("{e}"))?,
-    };
+    let plant = demo_plant(system)?;
     let bin_dir = bin_dir()?;
     let work = std::env::temp_dir().join(format!("lifelong-demo-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&work);
@@ -188,29 +226,9 @@ async fn demo(args: DemoArgs) -> Result<()> {
         ]
         .concat(),
     )?;
-    let mut adapter = spawn_service(
-        &bin_dir,
-        &work,
-        "adapter",
-        &[
-            s("--model"),
-            model_path.display().to_string(),
-            s("--plant"),
-            plant.to_string(),
-            s("--checkpoint-dir"),
-            work.join("checkpoint").display().to_string(),
-            s("--listen"),
-            endpoint(adapter_port),
-            s("--connect"),
-            endpoint(sim_port),
-            s("--metrics-interval"),
-            s("0.25"),
-            s("--adapt-between"),
-            adapt_between,
-            s("--preset"),
-            args.preset.name().to_string(),
-        ],
-    )?;
+    let adapter_args =
+        adapter_args(&model_path, &plant, &work, [adapter_port, sim_port], adapt_between, args.preset);
+    let mut adapter = spawn_service(&bin_dir, &work, "adapter", &adapter_args)?;
     let mut recorder = spawn_service(
         &bin_dir,
         &work,

@@ -7,6 +7,7 @@
 //! that they reproduce the weights the adapter published.
 
 use crate::bench::procs::{bin_dir, endpoint, free_port, spawn_service};
+use crate::demo::{adapter_args, demo_plant};
 use crate::eval::read_model;
 use crate::files::read_text;
 use crate::plants::{check_system, shipped_model};
@@ -56,10 +57,7 @@ pub fn run(demo: ClosedLoopDemo) -> Result<()> {
     check_system(&file, Some(system))?;
     let duration = demo.duration.unwrap_or(scenario.plant.duration_s);
     let [from, until] = scenario.plant.adaptation_interval();
-    let plant = match system {
-        System::Reactor2 => PlantId::default(),
-        other => PlantId::new(other.name()).map_err(|e| anyhow!("{e}"))?,
-    };
+    let plant = demo_plant(system)?;
     let bin_dir = bin_dir()?;
     let work = std::env::temp_dir().join(format!("lifelong-demo-loop-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&work);
@@ -93,29 +91,15 @@ pub fn run(demo: ClosedLoopDemo) -> Result<()> {
             plant.to_string(),
         ],
     )?;
-    let mut adapter = spawn_service(
-        &bin_dir,
+    let adapter_args = adapter_args(
+        &model_path,
+        &plant,
         &work,
-        "adapter",
-        &[
-            s("--model"),
-            model_path.display().to_string(),
-            s("--plant"),
-            plant.to_string(),
-            s("--checkpoint-dir"),
-            work.join("checkpoint").display().to_string(),
-            s("--listen"),
-            endpoint(adapter_port),
-            s("--connect"),
-            endpoint(sim_port),
-            s("--metrics-interval"),
-            s("0.25"),
-            s("--adapt-between"),
-            format!("{from}:{until}"),
-            s("--preset"),
-            demo.preset.name().to_string(),
-        ],
-    )?;
+        [adapter_port, sim_port],
+        format!("{from}:{until}"),
+        demo.preset,
+    );
+    let mut adapter = spawn_service(&bin_dir, &work, "adapter", &adapter_args)?;
     let mut mpc = spawn_service(
         &bin_dir,
         &work,

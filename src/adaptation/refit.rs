@@ -13,7 +13,7 @@
 
 use super::config::{invalid, SettingsError};
 use crate::models::{AnyModel, ModelError, RecurrentModel, Workspace};
-use crate::training::{axpy, dot, wolfe_line_search, Lbfgs};
+use crate::training::{axpy, dot, Lbfgs, LbfgsPoint};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -318,28 +318,14 @@ fn minimise(
     objective: &Objective<'_>,
     iterations: usize,
 ) -> Result<Option<(Vec<f64>, f64, f64)>, ModelError> {
-    let mut theta = objective.start();
-    let (first, mut g) = objective.at(model, workspace, &theta)?;
-    let mut f = first;
+    let start = objective.start();
+    let (first, gradient) = objective.at(model, workspace, &start)?;
+    let mut point = LbfgsPoint { theta: start, value: first, gradient };
     let mut lbfgs = Lbfgs::new(10);
     for _ in 0..iterations {
-        let mut d = lbfgs.direction(&g);
-        if dot(&g, &d) >= 0.0 {
-            lbfgs.reset();
-            d = g.iter().map(|v| -v).collect();
+        if !lbfgs.iterate(&mut point, 20, |trial| objective.at(model, workspace, trial).ok()) {
+            break;
         }
-        let at = |step: f64| {
-            let mut trial = theta.clone();
-            axpy(&mut trial, step, &d);
-            trial
-        };
-        let found = wolfe_line_search(f, &g, &d, 20, |step| objective.at(model, workspace, &at(step)).ok());
-        let Some(step) = found else { break };
-        let trial = at(step.step);
-        let s = trial.iter().zip(&theta).map(|(a, b)| a - b).collect();
-        let y = step.gradient.iter().zip(&g).map(|(a, b)| a - b).collect();
-        lbfgs.push(s, y);
-        (theta, f, g) = (trial, step.value, step.gradient);
     }
-    Ok((f < first).then_some((theta, first, f)))
+    Ok((point.value < first).then_some((point.theta, first, point.value)))
 }

@@ -85,6 +85,51 @@ impl Lbfgs {
     }
 }
 
+/// Where an L-BFGS descent stands: the point, the objective's value and its gradient there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LbfgsPoint {
+    /// The point.
+    pub theta: Vec<f64>,
+    /// The objective's value there.
+    pub value: f64,
+    /// Its gradient there.
+    pub gradient: Vec<f64>,
+}
+
+impl Lbfgs {
+    /// One iteration from `point`: the L-BFGS direction (steepest descent, with the memory
+    /// reset, where that direction does not descend), a strong Wolfe line search along it with
+    /// at most `max_evaluations` calls of `eval` (the value and gradient at a point, `None`
+    /// where the objective is not defined), and on success the new pair remembered and `point`
+    /// moved. `false`, with `point` unchanged, when no acceptable step was found.
+    pub fn iterate(
+        &mut self,
+        point: &mut LbfgsPoint,
+        max_evaluations: usize,
+        mut eval: impl FnMut(&[f64]) -> Option<(f64, Vec<f64>)>,
+    ) -> bool {
+        let mut direction = self.direction(&point.gradient);
+        if dot(&point.gradient, &direction) >= 0.0 {
+            self.reset();
+            direction = point.gradient.iter().map(|v| -v).collect();
+        }
+        let at = |step: f64| {
+            let mut trial = point.theta.clone();
+            axpy(&mut trial, step, &direction);
+            trial
+        };
+        let found =
+            wolfe_line_search(point.value, &point.gradient, &direction, max_evaluations, |step| eval(&at(step)));
+        let Some(step) = found else { return false };
+        let trial = at(step.step);
+        let s = trial.iter().zip(&point.theta).map(|(a, b)| a - b).collect();
+        let y = step.gradient.iter().zip(&point.gradient).map(|(a, b)| a - b).collect();
+        self.push(s, y);
+        *point = LbfgsPoint { theta: trial, value: step.value, gradient: step.gradient };
+        true
+    }
+}
+
 /// A point a line search accepted: step length, value and gradient there.
 pub struct LineSearchStep {
     /// Step length along the direction.

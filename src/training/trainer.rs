@@ -4,7 +4,7 @@
 //! stops the run (convergence, patience, budget, or the observer's request).
 
 use super::objective::{loss_and_gradient, simulation_loss, whole, Series, Window};
-use super::optimisers::{axpy, dot, wolfe_line_search, Adam, Lbfgs};
+use super::optimisers::{dot, Adam, Lbfgs, LbfgsPoint};
 use super::{TrainingConfig, TrainingSettingsError};
 use crate::models::{ModelError, RecurrentModel};
 use crate::rng::Rng;
@@ -284,27 +284,17 @@ fn polish<M: RecurrentModel + Clone>(
     start: &Instant,
 ) -> Result<(usize, StopReason), TrainingError> {
     let windows = whole(training, model.n_inputs());
-    let mut theta = best.theta.clone();
+    let theta = best.theta.clone();
     model.set_params(&theta)?;
     let (mut f, mut g) = loss_and_gradient(model, training, &windows, config.washout)?;
     f += add_stability_penalty(model, config, &mut g);
+    let mut point = LbfgsPoint { theta, value: f, gradient: g };
     let mut lbfgs = Lbfgs::new(config.polish_memory);
     let mut failures = 0;
     for iteration in 1..=config.polish_iterations {
-        let mut d = lbfgs.direction(&g);
-        if dot(&g, &d) >= 0.0 {
-            lbfgs.reset();
-            d = g.iter().map(|v| -v).collect();
-        }
-        let at = |step: f64| {
-            let mut trial = theta.clone();
-            axpy(&mut trial, step, &d);
-            trial
-        };
         let mut failure = None;
-        let found = wolfe_line_search(f, &g, &d, 20, |step| {
-            let trial = at(step);
-            model.set_params(&trial).ok()?;
+        let moved = lbfgs.iterate(&mut point, 20, |trial| {
+            model.set_params(trial).ok()?;
             match loss_and_gradient(model, training, &windows, config.washout) {
                 Ok((loss, mut grad)) => {
                     let penalty = add_stability_penalty(model, config, &mut grad);
@@ -316,36 +306,27 @@ fn polish<M: RecurrentModel + Clone>(
                 }
             }
         });
-        if let Some(e) = failure.filter(|_| found.is_none()) {
+        if let Some(e) = failure.filter(|_| !moved) {
             return Err(e.into());
         }
-        match found {
-            Some(step) => {
-                let trial = at(step.step);
-                let s = trial.iter().zip(&theta).map(|(a, b)| a - b).collect();
-                let y = step.gradient.iter().zip(&g).map(|(a, b)| a - b).collect();
-                lbfgs.push(s, y);
-                (theta, f, g) = (trial, step.value, step.gradient);
-                failures = 0;
+        if !moved {
+            model.set_params(&point.theta)?;
+            lbfgs.reset();
+            failures += 1;
+            if failures >= 2 {
+                return Ok((iteration, StopReason::Converged));
             }
-            None => {
-                model.set_params(&theta)?;
-                lbfgs.reset();
-                failures += 1;
-                if failures >= 2 {
-                    return Ok((iteration, StopReason::Converged));
-                }
-                continue;
-            }
+            continue;
         }
-        model.set_params(&theta)?;
+        failures = 0;
+        model.set_params(&point.theta)?;
         let validation_loss = simulation_loss(model, validation, config.washout)?;
-        best.offer(&theta, validation_loss);
+        best.offer(&point.theta, validation_loss);
         let report = Progress {
             phase: Phase::Polish,
             iteration,
             of: config.polish_iterations,
-            train_loss: f,
+            train_loss: point.value,
             validation_loss,
             best_validation_loss: best.validation,
             stability_residual: model.stability_residual(),
