@@ -118,8 +118,9 @@ impl Lbfgs {
             axpy(&mut trial, step, &direction);
             trial
         };
-        let found =
-            wolfe_line_search(point.value, &point.gradient, &direction, max_evaluations, |step| eval(&at(step)));
+        let found = wolfe_line_search(point.value, &point.gradient, &direction, max_evaluations, |step| {
+            eval(&at(step))
+        });
         let Some(step) = found else { return false };
         let trial = at(step.step);
         let s = trial.iter().zip(&point.theta).map(|(a, b)| a - b).collect();
