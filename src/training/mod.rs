@@ -17,7 +17,7 @@ mod trainer;
 pub use config::{TrainingConfig, TrainingSettingsError};
 pub use objective::{loss_and_gradient, simulation_loss, whole, Series, Window};
 pub(crate) use optimisers::{axpy, dot};
-pub use optimisers::{wolfe_line_search, Adam, Lbfgs, LineSearchStep};
+pub use optimisers::{wolfe_line_search, Adam, Lbfgs, LbfgsPoint, LineSearchStep};
 pub use readout::{fit_esn_readout, RIDGE_GRID};
 pub use trainer::{
     split_validation, train, Control, Observer, Phase, Progress, Silent, StopReason, TrainingError,
