@@ -2,7 +2,7 @@
 //! health.
 
 use super::plant_to_adapter::non_negative_time;
-use super::{finite, finite_values, Message, MessageError};
+use super::{finite, finite_values, Message, MessageError, RejectReason};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -147,6 +147,19 @@ pub struct Rejections {
     pub duplicate: u64,
     /// A seq lower than the previous sample's.
     pub out_of_order: u64,
+}
+
+impl Rejections {
+    /// Counts one message refused for `reason`.
+    pub fn count(&mut self, reason: RejectReason) {
+        match reason {
+            RejectReason::Malformed => self.malformed += 1,
+            RejectReason::Dimension => self.dimension += 1,
+            RejectReason::NonFinite => self.non_finite += 1,
+            RejectReason::Duplicate => self.duplicate += 1,
+            RejectReason::OutOfOrder => self.out_of_order += 1,
+        }
+    }
 }
 
 impl Rejections {

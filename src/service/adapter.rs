@@ -243,14 +243,7 @@ impl AdapterCore {
     }
 
     fn reject(&mut self, reason: RejectReason, detail: String) -> Rejected {
-        let r = &mut self.counters.rejected;
-        match reason {
-            RejectReason::Malformed => r.malformed += 1,
-            RejectReason::Dimension => r.dimension += 1,
-            RejectReason::NonFinite => r.non_finite += 1,
-            RejectReason::Duplicate => r.duplicate += 1,
-            RejectReason::OutOfOrder => r.out_of_order += 1,
-        }
+        self.counters.rejected.count(reason);
         Rejected { reason, detail }
     }
 

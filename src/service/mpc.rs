@@ -110,14 +110,7 @@ impl MpcCore {
     }
 
     fn reject(&mut self, reason: RejectReason, detail: String) -> Refusal {
-        let r = &mut self.counters.rejected;
-        match reason {
-            RejectReason::Malformed => r.malformed += 1,
-            RejectReason::Dimension => r.dimension += 1,
-            RejectReason::NonFinite => r.non_finite += 1,
-            RejectReason::Duplicate => r.duplicate += 1,
-            RejectReason::OutOfOrder => r.out_of_order += 1,
-        }
+        self.counters.rejected.count(reason);
         Refusal { reason: reason.as_str(), detail }
     }
 
