@@ -55,7 +55,7 @@ mod tests {
 
     #[test]
     fn files_in_schemas_dir_are_up_to_date() {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/schemas");
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../schemas");
         for (name, schema) in super::all() {
             let on_disk = std::fs::read_to_string(format!("{dir}/{name}")).unwrap_or_default();
             assert!(

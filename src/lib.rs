@@ -24,12 +24,58 @@
 //! * [`recording`]: MCAP recordings of the messages, written and read.
 //! * [`experiment`]: the drift experiments and the scenario suite behind `lifelong sweep`,
 //!   returning typed rows.
-//! * [`supervisor`]: child processes started, signalled, reaped and killed on drop, for the
-//!   demo, the benchmarks and the tests that run the services as processes.
 //!
-//! The library's engine does no I/O: it parses and writes text it is handed (and recordings on
-//! any reader or writer it is handed). Files and networks belong to the binaries; the one
-//! exception is [`supervisor`], which starts the service binaries for the CLI and the tests.
+//! The library does no I/O: it parses and writes text it is handed (and recordings on any
+//! reader or writer it is handed). Files, processes and networks belong to the binaries, which
+//! are packages of their own (`lifelong-cli`, `lifelong-services`), so that a program that
+//! depends on this crate pulls in no network, terminal or plotting crate.
+//!
+//! # Example
+//!
+//! A trained model file, its open-loop prediction of a plant's sequence, and the adapter that
+//! keeps it accurate on the plant's samples (the paper's drift scenario on reactor 2; the
+//! default setting, whose first update comes after its warm-up):
+//!
+//! ```
+//! use lifelong::adaptation::{Adapter, AdapterConfig, Sample};
+//! use lifelong::data::Sequence;
+//! use lifelong::model_file::ModelFile;
+//! use lifelong::scenario::Scenario;
+//! use lifelong::service::SimCore;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! // A model as `lifelong train` writes it.
+//! let file = ModelFile::from_json(include_str!("../models/lstm.json"))?;
+//!
+//! // 60 s of the plant, one sample every τ, in physical units.
+//! let scenario = Scenario { duration_s: 60.0, ..Scenario::paper() };
+//! let samples: Vec<_> = SimCore::new(&scenario).map(|(io, _truth)| io).collect();
+//!
+//! // The model's prediction of the plant's outputs from its inputs alone.
+//! let sequence = Sequence {
+//!     inputs: samples.iter().map(|s| s.u.clone()).collect(),
+//!     outputs: samples.iter().map(|s| s.y.clone()).collect(),
+//! };
+//! let predicted = lifelong::evaluation::predict(&file, &sequence)?;
+//! assert_eq!(predicted.len(), samples.len());
+//!
+//! // The adapter takes the samples one by one and publishes a new Θ every N of them.
+//! let mut adapter = Adapter::for_model_file(&file, AdapterConfig::default())?;
+//! let mut updates = Vec::new();
+//! for s in &samples {
+//!     let sample = Sample { seq: s.seq, t: s.t, u: s.u.clone(), y: s.y.clone() };
+//!     if let Some(update) = adapter.push(&sample)? {
+//!         updates.push(update);
+//!     }
+//! }
+//! let last = updates.last().expect("60 s hold many windows");
+//! assert_eq!(last.theta.len(), adapter.theta().len());
+//! assert_eq!(adapter.version(), last.version);
+//! # Ok(())
+//! # }
+//! ```
+
+#![warn(missing_docs)]
 
 pub mod adaptation;
 pub mod control;
@@ -50,6 +96,5 @@ pub mod schemas;
 pub mod service;
 pub mod signals;
 pub mod stats;
-pub mod supervisor;
 pub mod topics;
 pub mod training;

@@ -37,7 +37,7 @@ pub struct Scenario {
     /// The simulated plant: "reactor2" (the default) or "quadtank".
     #[serde(default)]
     pub system: System,
-    /// Simulated duration [s].
+    /// Simulated duration (s).
     #[serde(default = "default_duration")]
     pub duration_s: f64,
     /// Seed of the excitation and of the noise.
@@ -64,7 +64,7 @@ pub struct Scenario {
     /// over the drift (see [`Scenario::adaptation_interval`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub adapt_between_s: Option<[f64; 2]>,
-    /// When the drift counts as over, for the score at the drift's end [s]: at or after the
+    /// When the drift counts as over, for the score at the drift's end (s): at or after the
     /// last change's end, at most the run's end. Absent: the end of the span updates run over
     /// by default (see [`Scenario::drift_end`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -228,7 +228,7 @@ impl Scenario {
         self.adapt_between_s.unwrap_or_else(|| self.drift_interval())
     }
 
-    /// When the drift counts as over [s], the time the score at the drift's end is taken: the
+    /// When the drift counts as over (s), the time the score at the drift's end is taken: the
     /// file's `drift_end_s`, else the end of the span updates run over by default (the last
     /// change's end; for a drift of steps at one time, and without a drift, the run's end; a
     /// run cut before its drift ends is scored at its end), whatever the file's

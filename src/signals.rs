@@ -59,7 +59,7 @@ impl Signal {
 pub struct Signals {
     /// The plant's name (a kind of plant, not one instance of it).
     pub name: String,
-    /// Sampling time τ [s].
+    /// Sampling time τ (s).
     pub tau: f64,
     /// The time column of CSV logs; `t` when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]

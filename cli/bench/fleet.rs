@@ -17,9 +17,9 @@ use lifelong::model_file::ModelFile;
 use lifelong::plant::reactor2::TAU;
 use lifelong::scenario::Scenario;
 use lifelong::service::{AdapterCore, SimCore};
-use lifelong::supervisor::Supervised;
 use lifelong::topics::{self, PlantId};
 use serde::Serialize;
+use services_common::supervisor::Supervised;
 use std::path::Path;
 use std::time::{Duration, Instant};
 

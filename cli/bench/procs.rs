@@ -4,7 +4,7 @@
 //! and the bounded waits of the sections.
 
 use anyhow::{anyhow, bail, Context, Result};
-use lifelong::supervisor::{self, Logs, Supervised};
+use services_common::supervisor::{self, Logs, Supervised};
 use services_common::zenoh_config::{zenoh_config, Mode, ZenohArgs};
 use std::path::{Path, PathBuf};
 use std::process::Command;

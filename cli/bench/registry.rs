@@ -13,8 +13,8 @@ use super::stats::print_rows;
 use super::Sizes;
 use anyhow::{anyhow, bail, Context, Result};
 use lifelong::plant::reactor2::TAU;
-use lifelong::supervisor::Supervised;
 use serde::Serialize;
+use services_common::supervisor::Supervised;
 use std::path::Path;
 use std::time::{Duration, Instant};
 

@@ -3,7 +3,7 @@
 a dataset directory, computed by lifelong_model.py's forward pass.
 
 Its numbers agree with the Rust command's to rounding (about 1e-12 relative); the test
-tests/python_plant.rs checks them to 1e-9, which is what shows that the Python forward pass is
+services/tests/python_plant.rs checks them to 1e-9, which is what shows that the Python forward pass is
 lifelong's and that a Python program may trust the weights the adapter publishes.
 """
 

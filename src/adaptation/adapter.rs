@@ -31,7 +31,7 @@ pub const TIME_STEP_TOLERANCE: f64 = 0.01;
 pub struct Sample {
     /// Sequence number; consecutive samples differ by one.
     pub seq: u64,
-    /// Time of the sample [s] on the plant's clock.
+    /// Time of the sample (s) on the plant's clock.
     pub t: f64,
     /// Input, as many values as the model has inputs.
     pub u: Vec<f64>,
@@ -249,7 +249,7 @@ impl Adapter {
         })
     }
 
-    /// Tells the adapter the plant's sampling time τ [s], so that a sample whose time does not
+    /// Tells the adapter the plant's sampling time τ (s), so that a sample whose time does not
     /// follow the previous one's by τ counts as a gap, as a missing seq does.
     pub fn with_sampling_time(mut self, tau: f64) -> Self {
         self.tau = Some(tau);

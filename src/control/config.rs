@@ -66,7 +66,7 @@ pub struct SolverSettings {
     pub max_iterations: usize,
     /// Active-set iterations per QP, at least 1.
     pub max_qp_iterations: usize,
-    /// Wall-clock budget of a step [ms]; none when absent. A step that runs out keeps its best
+    /// Wall-clock budget of a step (ms); none when absent. A step that runs out keeps its best
     /// feasible iterate; results then depend on the machine, so the experiments leave it unset.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_budget_ms: Option<f64>,

@@ -36,7 +36,7 @@ pub struct Command {
     pub iterations: usize,
     /// J at the moves taken.
     pub cost: f64,
-    /// Wall-clock time of the step's solve [ms].
+    /// Wall-clock time of the step's solve (ms).
     pub solve_ms: f64,
     /// Version of the weights used (0: the model the controller started with).
     pub version: u64,

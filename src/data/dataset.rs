@@ -124,7 +124,7 @@ pub struct DatasetManifest {
     pub system: Option<System>,
     /// Seed the sequences were drawn with (`lifelong dataset --seed`).
     pub seed: u64,
-    /// Sampling time [s].
+    /// Sampling time (s).
     pub tau: f64,
     /// Samples per sequence.
     pub samples_per_sequence: usize,

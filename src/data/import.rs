@@ -22,7 +22,7 @@ use crate::rng::Rng;
 use crate::signals::Signals;
 use crate::topics::{io_key, PlantId};
 
-/// Largest difference between a time step and τ that still counts as τ [s].
+/// Largest difference between a time step and τ that still counts as τ (s).
 pub fn step_tolerance(tau: f64) -> f64 {
     1e-6 + 0.01 * tau
 }

@@ -8,7 +8,7 @@
 use crate::signals::Signals;
 use std::fmt::Write as _;
 
-/// Largest accepted difference between a row's `t` and k τ [s]: files round t to a few decimals.
+/// Largest accepted difference between a row's `t` and k τ (s): files round t to a few decimals.
 pub const TIME_TOLERANCE: f64 = 1e-6;
 
 /// One input/output sequence in physical units; every row as long as the plant's inputs or

@@ -52,7 +52,7 @@ pub struct DriftExperiment<'a> {
 
 impl<'a> DriftExperiment<'a> {
     /// `file`, a model of `system`, on `scenario`, updating over the scenario's interval or
-    /// until `adapt_until` [s]; every row made with `settings`. For the paper's scenario the
+    /// until `adapt_until` (s); every row made with `settings`. For the paper's scenario the
     /// validation sequences are the dataset's test and drift splits.
     ///
     /// # Errors
@@ -133,7 +133,7 @@ impl<'a> DriftExperiment<'a> {
         &self.samples
     }
 
-    /// The interval over which the adapter updates [s].
+    /// The interval over which the adapter updates (s).
     pub fn adapt_between_s(&self) -> [f64; 2] {
         self.adapt_between_s
     }

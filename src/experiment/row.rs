@@ -23,9 +23,9 @@ pub struct SweepRow {
     /// N.
     #[serde(rename = "N")]
     pub n: usize,
-    /// Median window solve [ms].
+    /// Median window solve (ms).
     pub solve_ms_median: f64,
-    /// 99th percentile of the window solves [ms].
+    /// 99th percentile of the window solves (ms).
     pub solve_ms_p99: f64,
     /// Windows solved.
     pub updates: usize,

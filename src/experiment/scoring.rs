@@ -52,9 +52,9 @@ pub struct ScenarioValidation {
     pub measure: Normalisation,
     /// Samples discarded at the start of each sequence.
     pub washout: usize,
-    /// Updates run for t in this interval [s].
+    /// Updates run for t in this interval (s).
     pub adapt_between_s: [f64; 2],
-    /// When the drift counts as over [s] ([`Scenario::drift_end`]): the plant is the run's
+    /// When the drift counts as over (s) ([`Scenario::drift_end`]): the plant is the run's
     /// end's from then on, so the error there is measured on `after` too.
     pub drift_end_s: f64,
     data: DatasetConfig,
@@ -139,7 +139,7 @@ impl ScenarioValidation {
 /// to the before-drift error at the run's end is its row's `ratio_to_before`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EndRatios {
-    /// When the drift counts as over [s].
+    /// When the drift counts as over (s).
     pub drift_end_s: f64,
     /// The weights in force at the drift's end, on the sequences after the drift.
     pub adapted_at_drift_end: OutputErrors,
@@ -188,9 +188,9 @@ pub struct ScenarioScore {
     pub reduction: f64,
     /// Adapted error after the drift over the unadapted error before it.
     pub ratio_to_before: f64,
-    /// Median window solve [ms].
+    /// Median window solve (ms).
     pub solve_ms_median: f64,
-    /// 99th percentile of the window solves [ms].
+    /// 99th percentile of the window solves (ms).
     pub solve_ms_p99: f64,
     /// Windows solved.
     pub updates: usize,
@@ -200,7 +200,7 @@ pub struct ScenarioScore {
     /// of the adapted model's error over the unadapted model's, both against the plant of
     /// that moment; 1 for a run that never does worse than not adapting.
     pub harm_ratio: f64,
-    /// When the harm ratio was reached [s].
+    /// When the harm ratio was reached (s).
     pub harm_at_s: f64,
     /// The retrained model after the drift, when the scenario has one.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -21,7 +21,7 @@ pub struct TrackedRun<'a> {
 /// drift-validation inputs with the plant's parameters at that time held constant (the
 /// sequences the drift split has, simulated on the plant of that moment).
 pub struct Tracking {
-    /// Times [s].
+    /// Times (s).
     pub times: Vec<f64>,
     /// The unadapted model at each time.
     pub unadapted: Vec<f64>,

@@ -23,7 +23,7 @@ pub enum WindowExportError {
     /// The samples end before a window ends at or after `t_at`.
     #[error("no window ends at or after t = {t_at} s")]
     NoWindow {
-        /// The time asked for [s].
+        /// The time asked for (s).
         t_at: f64,
     },
 }

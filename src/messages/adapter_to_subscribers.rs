@@ -18,7 +18,7 @@ pub struct Weights {
     pub version: u64,
     /// Seq of the window's last sample (0 for version 0).
     pub seq_end: u64,
-    /// Plant time of that sample [s].
+    /// Plant time of that sample (s).
     pub t: f64,
     /// Model family: lstm, gru, nnarx or esn.
     pub model: String,
@@ -32,7 +32,7 @@ pub struct Weights {
     pub iterations: u64,
     /// Why the solver stopped; null for version 0.
     pub termination: Option<Termination>,
-    /// The window's time [ms]: its solve, with the gate's verdict or probation's scoring and
+    /// The window's time (ms): its solve, with the gate's verdict or probation's scoring and
     /// state updates (wall clock: the one field that differs between identical runs).
     pub solve_ms: f64,
     /// False when no new weights went into force (no decrease, the stability guard, the
@@ -195,9 +195,9 @@ pub struct Metrics {
     pub updates_gated: u64,
     /// Weight messages published.
     pub weights_published: u64,
-    /// Solve time of the last window [ms]; null before the first.
+    /// Solve time of the last window (ms); null before the first.
     pub last_solve_ms: Option<f64>,
-    /// Median solve time over the last windows (at most 100) [ms]; null before the first.
+    /// Median solve time over the last windows (at most 100) (ms); null before the first.
     pub median_solve_ms: Option<f64>,
     /// Version of the weights in force.
     pub version: u64,

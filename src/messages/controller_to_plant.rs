@@ -19,16 +19,16 @@ const MAX_STATUS_CHARS: usize = 64;
 pub struct PlantCommand {
     /// Seq of the io sample this command answers; it acts from sample seq + 1.
     pub seq: u64,
-    /// Plant time the command acts from [s]: the answered sample's time plus τ; finite, >= 0.
+    /// Plant time the command acts from (s): the answered sample's time plus τ; finite, >= 0.
     pub t: f64,
     /// The manipulated inputs by the plant's signal names, plant units; at least one, finite.
     #[schemars(length(min = 1))]
     pub inputs: BTreeMap<String, f64>,
     /// Version of the weights the command was solved with (0: the model file's).
     pub version: u64,
-    /// Wall-clock time of the controller's step [ms], >= 0.
+    /// Wall-clock time of the controller's step (ms), >= 0.
     pub solve_ms: f64,
-    /// How the solve ended: converged, iteration_budget, time_budget, or failed_<why> (the
+    /// How the solve ended: converged, iteration_budget, time_budget, or `failed_<why>` (the
     /// last command then held).
     pub status: String,
     /// The run id of the io sample answered (see `IoSample::run`), if it had one: a plant
@@ -125,14 +125,14 @@ pub struct ControllerMetrics {
     pub commands_published: u64,
     /// Steps whose solve failed and held the last command.
     pub held: u64,
-    /// Median step time over the last steps (at most 1000) [ms]; null before the first.
+    /// Median step time over the last steps (at most 1000) (ms); null before the first.
     pub solve_ms_median: Option<f64>,
-    /// Their 99th percentile [ms]; null before the first.
+    /// Their 99th percentile (ms); null before the first.
     pub solve_ms_p99: Option<f64>,
     /// Median time from an io sample's arrival to its command's publication, over the last
-    /// samples (at most 1000) [ms]; null before the first.
+    /// samples (at most 1000) (ms); null before the first.
     pub latency_ms_median: Option<f64>,
-    /// Its 99th percentile [ms]; null before the first.
+    /// Its 99th percentile (ms); null before the first.
     pub latency_ms_p99: Option<f64>,
     /// Seq of the last sample answered; null before the first.
     pub last_seq: Option<u64>,

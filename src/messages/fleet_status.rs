@@ -34,11 +34,11 @@ pub struct FleetStatus {
     /// Weight messages published since the start.
     pub weights_published: u64,
     /// Time from the arrival of a window's last sample to its update being ready, over the
-    /// last windows (at most 10 000), median [ms]; null before the first window.
+    /// last windows (at most 10 000), median (ms); null before the first window.
     pub window_latency_ms_median: Option<f64>,
-    /// The same, 99th percentile [ms].
+    /// The same, 99th percentile (ms).
     pub window_latency_ms_p99: Option<f64>,
-    /// The same, largest [ms].
+    /// The same, largest (ms).
     pub window_latency_ms_max: Option<f64>,
 }
 

@@ -39,11 +39,11 @@ use serde::Serialize;
 
 /// Version of the message protocol; bumped on any incompatible change of a message.
 pub const PROTOCOL_VERSION: u16 = 1;
-/// Largest io, truth or metrics payload [bytes] that is decoded at all: a valid sample is a
+/// Largest io, truth or metrics payload (bytes) that is decoded at all: a valid sample is a
 /// few hundred bytes, so anything past this is refused as malformed before it is parsed, and
 /// a flood of huge payloads costs a length check each rather than a parse.
 pub const MAX_PAYLOAD_BYTES: usize = 64 * 1024;
-/// Largest weights payload [bytes]: Θ of the shipped models is at most tens of kilobytes as
+/// Largest weights payload (bytes): Θ of the shipped models is at most tens of kilobytes as
 /// JSON; this leaves room for much larger models while still bounding a decode.
 pub const MAX_WEIGHTS_BYTES: usize = 16 * 1024 * 1024;
 /// Oldest protocol version this build reads.
@@ -120,9 +120,9 @@ pub enum MessageError {
     /// A payload longer than its message's [`Message::MAX_BYTES`], refused unparsed.
     #[error("malformed: {size} bytes, more than the {limit} allowed")]
     TooLarge {
-        /// The payload's length [bytes].
+        /// The payload's length (bytes).
         size: usize,
-        /// The limit [bytes].
+        /// The limit (bytes).
         limit: usize,
     },
     /// A value outside its domain.
@@ -155,7 +155,7 @@ pub trait Message: Sized + Serialize {
     /// of any length. The message itself serialises to the same JSON.
     type Wire: DeserializeOwned;
 
-    /// Longest payload decoded [bytes]; a longer one is refused as [`MessageError::TooLarge`].
+    /// Longest payload decoded (bytes); a longer one is refused as [`MessageError::TooLarge`].
     const MAX_BYTES: usize = MAX_PAYLOAD_BYTES;
 
     /// Checks a wire form and turns it into the message.

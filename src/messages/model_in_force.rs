@@ -16,7 +16,7 @@ pub struct ModelInForce {
     pub version: u64,
     /// Seq of the last sample of the window that produced them (0 for version 0).
     pub seq_end: u64,
-    /// Plant time of that sample [s].
+    /// Plant time of that sample (s).
     pub t: f64,
     /// The model file, its `theta` the weights in force (schemas/model.schema.json).
     #[schemars(with = "serde_json::Value")]

@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 pub struct IoSample {
     /// Sequence number; consecutive samples differ by one.
     pub seq: u64,
-    /// Plant time of the sample [s], finite and >= 0.
+    /// Plant time of the sample (s), finite and >= 0.
     pub t: f64,
     /// Input, at least one finite value.
     #[schemars(length(min = 1))]
@@ -63,7 +63,7 @@ impl Message for IoSample {
 pub struct Truth {
     /// Seq of the io sample these values hold for.
     pub seq: u64,
-    /// Plant time [s].
+    /// Plant time (s).
     pub t: f64,
     /// Parameter values by the plant's names, at least one, all finite.
     pub params: BTreeMap<String, f64>,

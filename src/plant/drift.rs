@@ -14,9 +14,9 @@ use serde::{Deserialize, Serialize};
 pub enum Shape {
     /// Linear from `from` at `t_start` to `to` at `t_end`; before `t_start` it changes nothing.
     Ramp {
-        /// Start of the ramp [s].
+        /// Start of the ramp (s).
         t_start: f64,
-        /// End of the ramp [s].
+        /// End of the ramp (s).
         t_end: f64,
         /// Value the ramp starts from; `None` = the value in force at `t_start`.
         from: Option<f64>,
@@ -25,7 +25,7 @@ pub enum Shape {
     },
     /// Jumps to `to` at time `t` (the new value holds from `t` on).
     Step {
-        /// Time of the jump [s].
+        /// Time of the jump (s).
         t: f64,
         /// Value from `t` on.
         to: f64,
@@ -77,13 +77,13 @@ pub struct ChangeEntry {
     pub parameter: String,
     /// "ramp" or "step".
     pub shape: ShapeKind,
-    /// Ramp only: start time [s].
+    /// Ramp only: start time (s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t_start: Option<f64>,
-    /// Ramp only: end time [s].
+    /// Ramp only: end time (s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t_end: Option<f64>,
-    /// Step only: time of the jump [s].
+    /// Step only: time of the jump (s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t: Option<f64>,
     /// Ramp only: value at `t_start` (default: the value in force there).

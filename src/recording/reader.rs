@@ -32,9 +32,9 @@ pub struct ChannelSummary {
     pub schema: Option<(String, String)>,
     /// Messages on it.
     pub messages: u64,
-    /// First and last log times [ns].
+    /// First and last log times (ns).
     pub first_log_time: u64,
-    /// Last log time [ns].
+    /// Last log time (ns).
     pub last_log_time: u64,
 }
 
@@ -45,7 +45,7 @@ pub struct RecordingSummary {
     pub channels: Vec<ChannelSummary>,
     /// Messages in all.
     pub messages: u64,
-    /// First and last log times [ns]; none for an empty recording.
+    /// First and last log times (ns); none for an empty recording.
     pub span: Option<(u64, u64)>,
     /// True when the file was finished (summary and footer written).
     pub finished: bool,

@@ -9,10 +9,10 @@ use std::sync::Arc;
 /// When to start a new file; both limits off means one file.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SplitPolicy {
-    /// Largest file size [bytes]; checked after each flush, so a file may exceed it by up to
+    /// Largest file size (bytes); checked after each flush, so a file may exceed it by up to
     /// one second of data.
     pub max_bytes: Option<u64>,
-    /// Longest span of log times in one file [ns].
+    /// Longest span of log times in one file (ns).
     pub max_duration_ns: Option<u64>,
 }
 

@@ -121,12 +121,12 @@ impl<W: Write + Seek> RecordingWriter<W> {
         self.messages
     }
 
-    /// Earliest log time written [ns].
+    /// Earliest log time written (ns).
     pub fn first_log_time(&self) -> Option<u64> {
         self.first_log_time
     }
 
-    /// Latest log time written [ns].
+    /// Latest log time written (ns).
     pub fn last_log_time(&self) -> Option<u64> {
         self.last_log_time
     }

@@ -62,9 +62,9 @@ pub struct AdapterServiceConfig {
     /// it survives a power loss; false: it survives the adapter being killed, not a power
     /// loss, and costs far less (what a fleet of hundreds of plants wants).
     pub checkpoint_fsync: bool,
-    /// Period of the metrics [s].
+    /// Period of the metrics (s).
     pub metrics_interval_s: f64,
-    /// Shortest interval between two log lines about the same kind of bad sample [s].
+    /// Shortest interval between two log lines about the same kind of bad sample (s).
     pub log_interval_s: f64,
     /// The moving-horizon adapter's settings.
     pub adapter: AdapterConfig,
@@ -162,9 +162,9 @@ pub struct SimConfig {
     /// Simulated seconds per wall-clock second: 1 is real time, 0 as fast as the subscribers
     /// take the samples.
     pub speed: f64,
-    /// Simulated duration [s]; none: the scenario's.
+    /// Simulated duration (s); none: the scenario's.
     pub duration_s: Option<f64>,
-    /// Publish from this plant time on [s]: the run before it is simulated but not sent, so a
+    /// Publish from this plant time on (s): the run before it is simulated but not sent, so a
     /// run can continue where an earlier one stopped (seq continues too).
     pub start_s: f64,
     /// Publish the truth every this many samples.
@@ -172,17 +172,17 @@ pub struct SimConfig {
     /// Services whose liveliness tokens must be seen before the first sample (sim, adapter,
     /// recorder, replay).
     pub wait_for: Vec<String>,
-    /// Longest wait for them [s]; past it the simulator fails.
+    /// Longest wait for them (s); past it the simulator fails.
     pub wait_timeout_s: f64,
     /// Where the manipulated inputs come from: `scenario` (the scenario's excitation, open
     /// loop) or `external` (the controller's `command` topic, closed loop; the scenario file
     /// is then a closed-loop scenario, `scenarios/control/<system>.toml` by default).
     pub control: ControlSource,
     /// With `control = "external"`: how long after publishing a sample the simulator waits at
-    /// most for the command answering it [s] (paced, it also waits until the next sample is
+    /// most for the command answering it (s) (paced, it also waits until the next sample is
     /// due); past it, it holds the last command and counts the sample missing.
     pub command_timeout_s: f64,
-    /// With `control = "external"`: period of the loop metrics on `sim/metrics` [s].
+    /// With `control = "external"`: period of the loop metrics on `sim/metrics` (s).
     pub metrics_interval_s: f64,
 }
 
@@ -321,9 +321,9 @@ pub struct MpcServiceConfig {
     /// The closed-loop scenario whose control section, setpoints and initial inputs the
     /// controller runs; none: `scenarios/control/<system>.toml` of the model's plant.
     pub scenario: Option<PathBuf>,
-    /// Period of the metrics on `mpc/metrics` [s].
+    /// Period of the metrics on `mpc/metrics` (s).
     pub metrics_interval_s: f64,
-    /// At start, how long to wait for the adapter's answer on `weights/latest` [s]; without
+    /// At start, how long to wait for the adapter's answer on `weights/latest` (s); without
     /// one the controller starts from the model file.
     pub latest_timeout_s: f64,
 }

@@ -149,7 +149,7 @@ pub struct FleetStats {
     pub backlog: u64,
     /// Windows closed (updates handed out).
     pub windows: u64,
-    /// Median, 99th percentile and largest of the latencies recorded [ms], over the last
+    /// Median, 99th percentile and largest of the latencies recorded (ms), over the last
     /// 10 000; `None` before the first.
     pub latency_ms: Option<[f64; 3]>,
 }

@@ -224,7 +224,7 @@ impl MpcCore {
         }
     }
 
-    /// The health message; `uptime_s` and the latencies (median, p99 [ms]) are the service's.
+    /// The health message; `uptime_s` and the latencies (median, p99 (ms)) are the service's.
     pub fn metrics(
         &self,
         uptime_s: f64,

@@ -1,6 +1,6 @@
 """The numpy model of lifelong_model.py on its own: the shipped files' sizes, what it refuses,
 one LSTM and one GRU step written out by hand, the normalisation and the error measure.
-(Its agreement with `lifelong eval` on whole datasets is tests/python_plant.rs's.)"""
+(Its agreement with `lifelong eval` on whole datasets is services/tests/python_plant.rs's.)"""
 
 import json
 

@@ -1,14 +1,13 @@
 //! What every service binary (`lifelong-sim`, `lifelong-adapter`, `lifelong-mpc`,
 //! `lifelong-recorder`, `lifelong-replay`) shares: the process around a service's logic.
 //!
-//! It is a crate of its own, a member of the workspace and a path dependency of `lifelong`'s
-//! binaries, so that it is compiled once for all of them, not once per binary; and so that the
-//! library `lifelong` stays free of what only a process does (signals, malloc tunables, the
-//! logger, exit statuses, Zenoh sessions and their readiness). A feature of the library would
-//! have compiled the same code once too, but would have put it in the library's API and made the
-//! library's build depend on what the binaries need. The crate knows nothing of `lifelong`'s
-//! keys or messages (a package may not depend on the package whose binaries depend on it): a
-//! caller passes the key expressions.
+//! It is a crate of its own, a member of the workspace and a dependency of the service
+//! binaries (`lifelong-services`) and of the CLI (`lifelong-cli`, whose demos and benchmarks
+//! start the services), so that it is compiled once for all of them; and so that the library
+//! `lifelong` stays free of what only a process does (signals, malloc tunables, the logger,
+//! exit statuses, child processes, Zenoh sessions and their readiness). The crate knows nothing
+//! of `lifelong`'s keys or messages: a caller passes the key expressions, so that the process
+//! layer stays below the engine's types.
 //!
 //! Its errors are anyhow's, with context, as the binaries' own are: a service reports them and
 //! exits, it never matches on them. The settings' errors are typed ([`settings::SettingsError`]),
@@ -23,6 +22,8 @@
 //! * [`settings`]: the one way a service reads its TOML settings, with its flags on top.
 //! * [`logging`]: the logger on stderr.
 //! * [`exit`]: a service's exit status.
+//! * [`supervisor`]: child processes started, signalled, reaped and killed on drop, for the
+//!   demo, the benchmarks and the tests that run the services as processes.
 //! * [`process`]: what a service does first ([`process::start`]), how it runs
 //!   ([`process::serve`]), and the allocator's free pages given back after a burst
 //!   ([`process::FreePageRelease`]).
@@ -35,4 +36,5 @@ pub mod readiness;
 pub mod session;
 pub mod settings;
 pub mod shutdown;
+pub mod supervisor;
 pub mod zenoh_config;

@@ -25,11 +25,11 @@ pub struct PiTuning {
     pub input: usize,
     /// Process gain K, output units per input unit.
     pub gain: f64,
-    /// Time constant T [s].
+    /// Time constant T (s).
     pub time_constant: f64,
     /// K_c.
     pub kc: f64,
-    /// T_i [s].
+    /// T_i (s).
     pub ti: f64,
 }
 
@@ -43,7 +43,7 @@ pub struct StepTest<'a> {
     pub x0: &'a [f64],
     /// Its input there.
     pub u0: &'a [f64],
-    /// τ [s].
+    /// τ (s).
     pub tau: f64,
     /// Samples of the response.
     pub samples: usize,

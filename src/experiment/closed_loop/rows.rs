@@ -32,9 +32,9 @@ pub struct ControlRow {
     pub ise_before_drift: BTreeMap<String, f64>,
     /// Commands outside a box or rate limit.
     pub violations: usize,
-    /// Median MPC solve time [ms] (0 for PI).
+    /// Median MPC solve time (ms) (0 for PI).
     pub solve_ms_median: f64,
-    /// 99th percentile of the MPC solve time [ms].
+    /// 99th percentile of the MPC solve time (ms).
     pub solve_ms_p99: f64,
     /// Median Gauss-Newton iterations per step.
     pub iterations_median: f64,

@@ -30,7 +30,7 @@ pub enum LoopController {
 /// What a run did, sample by sample; plant units.
 #[derive(Debug, Clone, Default)]
 pub struct LoopTrace {
-    /// Sample times [s].
+    /// Sample times (s).
     pub times: Vec<f64>,
     /// Setpoint of each controlled output.
     pub reference: Vec<Vec<f64>>,
@@ -38,7 +38,7 @@ pub struct LoopTrace {
     pub outputs: Vec<Vec<f64>>,
     /// Each manipulated input as applied.
     pub manipulated: Vec<Vec<f64>>,
-    /// Solve time per step [ms] (MPC only).
+    /// Solve time per step (ms) (MPC only).
     pub solve_ms: Vec<f64>,
     /// Gauss-Newton iterations per step (MPC only).
     pub iterations: Vec<usize>,

@@ -30,7 +30,7 @@ use crate::scenario::Scenario;
 /// Values by signal name from time `t` on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Schedule {
-    /// From this time on [s].
+    /// From this time on (s).
     pub t: f64,
     /// The values, by signal name, plant units.
     #[serde(flatten)]

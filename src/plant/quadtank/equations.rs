@@ -23,11 +23,11 @@ pub const INPUT_NAMES: [&str; N_INPUTS] = ["v1", "v2"];
 /// Names of the outputs, in order; also the CSV column names.
 pub const OUTPUT_NAMES: [&str; N_OUTPUTS] = ["h1", "h2"];
 
-/// Plant input vector u = [v1, v2], pump voltages [V].
+/// Plant input vector u = (v1, v2), pump voltages (V).
 pub type Input = [f64; N_INPUTS];
-/// Plant state x = [h1, h2, h3, h4], tank levels [cm].
+/// Plant state x = [h1, h2, h3, h4], tank levels (cm).
 pub type State = [f64; N_STATES];
-/// Plant output y = [h1, h2], the lower tank levels [cm].
+/// Plant output y = (h1, h2), the lower tank levels (cm).
 pub type Output = [f64; N_OUTPUTS];
 
 /// The initial state used when a sequence gives none: the levels the paper gives for P−
@@ -38,25 +38,25 @@ pub const DEFAULT_INITIAL_STATE: State = [12.4, 12.7, 1.8, 1.4];
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Parameters {
-    /// Cross-section of tank 1, A1 [cm²].
+    /// Cross-section of tank 1, A1 (cm²).
     #[serde(rename = "A1")]
     pub area1: f64,
-    /// Cross-section of tank 2, A2 [cm²].
+    /// Cross-section of tank 2, A2 (cm²).
     #[serde(rename = "A2")]
     pub area2: f64,
-    /// Cross-section of tank 3, A3 [cm²].
+    /// Cross-section of tank 3, A3 (cm²).
     #[serde(rename = "A3")]
     pub area3: f64,
-    /// Cross-section of tank 4, A4 [cm²].
+    /// Cross-section of tank 4, A4 (cm²).
     #[serde(rename = "A4")]
     pub area4: f64,
-    /// Cross-section of the outlet hole of tank 1, a1 [cm²].
+    /// Cross-section of the outlet hole of tank 1, a1 (cm²).
     pub a1: f64,
-    /// Cross-section of the outlet hole of tank 2, a2 [cm²].
+    /// Cross-section of the outlet hole of tank 2, a2 (cm²).
     pub a2: f64,
-    /// Cross-section of the outlet hole of tank 3, a3 [cm²].
+    /// Cross-section of the outlet hole of tank 3, a3 (cm²).
     pub a3: f64,
-    /// Cross-section of the outlet hole of tank 4, a4 [cm²].
+    /// Cross-section of the outlet hole of tank 4, a4 (cm²).
     pub a4: f64,
     /// Acceleration of gravity, g [cm/s²].
     pub g: f64,
@@ -145,7 +145,7 @@ impl crate::plant::NamedParameters for Parameters {
     }
 }
 
-/// dx/dt [cm/s] for levels `x` [cm], pump voltages `u` [V] and parameters `p`:
+/// dx/dt (cm/s) for levels `x` (cm), pump voltages `u` (V) and parameters `p`:
 ///
 /// ```text
 /// dh1/dt = (−q1 + q3 + γ1 k1 v1) / A1        dh3/dt = (−q3 + (1 − γ2) k2 v2) / A3

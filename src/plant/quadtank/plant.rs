@@ -11,7 +11,7 @@ use super::{derivative, output, Input, Output, Parameters, State};
 use crate::plant::integrate::{integrate_sample, run_sampled};
 use crate::plant::DriftSchedule;
 
-/// Sampling time τ [s].
+/// Sampling time τ (s).
 pub const TAU: f64 = 2.0;
 /// RK4 substeps per sample (more when a drift breakpoint splits a sample).
 pub const SUBSTEPS_PER_SAMPLE: usize = 100;

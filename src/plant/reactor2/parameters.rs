@@ -15,7 +15,7 @@ use std::str::FromStr;
 pub struct Parameters {
     /// Liquid density ρ [kg/m³].
     pub rho: f64,
-    /// Cross-section of reactor 2, A2 [m].
+    /// Cross-section of reactor 2, A2 (m).
     #[serde(rename = "A2")]
     pub a2: f64,
     /// Outflow coefficient of reactor 1, kv1 [kg/(m s)]: F1 = kv1 H1.
@@ -31,10 +31,10 @@ pub struct Parameters {
     /// Pre-exponential factor of reaction B -> C, kB [1/s].
     #[serde(rename = "kB")]
     pub kb: f64,
-    /// Activation energy over the gas constant of reaction A, EA/R [K] (Table I: -100).
+    /// Activation energy over the gas constant of reaction A, EA/R (K) (Table I: -100).
     #[serde(rename = "EA_R")]
     pub ea_r: f64,
-    /// Activation energy over the gas constant of reaction B, EB/R [K] (Table I: -150).
+    /// Activation energy over the gas constant of reaction B, EB/R (K) (Table I: -150).
     #[serde(rename = "EB_R")]
     pub eb_r: f64,
     /// Reaction enthalpy of A -> B, ΔH_A [kJ/kg].
@@ -46,7 +46,7 @@ pub struct Parameters {
     /// Heat capacity Cp [kJ/(kg K)].
     #[serde(rename = "Cp")]
     pub cp: f64,
-    /// Temperature of the fresh feed, T0 [K].
+    /// Temperature of the fresh feed, T0 (K).
     #[serde(rename = "T0")]
     pub t0: f64,
 }

@@ -9,7 +9,7 @@ use super::{derivative, Input, Parameters, State};
 use crate::plant::integrate::{integrate_sample, run_sampled};
 use crate::plant::DriftSchedule;
 
-/// Sampling time τ [s].
+/// Sampling time τ (s).
 pub const TAU: f64 = 0.1;
 /// Samples per second, 1/τ; sample k is at t_k = k / SAMPLES_PER_SECOND exactly.
 pub const SAMPLES_PER_SECOND: u32 = 10;

@@ -8,8 +8,9 @@
 //! or an aborted bench leaves no process behind. Children alive now are listed for
 //! [`kill_all`], which a Ctrl-C handler calls: an interrupted process runs no destructors.
 //!
-//! It sits in the library because the CLI and the tests both link it; it knows nothing of
-//! Zenoh, and readiness is whatever condition the caller polls ([`Supervised::wait_for`]).
+//! It sits beside the services' other process code because the CLI and the services' tests
+//! both link it; it knows nothing of Zenoh, and readiness is whatever condition the caller
+//! polls ([`Supervised::wait_for`]).
 
 use std::fs::File;
 use std::path::{Path, PathBuf};

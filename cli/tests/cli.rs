@@ -4,12 +4,22 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The repository's root, where the shipped files are and where a user runs `lifelong` from
+/// (these tests belong to the package in `cli/`).
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the CLI's package is in the repository")
+}
+
 fn lifelong(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lifelong")).args(args).output().expect("lifelong runs")
+    Command::new(env!("CARGO_BIN_EXE_lifelong"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("lifelong runs")
 }
 
 fn reference(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference").join(name)
+    repo().join("tests/reference").join(name)
 }
 
 fn read_rows(path: &Path) -> Vec<Vec<f64>> {
@@ -140,7 +150,7 @@ fn bad_sequence_files_are_refused_with_line_and_column() {
 fn a_scenario_file_is_a_drift_file_of_its_own_plant() {
     let dir = tempfile::tempdir().unwrap();
     let input = reference("quadtank/quadtank-k1-drift.csv");
-    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quadtank-drift.toml");
+    let scenario = repo().join("scenarios/quadtank-drift.toml");
     let run_with = |system: &str, drift: &str, out: &Path| {
         let input = input.to_str().unwrap();
         lifelong(&[
@@ -544,7 +554,7 @@ fn the_suite_runs_every_scenario_once_per_seed_and_reports_the_worst() {
 }
 
 fn shipped_model(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(name).display().to_string()
+    repo().join("models").join(name).display().to_string()
 }
 
 /// The files of a directory, by name.
@@ -632,4 +642,93 @@ fn export_refuses_an_unknown_format_an_unwritable_path_and_a_bad_model_and_leave
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "old");
     assert_eq!(listing(dir.path()), ["broken.json", "gru.onnx", "taken"]);
     assert!(listing(&taken).is_empty());
+}
+
+/// The quadruple tank's closed-loop scenario cut to 500 s, its drift over [150, 300] s.
+fn short_tank_control(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join("scenarios/control/quadtank.toml")).unwrap();
+    let short = text
+        .replace("duration_s = 3000.0", "duration_s = 500.0")
+        .replace("t_start = 1000.0", "t_start = 150.0")
+        .replace("t_end = 2000.0", "t_end = 300.0");
+    assert_ne!(short, text, "the shipped scenario's duration and drift are where the test expects");
+    let path = dir.join("tank-control.toml");
+    std::fs::write(&path, short).unwrap();
+    path
+}
+
+#[test]
+fn control_tracks_with_every_controller_and_draws_its_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = short_tank_control(dir.path());
+    let figures = dir.path().join("figures");
+    let run = lifelong(&[
+        "control",
+        "--system",
+        "quadtank",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--json",
+        "--figures",
+        figures.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    let label = |r: &serde_json::Value| format!("{} {} {}", r["controller"], r["model"], r["offset_free"]);
+    let labels: Vec<String> = rows.iter().map(label).collect();
+    for want in [
+        r#""mpc" "unadapted" true"#,
+        r#""mpc" "adapted (default)" true"#,
+        r#""mpc" "adapted (paper)" true"#,
+        r#""mpc" "retrained" true"#,
+        r#""mpc" "unadapted" false"#,
+        r#""pi" "none" true"#,
+    ] {
+        assert!(labels.iter().any(|l| l == want), "no row {want}: {labels:?}");
+    }
+    for row in rows {
+        for part in ["ise", "ise_before_drift", "ise_after_drift"] {
+            for output in ["h1", "h2", "avg"] {
+                let v =
+                    row[part][output].as_f64().unwrap_or_else(|| panic!("{}: {part}.{output}", label(row)));
+                assert!(v.is_finite() && v >= 0.0, "{}: {part}.{output} = {v}", label(row));
+            }
+        }
+        let adapted = row["model"].as_str().unwrap().starts_with("adapted");
+        let taken = row["versions_taken"].as_u64().unwrap();
+        assert_eq!(adapted, taken > 0, "{}: {taken} versions taken", label(row));
+        assert!(row["violations"].as_u64().is_some(), "{}", label(row));
+    }
+    // The figures: every one a PNG.
+    let pngs = listing(&figures);
+    assert!(!pngs.is_empty() && pngs.iter().all(|n| n.ends_with(".png")), "{pngs:?}");
+    for name in &pngs {
+        let bytes = std::fs::read(figures.join(name)).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+    }
+}
+
+#[test]
+fn control_refuses_a_bad_scenario_naming_the_file_and_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = short_tank_control(dir.path());
+    let text = std::fs::read_to_string(&scenario)
+        .unwrap()
+        .replace("warmup_s = 100.0", "warmup_s = 100.0\nhorizn = 3");
+    std::fs::write(&scenario, text).unwrap();
+    let figures = dir.path().join("figures");
+    let run = lifelong(&[
+        "control",
+        "--system",
+        "quadtank",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--figures",
+        figures.to_str().unwrap(),
+    ]);
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("tank-control.toml") && err.contains("horizn"), "{err}");
+    assert!(!figures.exists() || listing(&figures).is_empty(), "figures written for a refused scenario");
 }

@@ -2,7 +2,8 @@
 //! the real adapter logged in as `adapter`, the real simulator as `sim`, and an intruder that
 //! logs in with valid credentials of another user and publishes weights, answers the latest
 //! weights query and claims the adapter's liveliness. A subscriber receives the adapter's
-//! weights and never the intruder's; clients with no or wrong credentials are not let in.
+//! weights and never the intruder's; clients with no or wrong credentials are not let in. The
+//! controller's commands, likewise, come from the user `mpc` alone.
 
 mod support;
 
@@ -193,6 +194,47 @@ async fn only_the_adapter_publishes_weights() {
     eprintln!("acl: {forged_sent} forged weights refused, 10 updates of the adapter received");
 }
 
+/// A closed loop's simulator takes its inputs from `lifelong/<plant>/command`: only the user
+/// `mpc` may put there or answer `command/latest`. Another user's commands (here the adapter's,
+/// and the simulator's own) reach no subscriber; the controller's do.
+#[tokio::test(flavor = "multi_thread")]
+async fn only_the_controller_publishes_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let plant = PlantId::default();
+    let router_config = config_file("router", port, dir.path()).display().to_string();
+    let out = dir.path().join("router.mcap").display().to_string();
+    let _router = Proc::spawn(RECORDER, &["--zenoh-config", &router_config, "--out", &out], dir.path());
+    let sim = open_when_up("sim", port, dir.path()).await;
+    let commands = sim.declare_subscriber(topics::command_key(&plant)).await.unwrap();
+    let intruders =
+        [open_when_up("adapter", port, dir.path()).await, open_when_up("sim", port, dir.path()).await];
+    let mpc = open_when_up("mpc", port, dir.path()).await;
+    // The subscriber's own token, once seen by the controller, shows the routes are up.
+    let _token = sim.liveliness().declare_token(topics::liveliness_key(&plant, Service::Sim)).await.unwrap();
+    wait_token(&mpc, &topics::liveliness_key(&plant, Service::Sim), LONG).await;
+    let key = topics::command_key(&plant);
+    for round in 0..20u8 {
+        for intruder in &intruders {
+            intruder.put(&key, vec![b'x', round]).await.unwrap();
+        }
+        mpc.put(&key, vec![b'm', round]).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let mut got = Vec::new();
+    let deadline = tokio::time::Instant::now() + LONG;
+    while got.len() < 20 {
+        let sample =
+            tokio::time::timeout_at(deadline, commands.recv_async()).await.expect("commands").unwrap();
+        got.push(sample.payload().to_bytes().to_vec());
+    }
+    while let Ok(Ok(sample)) = tokio::time::timeout(Duration::from_secs(1), commands.recv_async()).await {
+        got.push(sample.payload().to_bytes().to_vec());
+    }
+    let from_mpc: Vec<Vec<u8>> = (0..20u8).map(|r| vec![b'm', r]).collect();
+    assert_eq!(got, from_mpc, "only the controller's commands arrive, each once, in order");
+}
+
 /// Every shipped config parses, meets only explicit loopback endpoints and scouts nothing.
 #[test]
 fn the_shipped_configs_are_loopback_only() {
@@ -216,5 +258,5 @@ fn the_shipped_configs_are_loopback_only() {
         }
         n += 1;
     }
-    assert_eq!(n, 6, "router and five clients");
+    assert_eq!(n, 7, "router and six clients");
 }

@@ -7,8 +7,18 @@ use lifelong::signals::Signals;
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// The repository's root, where the shipped files are and where a user runs `lifelong` from
+/// (these tests belong to the package in `cli/`).
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the CLI's package is in the repository")
+}
+
 fn lifelong(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lifelong")).args(args).output().expect("lifelong runs")
+    Command::new(env!("CARGO_BIN_EXE_lifelong"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("lifelong runs")
 }
 
 fn ok(run: Output) -> String {
@@ -36,7 +46,7 @@ fn import(signals: &Path, out: &Path, rest: &[&str]) -> Output {
 /// 700 (a gap).
 fn write_log(dir: &Path) -> std::path::PathBuf {
     let sim = dir.join("sim.csv");
-    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/quadtank-drift.toml");
+    let scenario = repo().join("scenarios/quadtank-drift.toml");
     ok(lifelong(&["simulate", "--system", "quadtank", "--scenario", s(&scenario), "--out", s(&sim)]));
     let text = std::fs::read_to_string(&sim).unwrap();
     let mut lines = text.lines();
@@ -166,7 +176,7 @@ fn a_bad_log_is_refused_with_file_line_and_column_and_nothing_written() {
 fn a_recordings_io_samples_are_imported() {
     let dir = tempfile::tempdir().unwrap();
     let signals = write_signals(dir.path(), &Signals::reactor2());
-    let recording = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/reference.mcap");
+    let recording = repo().join("recordings/reference.mcap");
     let out = dir.path().join("data");
     let summary =
         ok(import(&signals, &out, &[&["--mcap", s(&recording), "--plant", "reactor2"][..], &SMALL].concat()));

@@ -10,7 +10,7 @@
 
 mod support;
 
-use lifelong::supervisor::{Logs, Supervised};
+use services_common::supervisor::{Logs, Supervised};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Output};
 use std::time::Duration;
@@ -18,7 +18,6 @@ use support::{ep, free_port, shipped, Proc};
 
 const ADAPTER: &str = env!("CARGO_BIN_EXE_lifelong-adapter");
 const RECORDER: &str = env!("CARGO_BIN_EXE_lifelong-recorder");
-const CLI: &str = env!("CARGO_BIN_EXE_lifelong");
 const LONG: Duration = Duration::from_secs(60);
 /// Relative agreement asked of the numpy and Rust error measures.
 const AGREEMENT: f64 = 1e-9;
@@ -68,11 +67,7 @@ impl Script {
         let logs = Logs::stderr(dir.join(format!("{name}-{n}.err")))
             .with_stdout(dir.join(format!("{name}-{n}.out")));
         let mut command = Command::new(python);
-        command
-            .arg(script(name))
-            .args(args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .env("PYTHONUNBUFFERED", "1");
+        command.arg(script(name)).args(args).current_dir(support::repo()).env("PYTHONUNBUFFERED", "1");
         Script { name: name.to_string(), child: Supervised::spawn(name, command, logs).unwrap() }
     }
 
@@ -140,7 +135,7 @@ fn plant_args<'a>(listen: &'a str, samples: &'a str, seed: &'a str, drift_start:
 }
 
 fn lifelong(args: &[&str]) -> Output {
-    let out = Command::new(CLI).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
+    let out = Command::new(support::cli()).args(args).current_dir(support::repo()).output().unwrap();
     assert!(
         out.status.success(),
         "lifelong {}: {}\n{}",
@@ -154,21 +149,28 @@ fn lifelong(args: &[&str]) -> Output {
 /// `lifelong eval --json` and `evaluate.py` of one model on one split agree on every output's
 /// error to [`AGREEMENT`]: the numpy forward pass is lifelong's.
 async fn assert_numpy_matches_rust(python: &Path, model: &str, data: &str, split: &str, dir: &Path) {
-    let rust = lifelong(&["eval", "--model", model, "--data", data, "--split", split, "--json"]);
-    let rust: serde_json::Value = serde_json::from_slice(&rust.stdout).unwrap();
+    let rust = eval_json(model, data, split);
     let args = ["--model", model, "--data", data, "--split", split];
     let numpy = Script::spawn(python, "evaluate.py", &args, dir).success(LONG).await;
     let numpy: serde_json::Value = serde_json::from_str(&numpy).unwrap();
     assert_eq!(numpy["n_params"], rust["n_params"], "{model}");
-    let (r, p) = (rust["mse"].as_object().unwrap(), numpy["mse"].as_object().unwrap());
-    assert_eq!(r.keys().collect::<Vec<_>>(), p.keys().collect::<Vec<_>>(), "{model}: the outputs");
+    assert_errors_agree(&format!("{model} on {split}, numpy"), &rust, &numpy);
+}
+
+/// `lifelong eval --json` of one model on one split.
+fn eval_json(model: &str, data: &str, split: &str) -> serde_json::Value {
+    let rust = lifelong(&["eval", "--model", model, "--data", data, "--split", split, "--json"]);
+    serde_json::from_slice(&rust.stdout).unwrap()
+}
+
+/// Two reports of the error measure name the same outputs and agree on each to [`AGREEMENT`].
+fn assert_errors_agree(what: &str, rust: &serde_json::Value, got: &serde_json::Value) {
+    let (r, p) = (rust["mse"].as_object().unwrap(), got["mse"].as_object().unwrap());
+    assert_eq!(r.keys().collect::<Vec<_>>(), p.keys().collect::<Vec<_>>(), "{what}: the outputs");
     for (name, want) in r {
         let (want, got) = (want.as_f64().unwrap(), p[name].as_f64().unwrap());
         let rel = (got - want).abs() / want.abs().max(f64::MIN_POSITIVE);
-        assert!(
-            rel < AGREEMENT,
-            "{model} on {split}, {name}: numpy {got:e}, lifelong {want:e} ({rel:e} relative)"
-        );
+        assert!(rel < AGREEMENT, "{what}, {name}: {got:e}, lifelong {want:e} ({rel:e} relative)");
     }
 }
 
@@ -182,6 +184,31 @@ async fn the_numpy_forward_pass_gives_lifelong_eval_s_errors() {
     for model in ["models/lstm.json", "models/gru.json"] {
         assert_numpy_matches_rust(&python, &path(&shipped(model)), &data, "test", dir.path()).await;
     }
+}
+
+/// `onnx_predict.py` asks a running adapter for the model in force as ONNX and steps it with
+/// onnxruntime over a split: its errors are `lifelong eval`'s to [`AGREEMENT`], and the graph
+/// carries the adapter's weights version (0: nothing adapted yet).
+#[tokio::test(flavor = "multi_thread")]
+#[ignore = "needs the Python venv: run .ci/run"]
+async fn the_onnx_model_from_a_running_adapter_gives_lifelong_eval_s_errors() {
+    let python = python();
+    let dir = tempfile::tempdir().unwrap();
+    let data = path(&dir.path().join("data"));
+    lifelong(&["dataset", "--out", &data, "--seed", "3"]);
+    let model = path(&shipped("models/lstm.json"));
+    let listen = ep(free_port());
+    let _adapter =
+        Proc::spawn(ADAPTER, &["--model", &model, "--plant", "onnx", "--listen", &listen], dir.path());
+    let args = ["--connect", &listen, "--plant", "onnx", "--data", &data, "--split", "test"];
+    let report = Script::spawn(&python, "onnx_predict.py", &args, dir.path()).success(LONG).await;
+    let report: serde_json::Value = serde_json::from_str(&report).unwrap();
+    assert_eq!(report["version"], 0, "{report}");
+    assert_errors_agree(
+        "the adapter's ONNX model in onnxruntime",
+        &eval_json(&model, &data, "test"),
+        &report,
+    );
 }
 
 /// The whole path of a plant that is not written in Rust: recorded, imported, trained on,

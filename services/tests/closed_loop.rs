@@ -17,7 +17,6 @@ use support::{ep, free_port, shipped, wait_token, Proc, Signal};
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::sample::Sample;
 
-const LIFELONG: &str = env!("CARGO_BIN_EXE_lifelong");
 const SIM: &str = env!("CARGO_BIN_EXE_lifelong-sim");
 const MPC: &str = env!("CARGO_BIN_EXE_lifelong-mpc");
 /// Longest wait for anything the test expects.
@@ -252,7 +251,7 @@ fn the_closed_loop_demo_records_every_command_with_the_version_that_made_it() {
     let out = dir.path().join("loop.mcap");
     // 120 s: the adapter updates from 100 s on; with the paper's setting every update goes
     // into force (the default's probation keeps the first ones out).
-    let run = std::process::Command::new(LIFELONG)
+    let run = std::process::Command::new(support::cli())
         .args([
             "demo",
             "--closed-loop",
@@ -263,7 +262,7 @@ fn the_closed_loop_demo_records_every_command_with_the_version_that_made_it() {
             "--out",
             out.to_str().unwrap(),
         ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(support::repo())
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout);

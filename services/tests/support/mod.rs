@@ -5,18 +5,39 @@
 #![allow(dead_code)]
 
 use lifelong::messages::{decode, Message, Weights};
-pub use lifelong::supervisor::Signal;
-use lifelong::supervisor::{Logs, Supervised};
 use lifelong::topics::{self, PlantId};
+pub use services_common::supervisor::Signal;
+use services_common::supervisor::{Logs, Supervised};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus};
 use std::time::{Duration, Instant};
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::sample::Sample;
 
+/// The repository's root, where the shipped files are: these tests belong to the package in
+/// `services/`, and the services run from the root as a user runs them.
+pub fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the services' package is in the repository")
+}
+
 /// The path of a shipped file.
 pub fn shipped(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+    repo().join(path)
+}
+
+/// The `lifelong` command, which some of these tests run beside the services. It is a binary of
+/// another package (`lifelong-cli`), so cargo names no path for it here; the workspace's build
+/// puts it beside the services' binaries.
+pub fn cli() -> String {
+    let services = Path::new(env!("CARGO_BIN_EXE_lifelong-sim"));
+    let path = services.with_file_name(format!("lifelong{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        path.is_file(),
+        "{} is missing: these tests run the CLI too; run them with the workspace's `cargo test` \
+         (at the repository's root) or build it first with `cargo build --release -p lifelong-cli`",
+        path.display()
+    );
+    path.display().to_string()
 }
 
 /// A port nobody listens on now.
@@ -46,7 +67,7 @@ impl Proc {
         let name = Path::new(exe).file_name().unwrap().to_string_lossy().into_owned();
         let log = dir.join(format!("{name}-{}.log", next_id()));
         let mut command = Command::new(exe);
-        command.args(args).current_dir(env!("CARGO_MANIFEST_DIR")).env("RUST_LOG", "info,zenoh=warn");
+        command.args(args).current_dir(repo()).env("RUST_LOG", "info,zenoh=warn");
         let child = Supervised::spawn(name.clone(), command, Logs::stderr(log)).unwrap();
         Proc { name, child }
     }

@@ -20,7 +20,6 @@ const SIM: &str = env!("CARGO_BIN_EXE_lifelong-sim");
 const ADAPTER: &str = env!("CARGO_BIN_EXE_lifelong-adapter");
 const RECORDER: &str = env!("CARGO_BIN_EXE_lifelong-recorder");
 const REPLAY: &str = env!("CARGO_BIN_EXE_lifelong-replay");
-const CLI: &str = env!("CARGO_BIN_EXE_lifelong");
 const LONG: Duration = Duration::from_secs(60);
 
 fn model_path() -> String {
@@ -167,12 +166,14 @@ async fn the_recording_holds_every_sample_and_reproduces_offline() {
     assert_eq!(count(topics::weights_key(&plant)), 20);
     assert!(count(topics::metrics_key(&plant)) >= 1);
 
-    let offline =
-        Command::new(CLI).args(["adapt-offline", "--recording", &out_s, "--model", &model]).output().unwrap();
+    let offline = Command::new(support::cli())
+        .args(["adapt-offline", "--recording", &out_s, "--model", &model])
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&offline.stdout);
     assert!(offline.status.success(), "{text}{}", String::from_utf8_lossy(&offline.stderr));
     assert!(text.contains("20 of 20 recorded versions reproduced bit for bit"), "{text}");
-    let inspect = Command::new(CLI).args(["inspect", &out_s]).output().unwrap();
+    let inspect = Command::new(support::cli()).args(["inspect", &out_s]).output().unwrap();
     let text = String::from_utf8_lossy(&inspect.stdout);
     assert!(
         inspect.status.success()
@@ -288,7 +289,7 @@ async fn a_killed_recorder_leaves_a_recoverable_file() {
     assert!(!summary.finished);
     assert!(summary.messages >= 10, "{} messages kept", summary.messages);
     let fixed = dir.path().join("fixed.mcap").display().to_string();
-    let status = Command::new(CLI).args(["recover", &out_s, "--out", &fixed]).status().unwrap();
+    let status = Command::new(support::cli()).args(["recover", &out_s, "--out", &fixed]).status().unwrap();
     assert!(status.success());
     let fixed = Recording::from_bytes(&std::fs::read(&fixed).unwrap()).unwrap();
     assert!(fixed.summary().finished);
@@ -312,7 +313,7 @@ fn bad_settings_are_refused_before_any_network() {
 fn the_reference_recording_is_small_and_reproduces_offline() {
     let reference = shipped("recordings/reference.mcap");
     assert!(std::fs::metadata(&reference).unwrap().len() <= 5 << 20);
-    let out = Command::new(CLI)
+    let out = Command::new(support::cli())
         .args([
             "adapt-offline",
             "--recording",
