@@ -7,6 +7,7 @@ use crate::errors::{file_value_error, read_text, value_error, write_atomic};
 use crate::json::to_python;
 use crate::model::Model;
 use crate::settings::adapter_config;
+use lifelong::adaptation::AdapterConfig;
 use lifelong::messages::{IoSample, Weights};
 use lifelong::service::{AdapterCore, ServiceCheckpoint};
 use numpy::{AllowTypeChange, PyArray1, PyArrayLikeDyn};
@@ -21,6 +22,8 @@ pub struct Adapter {
     /// The model the adapter started from: its signals and normalisation stay, its weights are
     /// the ones in force.
     start: Model,
+    /// The settings, for `settings` (the core keeps its copy in its checkpoint only).
+    config: AdapterConfig,
     /// The seq a sample pushed without one gets: one after the last sample pushed.
     next_seq: u64,
 }
@@ -34,8 +37,8 @@ impl Adapter {
     #[pyo3(signature = (model, preset = "default", settings = None))]
     fn new(model: &Model, preset: &str, settings: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let config = adapter_config(preset, settings)?;
-        let core = AdapterCore::new(model.file(), config).map_err(value_error)?;
-        Ok(Self { core, start: model.clone(), next_seq: 0 })
+        let core = AdapterCore::new(model.file(), config.clone()).map_err(value_error)?;
+        Ok(Self { core, start: model.clone(), config, next_seq: 0 })
     }
 
     /// Feeds the sample of plant time `t` (seconds) with inputs `u` and measured outputs `y`
@@ -83,7 +86,7 @@ impl Adapter {
     /// The settings in force, every one of them, as a settings file would write them.
     #[getter]
     fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.core.checkpoint().config)
+        to_python(py, &self.config)
     }
 
     /// What the adapter has seen: samples received and used, refused by reason, gaps, windows

@@ -41,7 +41,7 @@ pub fn values(array: &PyArrayLikeDyn<'_, f64, AllowTypeChange>, what: &str) -> P
 
 /// A T x `columns` array of `flat` (row-major) values.
 pub fn matrix<'py>(py: Python<'py>, flat: Vec<f64>, columns: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows = if columns == 0 { 0 } else { flat.len() / columns };
+    let rows = flat.len().checked_div(columns).unwrap_or(0);
     PyArray1::from_vec(py, flat).reshape([rows, columns])
 }
 
