@@ -59,6 +59,47 @@ def test_simulate_is_lifelong_s_own_simulation_bit_for_bit(path, tmp_path):
     np.testing.assert_array_equal(bits(y), bits(sequence["outputs"]))
 
 
+#: The reactor 2 models `lifelong dataset`'s data fits (the quadruple tank's take other signals).
+REACTOR2 = ["lstm.json", "gru.json", "esn.json", "nnarx.json"]
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    """A reactor 2 dataset directory (`lifelong dataset --seed 3`: 36 test and 35 drift sequences
+    of 1000 samples)."""
+    out = tmp_path_factory.mktemp("data") / "data"
+    subprocess.run([str(lifelong_binary()), "dataset", "--out", str(out), "--seed", "3"],
+                   check=True, capture_output=True)
+    return out
+
+
+@pytest.mark.parametrize("name", REACTOR2)
+def test_simulate_gives_lifelong_eval_s_errors(name, dataset):
+    # `lifelong eval --json` on the drift split against the same measure computed from
+    # Model.simulate: MSE of the outputs normalised by the dataset's normalisation, after its
+    # washout, averaged over the sequences. Only the order of the sums differs.
+    path = REPOSITORY / "models" / name
+    run = subprocess.run([str(lifelong_binary()), "eval", "--model", str(path), "--data", str(dataset),
+                          "--split", "drift", "--json"], check=True, capture_output=True, text=True)
+    want = json.loads(run.stdout)["mse"]
+    manifest = json.loads((dataset / "dataset.json").read_text(encoding="utf-8"))
+    norm, washout = manifest["normalisation"], manifest["washout_samples"]
+    lo, hi = np.array(norm["output_min"]), np.array(norm["output_max"])
+    files = next(s["files"] for s in manifest["splits"] if s["split"] == "drift")
+    model = lifelong.Model.load(path)
+    per_sequence = []
+    for file in files:
+        table = np.loadtxt(dataset / file, delimiter=",", skiprows=1)
+        u, y = table[:, 1:1 + model.n_inputs], table[:, 1 + model.n_inputs:]
+        error = 2.0 * (model.simulate(u) - y) / (hi - lo)
+        per_sequence.append(np.mean(error[washout:] ** 2, axis=0))
+    got = np.mean(per_sequence, axis=0)
+    names = [s["name"] for s in model.signals["outputs"]]
+    relative = max(abs(g - want[n]) / want[n] for g, n in zip(got, names))
+    print(f"{name}: {len(files)} sequences, largest relative difference from lifelong eval {relative:.1e}")
+    assert relative < 1e-12  # measured: 4e-16 to 6e-16, the ESN 5.5e-14
+
+
 def test_simulate_takes_lists_and_integers():
     model = lifelong.Model.load(LSTM)
     u = np.tile([[1, 0, 0, 300, 1, 0]], (5, 1))
