@@ -8,7 +8,7 @@ use crate::json::to_python;
 use crate::model::Model;
 use crate::settings::adapter_config;
 use lifelong::adaptation::AdapterConfig;
-use lifelong::messages::{IoSample, Weights};
+use lifelong::messages::{IoSample, MessageError, Weights};
 use lifelong::service::{AdapterCore, ServiceCheckpoint};
 use numpy::{AllowTypeChange, PyArray1, PyArrayLikeDyn};
 use pyo3::prelude::*;
@@ -47,7 +47,8 @@ impl Adapter {
     /// restarts the window. Returns an `Update` when the sample closes a window, else `None`.
     ///
     /// Raises `ValueError` for a sample the adapter refuses (wrong length, a non-finite value,
-    /// a seq not after the last one), with the adapter's reason; the adapter is unchanged by it.
+    /// a seq not after the last one), with the adapter's reason, and for a negative `t`, which
+    /// the io message refuses; the adapter is unchanged by it.
     #[pyo3(signature = (t, u, y, seq = None))]
     fn push(
         &mut self,
@@ -58,6 +59,11 @@ impl Adapter {
         seq: Option<u64>,
     ) -> PyResult<Option<Update>> {
         let seq = seq.unwrap_or(self.next_seq);
+        if t < 0.0 {
+            // The daemon never sees such a sample: decoding the io message refuses it.
+            let why = MessageError::Invalid { field: "t", reason: format!("negative time {t}") };
+            return Err(value_error(format!("sample refused ({}): {why}", why.reason())));
+        }
         let sample = IoSample { seq, t, u: values(&u, "u")?, y: values(&y, "y")?, run: None };
         let core = &mut self.core;
         let result = py.detach(|| core.handle_sample(&sample));

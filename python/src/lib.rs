@@ -29,7 +29,10 @@ pub use model::Model;
 
 use pyo3::prelude::*;
 
-/// The extension module, installed as `lifelong`.
+/// lifelong: recurrent plant models and their lifelong adaptation by moving-horizon weight
+/// updates (Bonassi et al., ECC 2022). `Model` is a model file, simulated open loop;
+/// `Adapter` adapts its weights sample by sample, as the adapter daemon does;
+/// `recorded_io` reads a recording's io samples. See docs/export.md, "Python package".
 #[pymodule]
 #[pyo3(name = "lifelong")]
 fn lifelong_python(module: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -166,6 +166,8 @@ def test_refused_samples_raise_value_error_and_leave_the_adapter_as_it_was(io):
         adapter.push(0.0, u, nan, seq=0)
     with pytest.raises(ValueError, match=r"sample refused \(non_finite\)"):
         adapter.push(float("inf"), u, y, seq=0)
+    with pytest.raises(ValueError, match=r"sample refused \(malformed\): t: negative time -1"):
+        adapter.push(-1.0, u, y, seq=0)
     assert adapter.push(0.0, u, y, seq=0) is None
     with pytest.raises(ValueError, match=r"sample refused \(duplicate\)"):
         adapter.push(0.0, u, y, seq=0)
