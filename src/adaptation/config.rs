@@ -355,6 +355,18 @@ impl AdapterConfig {
         if !(self.mu.is_finite() && self.mu >= 0.0) {
             return Err(invalid("mu", format!("mu must be finite and >= 0, got {}", self.mu)));
         }
+        // A NaN tolerance never stops the solver and a NaN damping makes every step NaN: each is
+        // a finite number >= 0 (0: that test off, or Gauss-Newton steps).
+        let s = &self.solver;
+        for (setting, value) in [
+            ("solver.max_ms", s.max_ms),
+            ("solver.cost_tolerance", s.cost_tolerance),
+            ("solver.step_tolerance", s.step_tolerance),
+            ("solver.gradient_tolerance", s.gradient_tolerance),
+            ("solver.initial_damping", s.initial_damping),
+        ] {
+            non_negative(setting, value)?;
+        }
         if let PriorWeighting::Curvature { strength, decay } = self.prior {
             if !(strength.is_finite() && strength >= 0.0 && decay > 0.0 && decay <= 1.0) {
                 return Err(invalid("prior", "curvature prior needs strength >= 0 and decay in (0, 1]"));
@@ -445,5 +457,29 @@ mod open_ended_interval {
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
         let open = |v: f64| if v == f64::MAX { f64::INFINITY } else { v };
         Ok(Option::<[f64; 2]>::deserialize(d)?.map(|[from, until]| [open(from), open(until)]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::AdapterConfig;
+
+    #[test]
+    fn a_solver_setting_that_is_nan_or_negative_is_refused() {
+        // Found by lifelong-fuzz: `step_tolerance = nan` in a settings file passed validation.
+        for (value, refused) in
+            [(f64::NAN, true), (f64::INFINITY, true), (-1e-9, true), (0.0, false), (1e-9, false)]
+        {
+            let mut c = AdapterConfig::default();
+            c.solver.step_tolerance = value;
+            assert_eq!(c.validate().is_err(), refused, "step_tolerance {value}");
+            let mut c = AdapterConfig::default();
+            c.solver.initial_damping = value;
+            let e = c.validate();
+            assert_eq!(e.is_err(), refused, "initial_damping {value}");
+            if let Err(e) = e {
+                assert!(e.to_string().contains("solver.initial_damping"), "{e}");
+            }
+        }
     }
 }

@@ -2,7 +2,7 @@
 
 use super::RecordingError;
 use mcap::read::Options;
-use mcap::MessageStream;
+use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
 use std::collections::BTreeMap;
 use std::io::Read;
 
@@ -55,6 +55,13 @@ pub struct RecordingSummary {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
+/// Largest record read [bytes]: far more than the largest message (a weights payload,
+/// `messages::MAX_WEIGHTS_BYTES`, 16 MiB) or a chunk's record. The MCAP reader allocates the
+/// length a record inside a chunk claims before it decompresses the record, so without this
+/// bound a corrupt length (one flipped bit of a 64-bit field) aborts the process on a failed
+/// allocation instead of being reported as damage.
+const MAX_RECORD_BYTES: usize = 64 << 20;
+
 /// A whole recording in memory: every message in file order.
 #[derive(Debug, Clone)]
 pub struct Recording {
@@ -78,13 +85,26 @@ impl Recording {
         let finished = bytes.len() >= 2 * mcap::MAGIC.len()
             && bytes.ends_with(mcap::MAGIC)
             && mcap::read::footer(bytes).is_ok();
-        let stream = MessageStream::new_with_options(bytes, Options::IgnoreEndMagic.into())?;
         let mut messages = Vec::new();
         let mut channels = BTreeMap::new();
         let mut damage = None;
-        for message in stream {
-            match message {
-                Ok(m) => {
+        let mut reader = MessageReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_end_magic(true)
+                .with_validate_chunk_crcs(false)
+                .with_record_length_limit(MAX_RECORD_BYTES),
+        );
+        let mut rest = bytes;
+        while let Some(event) = reader.next_event() {
+            match event {
+                Ok(MessageReadEvent::ReadRequest(need)) => {
+                    // All of the rest at most; none left tells the reader the file ends.
+                    let n = need.min(rest.len());
+                    reader.insert(n).copy_from_slice(&rest[..n]);
+                    reader.notify_read(n);
+                    rest = &rest[n..];
+                }
+                Ok(MessageReadEvent::Message(m)) => {
                     channels.entry(m.channel.topic.clone()).or_insert_with(|| {
                         let schema = m.channel.schema.as_ref().map(|s| (s.name.clone(), s.encoding.clone()));
                         (m.channel.message_encoding.clone(), schema)

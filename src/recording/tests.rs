@@ -112,3 +112,42 @@ fn counting_writer_counts_the_file_size() {
     assert_eq!(size.load(std::sync::atomic::Ordering::Relaxed), 11);
     assert_eq!(c.into_inner().into_inner(), b"hexxo world");
 }
+
+/// A zstd frame holding `content` in one raw (stored) block, as any zstd decoder reads it.
+fn zstd_stored(content: &[u8]) -> Vec<u8> {
+    let mut frame = vec![0x28, 0xb5, 0x2f, 0xfd, 0x20, content.len() as u8];
+    let block = 1 | (content.len() as u32) << 3; // last block, raw, its size
+    frame.extend_from_slice(&block.to_le_bytes()[..3]);
+    frame.extend_from_slice(content);
+    frame
+}
+
+#[test]
+fn a_record_claiming_a_huge_length_in_a_chunk_is_damage_not_an_abort() {
+    // Found by lifelong-fuzz: a message record inside a zstd chunk claiming 2^45 bytes made the
+    // MCAP reader allocate them before decompressing, and the process aborted.
+    let mut inner = vec![0x05];
+    inner.extend_from_slice(&(1u64 << 45).to_le_bytes());
+    inner.extend_from_slice(&[0; 22]);
+    let records = zstd_stored(&inner);
+    let mut body = Vec::new();
+    body.extend_from_slice(&[0; 16]); // first and last message times
+    body.extend_from_slice(&(inner.len() as u64).to_le_bytes());
+    body.extend_from_slice(&0u32.to_le_bytes()); // no CRC
+    body.extend_from_slice(&4u32.to_le_bytes());
+    body.extend_from_slice(b"zstd");
+    body.extend_from_slice(&(records.len() as u64).to_le_bytes());
+    body.extend_from_slice(&records);
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.push(0x01); // header: empty profile and library
+    bytes.extend_from_slice(&8u64.to_le_bytes());
+    bytes.extend_from_slice(&[0; 8]);
+    bytes.push(0x06);
+    bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&body);
+    let rec = Recording::from_bytes(&bytes).unwrap();
+    let s = rec.summary();
+    assert!(!s.finished);
+    assert!(s.damage.is_some());
+    assert_eq!(s.messages, 0);
+}
