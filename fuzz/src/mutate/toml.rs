@@ -2,7 +2,7 @@
 //! i64, a string, an array, an inline table, a date, nesting past any limit), a key renamed,
 //! dropped or written twice, a line moved under another table, a table header added or written
 //! twice. Nesting goes to 10 000 levels, far past the parser's limit: deeper is only longer
-//! (the parser's cost is linear, about 40 ms per 800 KB of nesting).
+//! (the parser's cost is linear in the size: 0.3 s for 3.2 MB of nesting).
 
 use super::{odd_float, pick};
 use lifelong::rng::Rng;
