@@ -148,6 +148,8 @@ fn a_record_claiming_a_huge_length_in_a_chunk_is_damage_not_an_abort() {
     let rec = Recording::from_bytes(&bytes).unwrap();
     let s = rec.summary();
     assert!(!s.finished);
-    assert!(s.damage.is_some());
+    // The record was decompressed and its length read: the limit, not zstd, refused it.
+    let damage = s.damage.unwrap_or_default();
+    assert!(damage.contains("length exceeds limit: `35184372088832`"), "{damage}");
     assert_eq!(s.messages, 0);
 }
