@@ -1,22 +1,10 @@
 //! The `lifelong` command as a user runs it: simulate against the reference vectors, datasets,
 //! and refusal of bad input with the file, line and column named and no output left behind.
 
+mod support;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-/// The repository's root, where the shipped files are and where a user runs `lifelong` from
-/// (these tests belong to the package in `cli/`).
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the CLI's package is in the repository")
-}
-
-fn lifelong(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lifelong"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("lifelong runs")
-}
+use support::{lifelong, repo};
 
 fn reference(name: &str) -> PathBuf {
     repo().join("tests/reference").join(name)

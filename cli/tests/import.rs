@@ -2,24 +2,13 @@
 //! and padded, imported, trained on and evaluated; a recording's io samples; a bad log refused
 //! with its file, line and column and nothing written.
 
+mod support;
+
 use lifelong::plant::System;
 use lifelong::signals::Signals;
 use std::path::Path;
-use std::process::{Command, Output};
-
-/// The repository's root, where the shipped files are and where a user runs `lifelong` from
-/// (these tests belong to the package in `cli/`).
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("the CLI's package is in the repository")
-}
-
-fn lifelong(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lifelong"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("lifelong runs")
-}
+use std::process::Output;
+use support::{lifelong, repo};
 
 fn ok(run: Output) -> String {
     let stderr = String::from_utf8_lossy(&run.stderr).to_string();

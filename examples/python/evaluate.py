@@ -22,6 +22,13 @@ def evaluate(model_path, data_dir, split):
     (normalised by the dataset's normalisation, after its washout) averaged over the split's
     sequences, with "avg" their mean over the outputs."""
     file = ModelFile.load(model_path)
+    mse = split_errors(file.predict, file.input_names, file.output_names, data_dir, split)
+    return {"model": file.model.family, "n_params": int(file.model.theta.size), "split": split, "mse": mse}
+
+
+def split_errors(predict, input_names, output_names, data_dir, split):
+    """The per-output MSE of `predict` (physical inputs T × n_u to outputs T × n_y) on a split
+    of a dataset directory, as `lifelong eval` measures it, with "avg" the mean over outputs."""
     with open(os.path.join(data_dir, "dataset.json"), encoding="utf-8") as f:
         manifest = json.load(f)
     entry = next((s for s in manifest["splits"] if s["split"] == split), None)
@@ -31,12 +38,12 @@ def evaluate(model_path, data_dir, split):
     washout = manifest["washout_samples"]
     per_sequence = []
     for name in entry["files"]:
-        inputs, outputs = read_sequence(os.path.join(data_dir, name), file.input_names, file.output_names)
-        per_sequence.append(sequence_mse(file.predict(inputs), outputs, measure, washout))
+        inputs, outputs = read_sequence(os.path.join(data_dir, name), input_names, output_names)
+        per_sequence.append(sequence_mse(predict(inputs), outputs, measure, washout))
     mean = np.mean(per_sequence, axis=0)
-    mse = {n: float(v) for n, v in zip(file.output_names, mean)}
+    mse = {n: float(v) for n, v in zip(output_names, mean)}
     mse["avg"] = float(np.mean(mean))
-    return {"model": file.model.family, "n_params": int(file.model.theta.size), "split": split, "mse": mse}
+    return mse
 
 
 def main(argv=None):

@@ -15,14 +15,13 @@ agree with lifelong's to rounding: services/tests/python_plant.rs checks them to
 
 import argparse
 import json
-import os
 import sys
 import time
 
 import numpy as np
 import onnxruntime as ort
 
-from lifelong_model import Normalisation, read_sequence, sequence_mse
+from evaluate import split_errors
 from lifelong_zenoh import add_session_arguments, zenoh_config
 
 
@@ -65,21 +64,9 @@ class OnnxModel:
 
 
 def evaluate(model, data_dir, split):
-    """The error measure of `lifelong eval --json` (per-output MSE of the outputs normalised by
-    the dataset's normalisation, after its washout, averaged over the split's sequences)."""
-    with open(os.path.join(data_dir, "dataset.json"), encoding="utf-8") as f:
-        manifest = json.load(f)
-    entry = next((s for s in manifest["splits"] if s["split"] == split), None)
-    if entry is None:
-        raise ValueError(f"{data_dir} has no {split} split")
-    measure = Normalisation(manifest["normalisation"])
-    per_sequence = []
-    for name in entry["files"]:
-        inputs, outputs = read_sequence(os.path.join(data_dir, name), model.input_names, model.output_names)
-        per_sequence.append(sequence_mse(model.predict(inputs), outputs, measure, manifest["washout_samples"]))
-    mean = np.mean(per_sequence, axis=0)
-    mse = {n: float(v) for n, v in zip(model.output_names, mean)}
-    mse["avg"] = float(np.mean(mean))
+    """The report of `lifelong eval --json` for the graph: its weights version, the split and
+    the per-output error of evaluate.py's measure."""
+    mse = split_errors(model.predict, model.input_names, model.output_names, data_dir, split)
     return {"version": model.version, "split": split, "mse": mse}
 
 

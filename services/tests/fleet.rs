@@ -120,9 +120,12 @@ async fn two_adapters_share_a_fleet_through_a_router_and_every_plant_gets_its_up
     };
     assert_ne!(last(0), last(11));
 
-    // Each adapter reports the plants it serves and a latency for every window.
+    // Each adapter reports the plants it serves and a latency for every window. The statuses
+    // queued since the start come first, and a window counts as solved before its update is
+    // published and its latency recorded (the first updates wait for their subscribers): the
+    // status to read is the one that counts every update published.
     let mut seen: BTreeMap<String, FleetStatus> = BTreeMap::new();
-    while seen.values().map(|s| s.windows_solved).sum::<u64>() < total as u64 {
+    while seen.values().map(|s| s.weights_published).sum::<u64>() < total as u64 {
         let sample =
             tokio::time::timeout_at(deadline, status.recv_async()).await.expect("no status").unwrap();
         let s: FleetStatus = decode(&sample.payload().to_bytes()).unwrap();

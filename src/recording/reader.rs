@@ -55,7 +55,7 @@ pub struct RecordingSummary {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
-/// Largest record read [bytes]: far more than the largest message (a weights payload,
+/// Largest record read (bytes): far more than the largest message (a weights payload,
 /// `messages::MAX_WEIGHTS_BYTES`, 16 MiB) or a chunk's record. The MCAP reader allocates the
 /// length a record inside a chunk claims before it decompresses the record, so without this
 /// bound a corrupt length (one flipped bit of a 64-bit field) aborts the process on a failed
