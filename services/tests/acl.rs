@@ -87,14 +87,19 @@ fn forged(version: u64) -> Vec<u8> {
     encode(&w).unwrap()
 }
 
+/// The access-controlled router (a recorder with `router.json5`) on a free port, and the port.
+fn router(dir: &Path) -> (u16, Proc) {
+    let port = free_port();
+    let config = config_file("router", port, dir).display().to_string();
+    let out = dir.join("router.mcap").display().to_string();
+    (port, Proc::spawn(RECORDER, &["--zenoh-config", &config, "--out", &out], dir))
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn only_the_adapter_publishes_weights() {
     let dir = tempfile::tempdir().unwrap();
-    let port = free_port();
+    let (port, _router) = router(dir.path());
     let plant = PlantId::default();
-    let router_config = config_file("router", port, dir.path()).display().to_string();
-    let out = dir.path().join("router.mcap").display().to_string();
-    let _router = Proc::spawn(RECORDER, &["--zenoh-config", &router_config, "--out", &out], dir.path());
     let viewer = open_when_up("viewer", port, dir.path()).await;
 
     // No credentials, or a wrong password: not let in at all.
@@ -200,11 +205,8 @@ async fn only_the_adapter_publishes_weights() {
 #[tokio::test(flavor = "multi_thread")]
 async fn only_the_controller_publishes_commands() {
     let dir = tempfile::tempdir().unwrap();
-    let port = free_port();
+    let (port, _router) = router(dir.path());
     let plant = PlantId::default();
-    let router_config = config_file("router", port, dir.path()).display().to_string();
-    let out = dir.path().join("router.mcap").display().to_string();
-    let _router = Proc::spawn(RECORDER, &["--zenoh-config", &router_config, "--out", &out], dir.path());
     let sim = open_when_up("sim", port, dir.path()).await;
     let commands = sim.declare_subscriber(topics::command_key(&plant)).await.unwrap();
     let intruders =
